@@ -1,0 +1,33 @@
+"""Built-in scenarios shipped inside the package, and name-or-path resolution."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+from deconflict.airspace.files import load_network
+from deconflict.airspace.network import Network
+from deconflict.errors import InputError
+
+_PACKAGE = "deconflict.airspace"
+
+
+def builtin_scenarios() -> list[str]:
+    """Names of the scenarios shipped with the package."""
+    folder = resources.files(_PACKAGE) / "scenarios"
+    return sorted(p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def load_scenario(name_or_path: str | Path) -> Network:
+    """Load a built-in scenario by name, or a network file by path."""
+    text = str(name_or_path)
+    if text in builtin_scenarios():
+        with resources.as_file(resources.files(_PACKAGE) / "scenarios" / f"{text}.toml") as p:
+            return load_network(p)
+    path = Path(text)
+    if path.suffix == ".toml" or path.exists():
+        return load_network(path)
+    raise InputError(
+        f"unknown scenario '{text}': give a built-in name ({', '.join(builtin_scenarios())}) "
+        "or the path of a network .toml file"
+    )

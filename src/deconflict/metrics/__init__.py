@@ -1,0 +1,32 @@
+"""Metrics: per-flight / per-event / per-episode tables and Monte Carlo summaries."""
+
+from deconflict.metrics.summary import (
+    ACAS_X_RISK_RATIO,
+    PAPER_P_MAC_GIVEN_NMAC,
+    SUMMARY_METRICS,
+    TLS_MAC_PER_100K_FH,
+    MacModel,
+    add_rates,
+    estimate_p_mac_given_nmac,
+    mean_ci95,
+    risk_ratio,
+    summarize,
+)
+from deconflict.metrics.tables import episode_table, event_table, flight_table, paper_counts
+
+__all__ = [
+    "ACAS_X_RISK_RATIO",
+    "PAPER_P_MAC_GIVEN_NMAC",
+    "SUMMARY_METRICS",
+    "TLS_MAC_PER_100K_FH",
+    "MacModel",
+    "add_rates",
+    "episode_table",
+    "estimate_p_mac_given_nmac",
+    "event_table",
+    "flight_table",
+    "mean_ci95",
+    "paper_counts",
+    "risk_ratio",
+    "summarize",
+]

@@ -1,0 +1,139 @@
+"""Tidy tables from a simulation result: one row per flight, per separation event, per episode."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from deconflict.airspace.network import Network
+from deconflict.sim.separation import LEVELS
+from deconflict.sim.simulator import SimResult
+from deconflict.units import KT_TO_MPS
+
+
+def flight_table(result: SimResult, network: Network, episode_offset: int = 0) -> pd.DataFrame:
+    """One row per flight: times [s], delays [s], alerts.
+
+    Airborne time of a flight still in the air when the episode was cut runs to
+    the cut; ``arrived`` says which flights finished.
+    """
+    st = result.state
+    b, n = np.nonzero(st.exists)
+    depart = st.depart_s[b, n]
+    arrive = st.arrive_s[b, n]
+    end = np.where(np.isnan(arrive), result.end_s, arrive)
+    airborne = np.where(np.isnan(depart), 0.0, end - depart)
+    nominal = result.route_length_m[b, n] / st.cruise_mps[b, n]
+    ids = np.empty(b.size, dtype=object)
+    for k, (bb, nn) in enumerate(zip(b, n, strict=True)):
+        ids[k] = result.episodes[bb].schedule.flight_id[nn]
+    return pd.DataFrame(
+        {
+            "episode": b + episode_offset,
+            "flight_index": n,
+            "flight_id": ids,
+            "route": np.asarray(network.route_ids, dtype=object)[st.route[b, n]],
+            "cruise_speed_kt": st.cruise_mps[b, n] / KT_TO_MPS,
+            "scheduled_departure_s": st.scheduled_s[b, n],
+            "release_s": st.release_s[b, n],
+            "departure_s": depart,
+            "arrival_s": arrive,
+            "arrived": ~np.isnan(arrive),
+            "airborne_time_s": airborne,
+            "nominal_flight_time_s": nominal,
+            # Clamped at 0 and rounded to µs: with no intervention A_f = T_f up to float error.
+            "ground_delay_s": np.round(np.maximum(0.0, st.release_s[b, n] - st.scheduled_s[b, n]), 6),
+            "airborne_delay_s": np.round(np.maximum(0.0, airborne - nominal), 6),
+            "alerts": st.alerts[b, n],
+        }
+    )
+
+
+def event_table(result: SimResult, episode_offset: int = 0) -> pd.DataFrame:
+    """The separation-event log: one row per (pair, level, encounter)."""
+    ev = result.events
+    dt = result.config.dt_s
+    names = np.asarray(LEVELS, dtype=object)
+    b = ev["episode"]
+    ids_a = np.array(
+        [result.episodes[e].schedule.flight_id[i] for e, i in zip(b, ev["flight_a"], strict=True)],
+        dtype=object,
+    )
+    ids_b = np.array(
+        [result.episodes[e].schedule.flight_id[i] for e, i in zip(b, ev["flight_b"], strict=True)],
+        dtype=object,
+    )
+    thresholds = np.asarray(result.config.thresholds_m)
+    table = pd.DataFrame(
+        {
+            "episode": b + episode_offset,
+            "flight_a": ids_a,
+            "flight_b": ids_b,
+            "index_a": ev["flight_a"],
+            "index_b": ev["flight_b"],
+            "level": names[ev["level"]] if b.size else np.zeros(0, dtype=object),
+            "threshold_m": thresholds[ev["level"]] if b.size else np.zeros(0),
+            "first_step": ev["first_step"],
+            "last_step": ev["last_step"],
+            "start_s": ev["first_step"] * dt,
+            "end_s": (ev["last_step"] + 1) * dt,
+            "min_distance_m": ev["min_distance_m"],
+            "t_min_s": ev["t_min_s"],
+        }
+    )
+    return table.sort_values(["episode", "first_step", "index_a", "index_b", "threshold_m"],
+                             ascending=[True, True, True, True, False], ignore_index=True)
+
+
+def paper_counts(events: pd.DataFrame, steps_per_decision: int) -> pd.DataFrame:
+    """Paper-convention counts: pairs inside a threshold, once per decision interval.
+
+    A pair counts once in every decision interval (``steps_per_decision``
+    steps) during which it is inside the threshold at any time (exactly, not
+    sampled). Returns one row per (episode, level) with column ``pair_steps``.
+    """
+    if events.empty:
+        return pd.DataFrame(columns=["episode", "level", "pair_steps"])
+    first = events["first_step"].to_numpy() // steps_per_decision
+    last = events["last_step"].to_numpy() // steps_per_decision
+    span = last - first + 1
+    row = np.repeat(np.arange(len(events)), span)
+    interval = first[row] + (np.arange(row.size) - np.repeat(np.cumsum(span) - span, span))
+    expanded = pd.DataFrame(
+        {
+            "episode": events["episode"].to_numpy()[row],
+            "index_a": events["index_a"].to_numpy()[row],
+            "index_b": events["index_b"].to_numpy()[row],
+            "level": events["level"].to_numpy()[row],
+            "interval": interval,
+        }
+    ).drop_duplicates()
+    return expanded.groupby(["episode", "level"]).size().rename("pair_steps").reset_index()
+
+
+def episode_table(
+    flights: pd.DataFrame, events: pd.DataFrame, steps_per_decision: int, episodes: int,
+    episode_offset: int = 0,
+) -> pd.DataFrame:
+    """One row per episode: flights, flight hours, counts in both conventions, delays, alerts."""
+    idx = pd.RangeIndex(episode_offset, episode_offset + episodes, name="episode")
+    by = flights.groupby("episode")
+    table = pd.DataFrame(index=idx)
+    table["flights"] = by.size().reindex(idx, fill_value=0)
+    table["flight_hours"] = (by["airborne_time_s"].sum() / 3600.0).reindex(idx, fill_value=0.0)
+    unfinished = by["arrived"].size() - by["arrived"].sum()
+    table["unfinished_flights"] = unfinished.reindex(idx, fill_value=0).astype(np.int64)
+    counts = paper_counts(events, steps_per_decision)
+    encounters = events.groupby(["episode", "level"]).size() if not events.empty else None
+    for level in LEVELS:
+        steps = counts[counts["level"] == level].set_index("episode")["pair_steps"]
+        table[f"{level}_pair_steps"] = steps.reindex(idx, fill_value=0).astype(np.int64)
+        if encounters is not None and level in encounters.index.get_level_values("level"):
+            enc = encounters.xs(level, level="level")
+        else:
+            enc = pd.Series(dtype=np.int64)
+        table[f"{level}_encounters"] = enc.reindex(idx, fill_value=0).astype(np.int64)
+    table["ground_delay_s"] = by["ground_delay_s"].mean().reindex(idx)
+    table["airborne_delay_s"] = by["airborne_delay_s"].mean().reindex(idx)
+    table["alerts_per_flight"] = by["alerts"].mean().reindex(idx)
+    return table.reset_index()

@@ -1,0 +1,140 @@
+"""Exact pairwise separation inside every step, and the separation-event log.
+
+Within one step each aircraft moves along its route at its step-average speed,
+so its path is piecewise linear in time, with at most one kink (a waypoint
+passed) and possibly a late start (departure) or early end (arrival). For every
+pair the step splits into at most three intervals on which both move linearly;
+the closest approach on each is found in closed form
+(:func:`deconflict.sim.kernel.closest_approach`). A pair therefore cannot slip
+through a threshold between samples.
+
+A broad phase skips pairs that cannot come within the largest threshold: no
+point of a path in the step is farther from its end point than the distance
+flown in the step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from deconflict.sim.kernel import separation_kernel
+
+LEVELS = ("lowc", "nmac", "mac")
+"""Separation levels, from the largest threshold to the smallest."""
+
+EVENT_COLUMNS = (
+    "episode", "flight_a", "flight_b", "level", "first_step", "last_step",
+    "min_distance_m", "t_min_s",
+)
+"""Columns of the separation-event log."""
+
+_BROAD_PHASE_SLACK_M = 1.0
+"""Keeps float rounding from dropping a pair exactly at the broad-phase edge [m]."""
+
+
+@dataclass
+class StepPaths:
+    """Piecewise-linear path of every flight within one step, shape (batch, n_max) unless noted.
+
+    Times are relative to the step start, in [0, dt]. Entries of inactive
+    flights are stale and must be ignored.
+    """
+
+    active: np.ndarray
+    """Flight is airborne at some time in the step [bool]."""
+    t_start: np.ndarray
+    """Time the flight is first airborne in the step (departure time or 0) [s]."""
+    t_kink: np.ndarray
+    """Time it passes a waypoint (``t_end`` if none) [s]."""
+    t_end: np.ndarray
+    """Time it is last airborne in the step (arrival time or dt) [s]."""
+    p_start: np.ndarray
+    """Position at ``t_start``, (batch, n_max, 2) [m]."""
+    p_kink: np.ndarray
+    """Position at ``t_kink``, (batch, n_max, 2) [m]."""
+    p_end: np.ndarray
+    """Position at ``t_end``, (batch, n_max, 2) [m]."""
+    flown_m: np.ndarray
+    """Distance flown in the step [m]."""
+    stays: np.ndarray
+    """Flight is still airborne at the end of the step (has not arrived) [bool]."""
+
+    @classmethod
+    def empty(cls, batch: int, n_max: int) -> StepPaths:
+        """Buffers for a batch, reused from step to step."""
+        shape = (batch, n_max)
+        return cls(
+            active=np.zeros(shape, dtype=bool),
+            t_start=np.zeros(shape),
+            t_kink=np.zeros(shape),
+            t_end=np.zeros(shape),
+            p_start=np.zeros((*shape, 2)),
+            p_kink=np.zeros((*shape, 2)),
+            p_end=np.zeros((*shape, 2)),
+            flown_m=np.zeros(shape),
+            stays=np.zeros(shape, dtype=bool),
+        )
+
+
+class SeparationMonitor:
+    """Finds every threshold encounter of every pair, exactly, and logs them.
+
+    An *encounter* at a level starts when a pair that was outside the threshold
+    at the end of the previous step comes inside it during a step, and ends
+    with the last step during which the pair is inside (or when one of the two
+    arrives). One log row per (pair, level, encounter) holds its first and last
+    step, its minimum distance and the time of that minimum.
+    """
+
+    def __init__(self, batch: int, n_max: int, thresholds_m: tuple[float, ...]) -> None:
+        self.thresholds_m = np.asarray(thresholds_m, dtype=float)  # (levels,) [m], decreasing
+        self.pair_i, self.pair_j = np.triu_indices(n_max, k=1)  # (P,)
+        shape = (batch, len(self.pair_i), len(self.thresholds_m))
+        self._inside = np.zeros(shape, dtype=bool)  # inside at the end of the previous step
+        self._first_step = np.zeros(shape, dtype=np.int64)
+        self._min_d = np.full(shape, np.inf)  # [m]
+        self._t_min = np.zeros(shape)  # [s]
+        self._rows: list[dict[str, np.ndarray]] = []
+        self.pairs_examined = 0
+        """Pairs that passed the broad phase, over the whole run (diagnostics)."""
+
+    def update(self, step: int, t0_s: float, paths: StepPaths) -> None:
+        """Process the step with index ``step`` that starts at time ``t0_s`` [s]."""
+        ended, examined = separation_kernel(
+            step, t0_s, self.thresholds_m, _BROAD_PHASE_SLACK_M,
+            paths.active, paths.t_start, paths.t_kink, paths.t_end,
+            paths.p_start, paths.p_kink, paths.p_end, paths.flown_m, paths.stays,
+            self._inside, self._first_step, self._min_d, self._t_min,
+        )
+        self.pairs_examined += examined
+        if len(ended):
+            self._emit(ended[:, 0], ended[:, 1], ended[:, 2], step)
+
+    def _emit(self, b: np.ndarray, p: np.ndarray, level: np.ndarray, last_step: int) -> None:
+        self._rows.append(
+            {
+                "episode": b,
+                "flight_a": self.pair_i[p],
+                "flight_b": self.pair_j[p],
+                "level": level,
+                "first_step": self._first_step[b, p, level],
+                "last_step": np.full(b.size, last_step, dtype=np.int64),
+                "min_distance_m": self._min_d[b, p, level],
+                "t_min_s": self._t_min[b, p, level],
+            }
+        )
+
+    def close(self, last_step: int) -> dict[str, np.ndarray]:
+        """Flush encounters still open after ``last_step``; return the event log columns."""
+        b, p, level = np.nonzero(self._inside)
+        if b.size:
+            self._emit(b, p, level, last_step)
+            self._inside[:] = False
+        if not self._rows:
+            return {
+                k: np.zeros(0, dtype=float if k.endswith(("_s", "_m")) else np.int64)
+                for k in EVENT_COLUMNS
+            }
+        return {k: np.concatenate([r[k] for r in self._rows]) for k in EVENT_COLUMNS}

@@ -1,0 +1,239 @@
+"""The batched simulator: many episodes of aircraft on route networks, stepped together."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from deconflict.airspace.network import Network
+from deconflict.demand.schedule import Schedule
+from deconflict.errors import InputError
+from deconflict.sim.kernel import advance_kernel
+from deconflict.sim.routes import RouteTable
+from deconflict.sim.separation import SeparationMonitor, StepPaths
+from deconflict.sim.state import AIRBORNE, ARRIVED, WAITING, Controls, DecisionHook, TrafficState
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Simulation settings (SI)."""
+
+    dt_s: float = 1.0
+    """Integration step [s]."""
+    decision_interval_s: float = 5.0
+    """Interval between decision instants (hooks, paper-convention counting) [s]."""
+    lowc_m: float = 500.0
+    """Loss-of-well-clear threshold [m]."""
+    nmac_m: float = 150.0
+    """Near-mid-air-collision threshold [m]."""
+    mac_m: float = 10.0
+    """Mid-air-collision threshold [m]."""
+    max_duration_s: float = 4 * 3600.0
+    """Episodes are cut at this simulated time; flights still airborne are reported as such [s]."""
+    record_trajectories: bool = False
+    """Keep position and speed of every flight at every step (memory ∝ batch × flights × steps)."""
+
+    def __post_init__(self) -> None:
+        if not self.dt_s > 0:
+            raise InputError(f"dt_s must be > 0 (got {self.dt_s})")
+        ratio = self.decision_interval_s / self.dt_s
+        if self.decision_interval_s <= 0 or abs(ratio - round(ratio)) > 1e-9:
+            raise InputError(
+                f"decision_interval_s ({self.decision_interval_s}) must be a positive multiple "
+                f"of dt_s ({self.dt_s})"
+            )
+        if not 0 < self.mac_m < self.nmac_m < self.lowc_m:
+            raise InputError("thresholds must satisfy 0 < mac_m < nmac_m < lowc_m")
+
+    @property
+    def steps_per_decision(self) -> int:
+        """Integration steps per decision interval."""
+        return round(self.decision_interval_s / self.dt_s)
+
+    @property
+    def thresholds_m(self) -> tuple[float, float, float]:
+        """(LoWC, NMAC, MAC) thresholds [m]."""
+        return (self.lowc_m, self.nmac_m, self.mac_m)
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One episode's input: a schedule with cruise speeds and the release time of each flight."""
+
+    schedule: Schedule
+    """Flights; ``cruise_speed_mps`` must be set."""
+    release_s: np.ndarray
+    """Release time per flight, same order, shape (n,) [s]."""
+
+
+@dataclass(frozen=True)
+class Trajectories:
+    """Recorded states, one row per step boundary (t = 0, dt, 2dt, ...)."""
+
+    t_s: np.ndarray
+    """Times, shape (n_t,) [s]."""
+    xy_m: np.ndarray
+    """Positions, shape (n_t, batch, n_max, 2) [m], float32, NaN when not airborne."""
+    speed_mps: np.ndarray
+    """Speeds, shape (n_t, batch, n_max) [m/s], float32, NaN when not airborne."""
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """Everything a batch of episodes produced."""
+
+    episodes: tuple[Episode, ...]
+    """The inputs, in batch order."""
+    state: TrafficState
+    """Final state (departure/arrival times, alerts per flight)."""
+    events: dict[str, np.ndarray]
+    """Separation-event log columns (see :class:`SeparationMonitor`)."""
+    config: SimConfig
+    """Settings used."""
+    steps: int
+    """Integration steps run."""
+    end_s: float
+    """Simulated time at the end [s]."""
+    route_length_m: np.ndarray = field(repr=False)
+    """Route length per flight, (batch, n_max) [m]."""
+    airborne_steps: int = 0
+    """Aircraft-steps flown (a flight airborne for any part of a step counts once)."""
+    trajectories: Trajectories | None = None
+    """Recorded states when ``config.record_trajectories``."""
+
+
+class Simulator:
+    """Steps a batch of episodes on one network; owns its state, clock and event log."""
+
+    def __init__(self, network: Network, config: SimConfig | None = None) -> None:
+        self.network = network
+        self.config = config or SimConfig()
+        self.routes = RouteTable.from_network(network)
+        reach = network.aircraft.max_speed_mps * self.config.dt_s
+        if network.min_leg_length_m <= reach:
+            raise InputError(
+                f"network '{network.name}' has a leg of {network.min_leg_length_m:.0f} m, not longer "
+                f"than one step at maximum speed ({reach:.0f} m): use a smaller dt_s"
+            )
+
+    def run(self, episodes: Sequence[Episode], hooks: Sequence[DecisionHook] = ()) -> SimResult:
+        """Simulate ``episodes`` together until every flight has arrived (or the time limit)."""
+        if not episodes:
+            raise InputError("no episodes to simulate")
+        state = self._initial_state(episodes)
+        cfg = self.config
+        monitor = SeparationMonitor(*state.shape, cfg.thresholds_m)
+        paths = StepPaths.empty(*state.shape)
+        paths.p_end = state.xy_m  # the kernel leaves each flight's path end in state.xy_m
+        record: list[tuple[np.ndarray, np.ndarray]] = []
+        steps_per_decision = cfg.steps_per_decision
+        max_steps = int(np.ceil(cfg.max_duration_s / cfg.dt_s))
+        step, airborne_steps = 0, 0
+        while step < max_steps and np.any(state.exists & (state.status != ARRIVED)):
+            t = step * cfg.dt_s
+            if cfg.record_trajectories:
+                record.append(_snapshot(state))
+            if step % steps_per_decision == 0:
+                for hook in hooks:
+                    controls = hook(t, state)
+                    if controls is not None:
+                        self._apply(controls, state)
+            airborne_steps += self._advance(t, state, paths)
+            monitor.update(step, t, paths)
+            step += 1
+        if cfg.record_trajectories:
+            record.append(_snapshot(state))
+        events = monitor.close(step - 1)
+        trajectories = None
+        if record:
+            trajectories = Trajectories(
+                t_s=np.arange(len(record)) * cfg.dt_s,
+                xy_m=np.stack([r[0] for r in record]),
+                speed_mps=np.stack([r[1] for r in record]),
+            )
+        return SimResult(
+            episodes=tuple(episodes),
+            state=state,
+            events=events,
+            config=cfg,
+            steps=step,
+            end_s=step * cfg.dt_s,
+            route_length_m=self.routes.length_m[state.route],
+            airborne_steps=airborne_steps,
+            trajectories=trajectories,
+        )
+
+    def _initial_state(self, episodes: Sequence[Episode]) -> TrafficState:
+        batch = len(episodes)
+        n_max = max(len(e.schedule) for e in episodes)
+        if n_max == 0:
+            raise InputError("every episode is empty: the demand has no flights")
+        exists = np.zeros((batch, n_max), dtype=bool)
+        route = np.zeros((batch, n_max), dtype=np.int64)
+        cruise = np.ones((batch, n_max))
+        scheduled = np.full((batch, n_max), np.inf)
+        release = np.full((batch, n_max), np.inf)
+        for b, ep in enumerate(episodes):
+            n = len(ep.schedule)
+            if ep.schedule.cruise_speed_mps is None:
+                raise ValueError("Episode schedules must carry cruise speeds")
+            if len(ep.release_s) != n:
+                raise ValueError("release_s must have one entry per flight")
+            if n and np.any(ep.release_s < ep.schedule.scheduled_departure_s - 1e-9):
+                raise ValueError("a release time lies before its scheduled departure")
+            exists[b, :n] = True
+            route[b, :n] = ep.schedule.route
+            cruise[b, :n] = ep.schedule.cruise_speed_mps
+            scheduled[b, :n] = ep.schedule.scheduled_departure_s
+            release[b, :n] = ep.release_s
+        shape = (batch, n_max)
+        return TrafficState(
+            exists=exists,
+            route=route,
+            cruise_mps=cruise,
+            scheduled_s=scheduled,
+            release_s=release,
+            status=np.where(exists, WAITING, ARRIVED).astype(np.int8),
+            s_m=np.zeros(shape),
+            speed_mps=cruise.copy(),
+            target_mps=cruise.copy(),
+            xy_m=self.routes.vertices_m[route, 0].copy(),
+            depart_s=np.full(shape, np.nan),
+            arrive_s=np.full(shape, np.nan),
+            alerts=np.zeros(shape, dtype=np.int64),
+        )
+
+    def _apply(self, controls: Controls, state: TrafficState) -> None:
+        """Apply a hook's controls: speed targets to airborne flights, releases to waiting ones."""
+        ac = self.network.aircraft
+        if controls.target_speed_mps is not None:
+            new = np.clip(controls.target_speed_mps, ac.min_speed_mps, ac.max_speed_mps)
+            change = state.airborne & ~np.isnan(new) & (np.abs(new - state.target_mps) > 1e-9)
+            state.alerts += change
+            state.target_mps = np.where(change, new, state.target_mps)
+        if controls.release_s is not None:
+            new_rel = np.maximum(controls.release_s, state.scheduled_s)
+            upd = (state.status == WAITING) & ~np.isnan(new_rel)
+            state.release_s = np.where(upd, new_rel, state.release_s)
+
+    def _advance(self, t: float, state: TrafficState, paths: StepPaths) -> int:
+        """Move every flight through [t, t + dt], filling ``paths``; returns flights airborne."""
+        routes = self.routes
+        return advance_kernel(
+            t, self.config.dt_s, self.network.aircraft.acceleration_mps2,
+            state.status, state.release_s, state.route, state.cruise_mps,
+            state.s_m, state.speed_mps, state.target_mps, state.xy_m,
+            state.depart_s, state.arrive_s,
+            routes.vertices_m, routes.cumulative_m, routes.length_m, routes.n_legs,
+            paths.active, paths.t_start, paths.t_kink, paths.t_end,
+            paths.p_start, paths.p_kink, paths.flown_m, paths.stays,
+        )
+
+
+def _snapshot(state: TrafficState) -> tuple[np.ndarray, np.ndarray]:
+    air = state.airborne
+    xy = np.where(air[..., None], state.xy_m, np.nan).astype(np.float32)
+    v = np.where(air, state.speed_mps, np.nan).astype(np.float32)
+    return xy, v

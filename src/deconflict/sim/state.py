@@ -1,0 +1,81 @@
+"""Traffic state (struct of arrays) and the controls through which planners and policies act."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from deconflict.sim.kernel import AIRBORNE, ARRIVED, WAITING
+
+__all__ = ["AIRBORNE", "ARRIVED", "WAITING", "Controls", "DecisionHook", "TrafficState"]
+
+
+@dataclass
+class TrafficState:
+    """Every flight of a batch of episodes, one array per quantity, shape (batch, n_max).
+
+    Slots with ``exists == False`` pad episodes with fewer flights and never fly.
+    """
+
+    exists: np.ndarray
+    """Slot holds a real flight, (batch, n_max) [bool]."""
+    route: np.ndarray
+    """Route index, (batch, n_max) [int]."""
+    cruise_mps: np.ndarray
+    """Cruise speed of the flight, (batch, n_max) [m/s]."""
+    scheduled_s: np.ndarray
+    """Scheduled departure S_f, (batch, n_max) [s]."""
+    release_s: np.ndarray
+    """Release time R_f (may be changed by a hook until departure), (batch, n_max) [s]."""
+    status: np.ndarray
+    """WAITING / AIRBORNE / ARRIVED, (batch, n_max) [int8]."""
+    s_m: np.ndarray
+    """Arc length flown along the route, (batch, n_max) [m]."""
+    speed_mps: np.ndarray
+    """Current speed, (batch, n_max) [m/s]."""
+    target_mps: np.ndarray
+    """Commanded speed the aircraft accelerates toward, (batch, n_max) [m/s]."""
+    xy_m: np.ndarray
+    """Current position, (batch, n_max, 2) [m]."""
+    depart_s: np.ndarray
+    """Actual departure time (NaN before departure), (batch, n_max) [s]."""
+    arrive_s: np.ndarray
+    """Arrival time (NaN before arrival), (batch, n_max) [s]."""
+    alerts: np.ndarray
+    """Speed-change advisories received, (batch, n_max) [int]."""
+
+    @property
+    def airborne(self) -> np.ndarray:
+        """Airborne mask, (batch, n_max) [bool]."""
+        return self.status == AIRBORNE
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(batch, n_max)."""
+        return self.exists.shape  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class Controls:
+    """What a decision hook asks for at a decision instant; NaN entries mean "leave as is"."""
+
+    target_speed_mps: np.ndarray | None = None
+    """New commanded speed per flight, (batch, n_max) [m/s]; applied to airborne flights only,
+    clipped to the aircraft envelope; every change counts as one alert."""
+    release_s: np.ndarray | None = None
+    """New release time per flight, (batch, n_max) [s]; applied to waiting flights only."""
+
+
+class DecisionHook(Protocol):
+    """Called by the simulator at every decision instant (every ``decision_interval_s``).
+
+    Strategic (online releases) and tactical (speed advisories) components act
+    only through this hook; with no hook, aircraft fly their cruise speed and
+    depart at their planned release.
+    """
+
+    def __call__(self, t_s: float, state: TrafficState) -> Controls | None:
+        """Look at ``state`` at time ``t_s`` [s] and return controls (or None for no change)."""
+        ...
