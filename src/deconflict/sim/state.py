@@ -3,13 +3,19 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 from deconflict.sim.kernel import AIRBORNE, ARRIVED, WAITING
 
-__all__ = ["AIRBORNE", "ARRIVED", "WAITING", "Controls", "DecisionHook", "TrafficState"]
+if TYPE_CHECKING:
+    from deconflict.sim.simulator import Episode
+
+__all__ = [
+    "AIRBORNE", "ARRIVED", "WAITING", "Controls", "DecisionHook", "HookFactory", "TrafficState",
+]
 
 
 @dataclass
@@ -79,3 +85,11 @@ class DecisionHook(Protocol):
     def __call__(self, t_s: float, state: TrafficState) -> Controls | None:
         """Look at ``state`` at time ``t_s`` [s] and return controls (or None for no change)."""
         ...
+
+
+HookFactory = Callable[["Sequence[Episode]", "Sequence[np.random.SeedSequence]"], Sequence[DecisionHook]]
+"""Builds the decision hooks for one batch of episodes, given the episodes and their seeds.
+
+Hooks hold per-batch state (and any randomness, drawn from the episode seeds), so
+a new set is made for every batch.
+"""

@@ -1,0 +1,49 @@
+"""The ``deconflict`` console script."""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+from rich.console import Console
+
+from deconflict.errors import InputError
+
+app = typer.Typer(
+    name="deconflict",
+    help="Integrated conflict management for Urban Air Mobility: simulate, plan, evaluate.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+_err = Console(stderr=True)
+
+
+def _register() -> None:
+    # Command modules register themselves on import; imported here to keep start-up in one place.
+    from deconflict.cli import demand, scenario, simulate  # noqa: F401
+
+
+def main() -> None:
+    """Entry point: run the app, turning an :class:`InputError` into one paragraph and exit 2."""
+    _register()
+    try:
+        code = app(standalone_mode=False)
+    except InputError as exc:
+        _err.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+        sys.exit(2)
+    except typer.Abort:
+        _err.print("aborted")
+        sys.exit(130)
+    except Exception as exc:  # click usage errors carry their own exit code
+        import click
+
+        if isinstance(exc, click.exceptions.Exit):
+            sys.exit(exc.exit_code)
+        if isinstance(exc, click.ClickException):
+            exc.show()
+            sys.exit(exc.exit_code)
+        raise
+    if isinstance(code, int) and code:
+        sys.exit(code)

@@ -1,0 +1,65 @@
+"""Options and helpers shared by several commands."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+
+from deconflict.airspace import Network, load_scenario
+from deconflict.demand import DEMAND_LEVELS_S, resolve_interval_s
+from deconflict.errors import InputError
+
+console = Console()
+
+ScenarioOpt = Annotated[
+    str,
+    typer.Option("--scenario", "-s", help="Built-in scenario name or path of a network .toml file."),
+]
+LevelOpt = Annotated[
+    str | None,
+    typer.Option(help=f"Demand level: {', '.join(f'{k} (λ={v:g} s)' for k, v in DEMAND_LEVELS_S.items())}."),
+]
+IntervalOpt = Annotated[
+    float | None,
+    typer.Option("--interval", help="Custom mean inter-departure time λ per route [s]; overrides --level."),
+]
+GeneratorOpt = Annotated[
+    str, typer.Option(help="Departure-time generator: beta (SPEC default), poisson, uniform.")
+]
+FlightsOpt = Annotated[int, typer.Option(help="Flights per route and episode.")]
+SeedOpt = Annotated[int, typer.Option(help="Root random seed.")]
+
+
+def scenario(name: str) -> Network:
+    """Load a scenario, as the CLI does everywhere."""
+    return load_scenario(name)
+
+
+def interval(level: str | None, interval_s: float | None) -> float:
+    """λ [s] from --level / --interval."""
+    return resolve_interval_s(level, interval_s)
+
+
+def print_json(data: Any) -> None:
+    """One JSON object on stdout (NaN -> null), nothing else."""
+    from deconflict.experiments.rundir import _clean
+
+    typer.echo(json.dumps(_clean(data)))
+
+
+def limit_threads() -> None:
+    """Keep numeric libraries to one thread: our parallelism is over episodes, not inside BLAS."""
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+
+
+def output_path(path: Path | None, what: str) -> Path | None:
+    """Check that the folder of an output file exists."""
+    if path is not None and not path.parent.exists():
+        raise InputError(f"cannot write {what} '{path}': folder '{path.parent}' does not exist")
+    return path

@@ -1,0 +1,1 @@
+"""Experiments: Monte Carlo runs, run directories and the paper's studies."""

@@ -1,0 +1,150 @@
+"""Monte Carlo episodes: one root seed, one child seed per run, results as tidy tables.
+
+Episode k's demand and cruise speeds depend only on child k of
+``SeedSequence(seed)``, and the simulator has no randomness of its own, so the
+tables are identical whatever the batch size or the number of workers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from deconflict.airspace.network import Network
+from deconflict.demand.schedule import DEMAND_LEVELS_S, Schedule, generate_schedule
+from deconflict.errors import InputError
+from deconflict.metrics.tables import episode_table, event_table, flight_table
+from deconflict.sim.simulator import Episode, SimConfig, SimResult, Simulator, Trajectories
+from deconflict.sim.state import HookFactory
+from deconflict.strategic.registry import Planner, StrategicOptions, make_planner
+
+
+@dataclass(frozen=True)
+class DemandSpec:
+    """Where each episode's flights come from: a generator, or one fixed schedule."""
+
+    generator: str = "beta"
+    """Departure-time generator (``beta``, ``poisson``, ``uniform``)."""
+    interval_s: float = DEMAND_LEVELS_S["high"]
+    """Mean inter-departure time λ per route [s]."""
+    flights_per_route: int = 10
+    """Flights per route and episode."""
+    schedule: Schedule | None = None
+    """A fixed schedule used by every episode (cruise speeds drawn per episode if absent)."""
+
+    def draw(self, network: Network, rng: np.random.Generator) -> Schedule:
+        """One episode's schedule, with cruise speeds."""
+        if self.schedule is not None:
+            return self.schedule.with_cruise_speeds(network, rng)
+        return generate_schedule(
+            network, rng, generator=self.generator, interval_s=self.interval_s,
+            flights_per_route=self.flights_per_route,
+        )
+
+
+@dataclass(frozen=True)
+class MonteCarloSpec:
+    """A Monte Carlo study of one configuration."""
+
+    network: Network
+    demand: DemandSpec = field(default_factory=DemandSpec)
+    sim: SimConfig = field(default_factory=SimConfig)
+    planner: Planner = field(default_factory=lambda: make_planner("separation", StrategicOptions()))
+    hooks: HookFactory | None = None
+    runs: int = 30
+    """Episodes."""
+    seed: int = 0
+    """Root seed; episode k uses child k of ``SeedSequence(seed)``."""
+    batch_size: int = 256
+    """Episodes simulated together (memory/speed trade-off; results do not depend on it)."""
+
+    def __post_init__(self) -> None:
+        if self.runs < 1:
+            raise InputError(f"runs must be >= 1 (got {self.runs})")
+        if self.batch_size < 1:
+            raise InputError(f"batch size must be >= 1 (got {self.batch_size})")
+
+
+@dataclass
+class MonteCarloResult:
+    """Tables of a Monte Carlo study."""
+
+    flights: pd.DataFrame
+    """One row per flight (see :func:`flight_table`)."""
+    events: pd.DataFrame
+    """Separation-event log (see :func:`event_table`)."""
+    episodes: pd.DataFrame
+    """One row per episode (see :func:`episode_table`)."""
+    airborne_steps: int = 0
+    """Aircraft-steps simulated."""
+    trajectories: list[Trajectories] = field(default_factory=list)
+    """Recorded trajectories per batch, when the sim config asks for them."""
+
+
+@dataclass(frozen=True)
+class BatchOutput:
+    """Tables of one batch of episodes, numbered globally."""
+
+    first_episode: int
+    result: SimResult
+    flights: pd.DataFrame
+    events: pd.DataFrame
+    episodes: pd.DataFrame
+
+
+def episode_seeds(seed: int, runs: int) -> list[np.random.SeedSequence]:
+    """The child seed of every run."""
+    return np.random.SeedSequence(seed).spawn(runs)
+
+
+def build_episode(spec: MonteCarloSpec, seq: np.random.SeedSequence) -> Episode:
+    """Draw one episode's demand and plan its releases."""
+    rng = np.random.default_rng(seq)
+    schedule = spec.demand.draw(spec.network, rng)
+    plan = spec.planner(schedule, spec.network)
+    return Episode(schedule, plan.release_s)
+
+
+def iter_batches(spec: MonteCarloSpec) -> Iterator[BatchOutput]:
+    """Simulate the study batch by batch, yielding each batch's tables as it finishes."""
+    seeds = episode_seeds(spec.seed, spec.runs)
+    simulator = Simulator(spec.network, spec.sim)
+    spd = spec.sim.steps_per_decision
+    for start in range(0, spec.runs, spec.batch_size):
+        batch_seeds = seeds[start : start + spec.batch_size]
+        episodes = [build_episode(spec, s) for s in batch_seeds]
+        hooks = spec.hooks(episodes, batch_seeds) if spec.hooks else ()
+        result = simulator.run(episodes, hooks)
+        flights = flight_table(result, spec.network, episode_offset=start)
+        events = event_table(result, episode_offset=start)
+        table = episode_table(flights, events, spd, len(episodes), episode_offset=start)
+        table.insert(1, "seed_entropy", [str(s.entropy) for s in batch_seeds])
+        table.insert(2, "seed_spawn_key", [s.spawn_key[-1] for s in batch_seeds])
+        yield BatchOutput(start, result, flights, events, table)
+
+
+def run_monte_carlo(
+    spec: MonteCarloSpec, on_batch: Callable[[BatchOutput], None] | None = None
+) -> MonteCarloResult:
+    """Run the whole study; ``on_batch`` sees every batch as it finishes (saving, progress)."""
+    flights, events, episodes, trajectories = [], [], [], []
+    steps = 0
+    for out in iter_batches(spec):
+        if on_batch is not None:
+            on_batch(out)
+        flights.append(out.flights)
+        events.append(out.events)
+        episodes.append(out.episodes)
+        steps += out.result.airborne_steps
+        if out.result.trajectories is not None:
+            trajectories.append(out.result.trajectories)
+    return MonteCarloResult(
+        flights=pd.concat(flights, ignore_index=True),
+        events=pd.concat(events, ignore_index=True),
+        episodes=pd.concat(episodes, ignore_index=True),
+        airborne_steps=steps,
+        trajectories=trajectories,
+    )

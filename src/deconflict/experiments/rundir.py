@@ -1,0 +1,82 @@
+"""Run directories: resolved config, manifest, tables written as batches finish."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import platform
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+import deconflict
+
+
+def git_sha() -> str | None:
+    """The current git commit of the working directory's repository, if any."""
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5, check=False
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None if out.returncode == 0 else None
+
+
+def new_run_dir(root: str | Path, experiment: str, out: str | Path | None = None) -> Path:
+    """Create ``out`` or ``root/experiment/<UTC timestamp>`` (made unique) and return it."""
+    if out is not None:
+        path = Path(out)
+    else:
+        stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%dT%H%M%SZ")
+        path = Path(root) / experiment / stamp
+        k = 1
+        while path.exists():
+            path = Path(root) / experiment / f"{stamp}-{k}"
+            k += 1
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def manifest(seed: int | None, argv: list[str] | None = None) -> dict[str, Any]:
+    """Provenance of a run: package and library versions, git SHA, seed, command line, time."""
+    return {
+        "package": "deconflict",
+        "version": deconflict.__version__,
+        "git_sha": git_sha(),
+        "seed": seed,
+        "command": argv if argv is not None else sys.argv,
+        "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "pandas": pd.__version__,
+        "platform": platform.platform(),
+    }
+
+
+def write_json(path: Path, data: Any) -> None:
+    """Write ``data`` as indented JSON (NaN written as null)."""
+    path.write_text(json.dumps(_clean(data), indent=2, sort_keys=False) + "\n", encoding="utf-8")
+
+
+def append_csv(path: Path, table: pd.DataFrame) -> None:
+    """Append rows to a CSV, writing the header only when the file is new."""
+    table.to_csv(path, mode="a", header=not path.exists(), index=False)
+
+
+def _clean(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_clean(v) for v in value]
+    if isinstance(value, float | np.floating):
+        return None if not np.isfinite(value) else float(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, Path):
+        return str(value)
+    return value

@@ -1,0 +1,1 @@
+"""Figures: one function per figure, drawing on a matplotlib Axes, from saved tables."""
