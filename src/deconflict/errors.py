@@ -8,6 +8,6 @@ library callers can catch it like any ``ValueError``.
 class InputError(ValueError):
     """Bad user input (a file, a field, an option), with a message saying what to fix."""
 
-    def __init__(self, message: str, *, source: str | None = None) -> None:
+    def __init__(self, message: str, source: str | None = None) -> None:
         self.source = source
         super().__init__(f"{source}: {message}" if source else message)

@@ -220,7 +220,9 @@ def _parse_waypoints(
     for wp_id, spec in raw.items():
         where = f"waypoints.{wp_id}"
         if not isinstance(spec, Mapping):
-            raise InputError(f"'{where}' must be a table such as {{ lat = 30.0, lon = -90.0 }}", source)
+            raise InputError(
+                f"'{where}' must be a table such as {{ lat = 30.0, lon = -90.0 }}", source
+            )
         keys = set(spec)
         if keys == _LATLON_KEYS:
             kinds[wp_id] = "latlon"
@@ -310,7 +312,9 @@ def _parse_resources(
             raise InputError(f"'{where}' must be a table, e.g. {{}} or {{ capacity = 4 }}", source)
         _reject_unknown(spec, _RESOURCE_KEYS, where, source)
         if res_id not in waypoints:
-            raise InputError(f"resource '{res_id}' is not a waypoint; define it under [waypoints]", source)
+            raise InputError(
+                f"resource '{res_id}' is not a waypoint; define it under [waypoints]", source
+            )
         if not any(res_id in r.waypoint_ids for r in routes):
             raise InputError(f"resource '{res_id}' is not on any route", source)
         cap = spec.get("capacity")

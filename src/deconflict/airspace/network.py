@@ -105,7 +105,8 @@ class AircraftPerformance:
         if not 0 < self.min_speed_mps <= self.max_speed_mps:
             raise InputError(
                 "aircraft speeds must satisfy 0 < min_speed_kt <= max_speed_kt "
-                f"(got {self.min_speed_mps / KT_TO_MPS:.1f} and {self.max_speed_mps / KT_TO_MPS:.1f} kt)"
+                f"(got {self.min_speed_mps / KT_TO_MPS:.1f} and "
+                f"{self.max_speed_mps / KT_TO_MPS:.1f} kt)"
             )
         for v in self.cruise_speeds_mps:
             if not self.min_speed_mps <= v <= self.max_speed_mps:

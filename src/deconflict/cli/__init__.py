@@ -6,6 +6,7 @@ import sys
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from deconflict.errors import InputError
 
@@ -26,24 +27,13 @@ def _register() -> None:
 
 
 def main() -> None:
-    """Entry point: run the app, turning an :class:`InputError` into one paragraph and exit 2."""
+    """Entry point: run the app, turning an :class:`InputError` into one paragraph and exit 2.
+
+    Usage errors (unknown option, bad value) are reported by typer itself, also with exit 2.
+    """
     _register()
     try:
-        code = app(standalone_mode=False)
+        app()
     except InputError as exc:
-        _err.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+        _err.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
         sys.exit(2)
-    except typer.Abort:
-        _err.print("aborted")
-        sys.exit(130)
-    except Exception as exc:  # click usage errors carry their own exit code
-        import click
-
-        if isinstance(exc, click.exceptions.Exit):
-            sys.exit(exc.exit_code)
-        if isinstance(exc, click.ClickException):
-            exc.show()
-            sys.exit(exc.exit_code)
-        raise
-    if isinstance(code, int) and code:
-        sys.exit(code)

@@ -18,15 +18,21 @@ console = Console()
 
 ScenarioOpt = Annotated[
     str,
-    typer.Option("--scenario", "-s", help="Built-in scenario name or path of a network .toml file."),
+    typer.Option(
+        "--scenario", "-s", help="Built-in scenario name or path of a network .toml file."
+    ),
 ]
 LevelOpt = Annotated[
     str | None,
-    typer.Option(help=f"Demand level: {', '.join(f'{k} (λ={v:g} s)' for k, v in DEMAND_LEVELS_S.items())}."),
+    typer.Option(
+        help=f"Demand level: {', '.join(f'{k} (λ={v:g} s)' for k, v in DEMAND_LEVELS_S.items())}."
+    ),
 ]
 IntervalOpt = Annotated[
     float | None,
-    typer.Option("--interval", help="Custom mean inter-departure time λ per route [s]; overrides --level."),
+    typer.Option(
+        "--interval", help="Custom mean inter-departure time λ per route [s]; overrides --level."
+    ),
 ]
 GeneratorOpt = Annotated[
     str, typer.Option(help="Departure-time generator: beta (SPEC default), poisson, uniform.")

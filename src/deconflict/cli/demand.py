@@ -39,7 +39,10 @@ def demand(
     lam = interval(level, interval_s)
     output_path(out, "the demand file")
     schedule = generate_schedule(
-        net, np.random.default_rng(seed), generator=generator, interval_s=lam,
+        net,
+        np.random.default_rng(seed),
+        generator=generator,
+        interval_s=lam,
         flights_per_route=flights_per_route,
     )
     save_schedule(schedule, net, out)

@@ -28,8 +28,12 @@ def list_() -> None:
 @scenario_app.command("show")
 def show(
     name: Annotated[str, typer.Argument(help="Built-in scenario name or network .toml path.")],
-    plot: Annotated[Path | None, typer.Option(help="Also draw a map of routes and resources (PNG/PDF/SVG).")] = None,
-    json_: Annotated[bool, typer.Option("--json", help="Print the network as JSON instead of tables.")] = False,
+    plot: Annotated[
+        Path | None, typer.Option(help="Also draw a map of routes and resources (PNG/PDF/SVG).")
+    ] = None,
+    json_: Annotated[
+        bool, typer.Option("--json", help="Print the network as JSON instead of tables.")
+    ] = False,
 ) -> None:
     """Summary tables of a network: routes, legs, resources, aircraft performance."""
     net = scenario(name)
@@ -43,8 +47,10 @@ def show(
             routes.add_column(col)
         for r in net.routes:
             routes.add_row(
-                r.id, " → ".join(r.waypoint_ids),
-                ", ".join(f"{x:.0f}" for x in r.leg_lengths_m), f"{r.length_m:.0f}",
+                r.id,
+                " → ".join(r.waypoint_ids),
+                ", ".join(f"{x:.0f}" for x in r.leg_lengths_m),
+                f"{r.length_m:.0f}",
             )
         console.print(routes)
         res = Table(title="Capacity-constrained resources")
@@ -53,7 +59,8 @@ def show(
         offsets = net.resource_offsets_m()
         for j, rsc in enumerate(net.resources):
             res.add_row(
-                rsc.id, "planner default" if rsc.capacity is None else str(rsc.capacity),
+                rsc.id,
+                "planner default" if rsc.capacity is None else str(rsc.capacity),
                 *["–" if np.isnan(v) else f"{v:.0f}" for v in offsets[:, j]],
             )
         console.print(res)
@@ -62,7 +69,8 @@ def show(
             "Aircraft: cruise "
             + "/".join(f"{v / KT_TO_MPS:g}" for v in ac.cruise_speeds_mps)
             + f" kt, speed {ac.min_speed_mps / KT_TO_MPS:g}–{ac.max_speed_mps / KT_TO_MPS:g} kt, "
-            f"step Δv {ac.speed_step_mps / KT_TO_MPS:g} kt, acceleration {ac.acceleration_mps2:g} m/s²"
+            f"step Δv {ac.speed_step_mps / KT_TO_MPS:g} kt, "
+            f"acceleration {ac.acceleration_mps2:g} m/s²"
         )
     if plot is not None:
         import matplotlib

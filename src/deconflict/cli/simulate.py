@@ -27,12 +27,17 @@ from deconflict.cli.common import (
     scenario,
 )
 from deconflict.demand import load_schedule
-from deconflict.experiments.montecarlo import BatchOutput, DemandSpec, MonteCarloSpec, run_monte_carlo
+from deconflict.errors import InputError
+from deconflict.experiments.montecarlo import (
+    BatchOutput,
+    DemandSpec,
+    MonteCarloSpec,
+    run_monte_carlo,
+)
 from deconflict.experiments.rundir import append_csv, manifest, new_run_dir, write_json
 from deconflict.metrics import PAPER_P_MAC_GIVEN_NMAC, MacModel, summarize
 from deconflict.metrics.summary import ACAS_X_RISK_RATIO
 from deconflict.sim import SimConfig
-from deconflict.errors import InputError
 from deconflict.strategic import StrategicOptions, make_planner
 from deconflict.tactical import TacticalOptions, make_hook_factory
 
@@ -59,55 +64,116 @@ def simulate(
     interval_s: IntervalOpt = None,
     generator: GeneratorOpt = "beta",
     flights_per_route: FlightsOpt = 10,
-    demand: Annotated[Path | None, typer.Option(help="Demand CSV used by every run instead of a generator.")] = None,
+    demand: Annotated[
+        Path | None, typer.Option(help="Demand CSV used by every run instead of a generator.")
+    ] = None,
     runs: Annotated[int, typer.Option(help="Monte Carlo episodes.")] = 30,
     seed: SeedOpt = 0,
-    strategic: Annotated[str, typer.Option(help="Strategic method: separation (Δ only), milp, heuristic.")] = "separation",
-    capacity: Annotated[int | None, typer.Option(help="DCB capacity C: flights per window at each resource.")] = None,
+    strategic: Annotated[
+        str, typer.Option(help="Strategic method: separation (Δ only), milp, heuristic.")
+    ] = "separation",
+    capacity: Annotated[
+        int | None, typer.Option(help="DCB capacity C: flights per window at each resource.")
+    ] = None,
     window_s: Annotated[float, typer.Option("--window", help="DCB window length W [s].")] = 200.0,
-    separation_s: Annotated[float | None, typer.Option("--separation", help="Departure separation Δ [s] (default 20 s, or max(⌊W/C⌋, 20) with DCB).")] = None,
-    eta_mode: Annotated[str, typer.Option(help="DCB time-to-resource estimate: geometry or paper.")] = "geometry",
-    time_limit_s: Annotated[float | None, typer.Option("--time-limit", help="MILP time limit per plan [s].")] = None,
+    separation_s: Annotated[
+        float | None,
+        typer.Option(
+            "--separation",
+            help="Departure separation Δ [s] (default 20 s, or max(⌊W/C⌋, 20) with DCB).",
+        ),
+    ] = None,
+    eta_mode: Annotated[
+        str, typer.Option(help="DCB time-to-resource estimate: geometry or paper.")
+    ] = "geometry",
+    time_limit_s: Annotated[
+        float | None, typer.Option("--time-limit", help="MILP time limit per plan [s].")
+    ] = None,
     tactical: Annotated[str, typer.Option(help="Tactical method: none, rule, marl.")] = "none",
-    detection: Annotated[str, typer.Option(help="Intruder detection: forward (Stackelberg) or all.")] = "forward",
-    obs_range_m: Annotated[float, typer.Option("--obs-range", help="Observation range [m].")] = 1500.0,
-    rule_preset: Annotated[str | None, typer.Option(help="Rule-based preset (default: hysteresis; paper = one 1000 m boundary).")] = None,
-    d_ls_m: Annotated[float | None, typer.Option("--d-ls", help="Rule-based low-separation boundary [m].")] = None,
-    d_hs_m: Annotated[float | None, typer.Option("--d-hs", help="Rule-based high-separation boundary [m].")] = None,
-    model: Annotated[Path | None, typer.Option(help="Learned policy file for --tactical marl (default: the shipped one).")] = None,
+    detection: Annotated[
+        str, typer.Option(help="Intruder detection: forward (Stackelberg) or all.")
+    ] = "forward",
+    obs_range_m: Annotated[
+        float, typer.Option("--obs-range", help="Observation range [m].")
+    ] = 1500.0,
+    rule_preset: Annotated[
+        str | None,
+        typer.Option(help="Rule-based preset (default: hysteresis; paper = one 1000 m boundary)."),
+    ] = None,
+    d_ls_m: Annotated[
+        float | None, typer.Option("--d-ls", help="Rule-based low-separation boundary [m].")
+    ] = None,
+    d_hs_m: Annotated[
+        float | None, typer.Option("--d-hs", help="Rule-based high-separation boundary [m].")
+    ] = None,
+    model: Annotated[
+        Path | None,
+        typer.Option(help="Learned policy file for --tactical marl (default: the shipped one)."),
+    ] = None,
     dt_s: Annotated[float, typer.Option("--dt", help="Integration step [s].")] = 1.0,
-    decision_interval_s: Annotated[float, typer.Option("--decision-interval", help="Decision interval [s].")] = 5.0,
-    p_mac: Annotated[float, typer.Option(help="P(MAC|NMAC) for estimated MACs (default: the paper's).")] = PAPER_P_MAC_GIVEN_NMAC,
+    decision_interval_s: Annotated[
+        float, typer.Option("--decision-interval", help="Decision interval [s].")
+    ] = 5.0,
+    p_mac: Annotated[
+        float, typer.Option(help="P(MAC|NMAC) for estimated MACs (default: the paper's).")
+    ] = PAPER_P_MAC_GIVEN_NMAC,
     beta: Annotated[float, typer.Option(help="ACAS X risk ratio β.")] = ACAS_X_RISK_RATIO,
-    trajectories: Annotated[bool, typer.Option(help="Record positions and speeds of every flight at every step.")] = False,
-    batch_size: Annotated[int, typer.Option(help="Episodes simulated together (does not change results).")] = 256,
-    out: Annotated[Path | None, typer.Option(help="Run directory (default runs/simulate/<UTC time>).")] = None,
-    json_: Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout instead of a table.")] = False,
+    trajectories: Annotated[
+        bool, typer.Option(help="Record positions and speeds of every flight at every step.")
+    ] = False,
+    batch_size: Annotated[
+        int, typer.Option(help="Episodes simulated together (does not change results).")
+    ] = 256,
+    out: Annotated[
+        Path | None, typer.Option(help="Run directory (default runs/simulate/<UTC time>).")
+    ] = None,
+    json_: Annotated[
+        bool, typer.Option("--json", help="Print one JSON object on stdout instead of a table.")
+    ] = False,
 ) -> None:
-    """Simulate Monte Carlo episodes and report every safety and efficiency metric (mean, 95 % CI)."""
+    """Simulate Monte Carlo episodes; report every safety and efficiency metric (mean, 95 % CI)."""
     limit_threads()
     net = scenario(scenario_name)
     lam = interval(level, interval_s)
     schedule = load_schedule(demand, net) if demand is not None else None
-    demand_spec = DemandSpec(generator=generator, interval_s=lam,
-                             flights_per_route=flights_per_route, schedule=schedule)
+    demand_spec = DemandSpec(
+        generator=generator, interval_s=lam, flights_per_route=flights_per_route, schedule=schedule
+    )
     mac = MacModel(p_mac, beta)
-    sim = SimConfig(dt_s=dt_s, decision_interval_s=decision_interval_s,
-                    record_trajectories=trajectories)
+    sim = SimConfig(
+        dt_s=dt_s, decision_interval_s=decision_interval_s, record_trajectories=trajectories
+    )
     strategic_opts = StrategicOptions(
-        capacity=capacity, window_s=window_s, separation_s=separation_s, eta_mode=eta_mode,
+        capacity=capacity,
+        window_s=window_s,
+        separation_s=separation_s,
+        eta_mode=eta_mode,
         time_limit_s=time_limit_s,
     )
     if strategic == "separation" and capacity is not None:
-        raise InputError("--capacity needs a DCB method: add --strategic milp or --strategic heuristic")
+        raise InputError(
+            "--capacity needs a DCB method: add --strategic milp or --strategic heuristic"
+        )
     planner = make_planner(strategic, strategic_opts)
     tactical_opts = TacticalOptions(
-        detection=detection, observation_range_m=obs_range_m, preset=rule_preset,
-        d_ls_m=d_ls_m, d_hs_m=d_hs_m, model=model,
+        detection=detection,
+        observation_range_m=obs_range_m,
+        preset=rule_preset,
+        d_ls_m=d_ls_m,
+        d_hs_m=d_hs_m,
+        model=model,
     )
     hooks = make_hook_factory(tactical, tactical_opts, net, sim)
-    spec = MonteCarloSpec(network=net, demand=demand_spec, sim=sim, planner=planner, hooks=hooks,
-                          runs=runs, seed=seed, batch_size=batch_size)
+    spec = MonteCarloSpec(
+        network=net,
+        demand=demand_spec,
+        sim=sim,
+        planner=planner,
+        hooks=hooks,
+        runs=runs,
+        seed=seed,
+        batch_size=batch_size,
+    )
     run_dir = new_run_dir("runs", "simulate", out)
     config = {
         "scenario": net.name,
@@ -118,8 +184,11 @@ def simulate(
             "interval_s": None if demand is not None else lam,
             "flights_per_route": None if demand is not None else flights_per_route,
         },
-        "strategic": {"method": strategic, **dataclasses.asdict(strategic_opts),
-                      "resolved_separation_s": strategic_opts.resolved_separation_s},
+        "strategic": {
+            "method": strategic,
+            **dataclasses.asdict(strategic_opts),
+            "resolved_separation_s": strategic_opts.resolved_separation_s,
+        },
         "tactical": {"method": tactical, **dataclasses.asdict(tactical_opts)},
         "sim": dataclasses.asdict(sim),
         "metrics": dataclasses.asdict(mac),
@@ -138,14 +207,21 @@ def simulate(
             tr = batch.result.trajectories
             np.savez_compressed(
                 run_dir / f"trajectories_{batch.first_episode:06d}.npz",
-                t_s=tr.t_s, xy_m=tr.xy_m, speed_mps=tr.speed_mps,
+                t_s=tr.t_s,
+                xy_m=tr.xy_m,
+                speed_mps=tr.speed_mps,
                 first_episode=batch.first_episode,
             )
 
     t0 = time.perf_counter()
     with Progress(
-        TextColumn("simulating"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-        console=console if not json_ else None, transient=True, disable=json_ or runs <= batch_size,
+        TextColumn("simulating"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeRemainingColumn(),
+        console=console if not json_ else None,
+        transient=True,
+        disable=json_ or runs <= batch_size,
     ) as progress:
         task = progress.add_task("episodes", total=runs)
 
@@ -163,11 +239,14 @@ def simulate(
         print_json({**summary, "run_dir": str(run_dir)})
         return
     dcb = f"{strategic} C={capacity}" if capacity is not None else strategic
-    _print_table(summary, title=f"{net.name}: {runs} runs, seed {seed}, strategic {dcb}, "
-                 f"tactical {tactical}")
+    _print_table(
+        summary, title=f"{net.name}: {runs} runs, seed {seed}, strategic {dcb}, tactical {tactical}"
+    )
     if summary["unfinished_flights"]:
-        console.print(f"[yellow]{summary['unfinished_flights']:.0f} flights were still airborne "
-                      "at the time limit[/]")
+        console.print(
+            f"[yellow]{summary['unfinished_flights']:.0f} flights were still airborne "
+            "at the time limit[/]"
+        )
     console.print(f"run directory: {run_dir}  ({wall:.1f} s)")
 
 

@@ -40,10 +40,10 @@ def load_schedule(path: str | Path, network: Network) -> Schedule:
             source=src,
         )
     header = [h.strip() for h in rows[0]]
-    for col in REQUIRED_COLUMNS:
-        if col not in header:
+    for name in REQUIRED_COLUMNS:
+        if name not in header:
             raise InputError(
-                f"line 1: missing column '{col}'; the header must contain "
+                f"line 1: missing column '{name}'; the header must contain "
                 f"{', '.join(REQUIRED_COLUMNS)} (optional: {', '.join(OPTIONAL_COLUMNS)})",
                 source=src,
             )

@@ -29,7 +29,7 @@ class Schedule:
     scheduled_departure_s: np.ndarray
     """Scheduled departure S_f, shape (n,) [s]."""
     cruise_speed_mps: np.ndarray | None
-    """Cruise speed per flight, shape (n,) [m/s]; ``None`` = draw per episode from the network's set."""
+    """Cruise speed per flight, shape (n,) [m/s]; ``None`` = draw per episode from the network."""
 
     def __post_init__(self) -> None:
         n = len(self.flight_id)
@@ -119,7 +119,9 @@ def generate_schedule(
     if flights_per_route < 1:
         raise InputError(f"flights per route must be >= 1 (got {flights_per_route})")
     draw = GENERATORS[generator]
-    times, routes, ids = [], [], []
+    times: list[np.ndarray] = []
+    routes: list[np.ndarray] = []
+    ids: list[str] = []
     for r, route in enumerate(network.routes):
         times.append(draw(rng, flights_per_route, interval_s))
         routes.append(np.full(flights_per_route, r))

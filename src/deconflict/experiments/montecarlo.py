@@ -40,7 +40,10 @@ class DemandSpec:
         if self.schedule is not None:
             return self.schedule.with_cruise_speeds(network, rng)
         return generate_schedule(
-            network, rng, generator=self.generator, interval_s=self.interval_s,
+            network,
+            rng,
+            generator=self.generator,
+            interval_s=self.interval_s,
             flights_per_route=self.flights_per_route,
         )
 

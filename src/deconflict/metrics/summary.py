@@ -23,7 +23,7 @@ class MacModel:
     """How estimated MACs are derived from observed NMACs: E[N_MAC] = P(MAC|NMAC) · β · N_NMAC."""
 
     p_mac_given_nmac: float = PAPER_P_MAC_GIVEN_NMAC
-    """P(MAC | NMAC) [-]: the paper's value, or one estimated by :func:`estimate_p_mac_given_nmac`."""
+    """P(MAC | NMAC) [-]: the paper's value, or one from :func:`estimate_p_mac_given_nmac`."""
     risk_ratio_beta: float = ACAS_X_RISK_RATIO
     """β, the ACAS X risk ratio [-]."""
 
@@ -42,7 +42,9 @@ def estimate_p_mac_given_nmac(episodes: pd.DataFrame) -> float:
     """
     nmac = int(episodes["nmac_pair_steps"].sum())
     if nmac == 0:
-        raise InputError("no NMAC in these runs: P(MAC|NMAC) cannot be estimated; run more episodes")
+        raise InputError(
+            "no NMAC in these runs: P(MAC|NMAC) cannot be estimated; run more episodes"
+        )
     return float(episodes["mac_encounters"].sum()) / nmac
 
 

@@ -42,7 +42,9 @@ def flight_table(result: SimResult, network: Network, episode_offset: int = 0) -
             "airborne_time_s": airborne,
             "nominal_flight_time_s": nominal,
             # Clamped at 0 and rounded to µs: with no intervention A_f = T_f up to float error.
-            "ground_delay_s": np.round(np.maximum(0.0, st.release_s[b, n] - st.scheduled_s[b, n]), 6),
+            "ground_delay_s": np.round(
+                np.maximum(0.0, st.release_s[b, n] - st.scheduled_s[b, n]), 6
+            ),
             "airborne_delay_s": np.round(np.maximum(0.0, airborne - nominal), 6),
             "alerts": st.alerts[b, n],
         }
@@ -81,8 +83,11 @@ def event_table(result: SimResult, episode_offset: int = 0) -> pd.DataFrame:
             "t_min_s": ev["t_min_s"],
         }
     )
-    return table.sort_values(["episode", "first_step", "index_a", "index_b", "threshold_m"],
-                             ascending=[True, True, True, True, False], ignore_index=True)
+    return table.sort_values(
+        ["episode", "first_step", "index_a", "index_b", "threshold_m"],
+        ascending=[True, True, True, True, False],
+        ignore_index=True,
+    )
 
 
 def paper_counts(events: pd.DataFrame, steps_per_decision: int) -> pd.DataFrame:
@@ -112,7 +117,10 @@ def paper_counts(events: pd.DataFrame, steps_per_decision: int) -> pd.DataFrame:
 
 
 def episode_table(
-    flights: pd.DataFrame, events: pd.DataFrame, steps_per_decision: int, episodes: int,
+    flights: pd.DataFrame,
+    events: pd.DataFrame,
+    steps_per_decision: int,
+    episodes: int,
     episode_offset: int = 0,
 ) -> pd.DataFrame:
     """One row per episode: flights, flight hours, counts in both conventions, delays, alerts."""

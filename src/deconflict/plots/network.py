@@ -18,8 +18,12 @@ def plot_network(network: Network, ax: Axes) -> Axes:
         ax.plot(xy[:, 0], xy[:, 1], "-", color=colors[k % 10], lw=2, label=f"route {route.id}")
         for a, b in zip(xy[:-1], xy[1:], strict=True):
             mid = (a + b) / 2
-            ax.annotate("", xy=mid + (b - a) * 0.05, xytext=mid,
-                        arrowprops={"arrowstyle": "->", "color": colors[k % 10], "lw": 1.5})
+            ax.annotate(
+                "",
+                xy=mid + (b - a) * 0.05,
+                xytext=mid,
+                arrowprops={"arrowstyle": "->", "color": colors[k % 10], "lw": 1.5},
+            )
     for wp in network.waypoints.values():
         x, y = wp.x_m / 1000.0, wp.y_m / 1000.0
         if wp.id in resources:

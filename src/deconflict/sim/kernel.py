@@ -72,8 +72,12 @@ def _closest_array(r0: np.ndarray, r1: np.ndarray, d: np.ndarray, u: np.ndarray)
 
 @_jit
 def _accelerate_array(
-    v: np.ndarray, target: np.ndarray, accel: float, duration: np.ndarray,
-    v_end: np.ndarray, dist: np.ndarray,
+    v: np.ndarray,
+    target: np.ndarray,
+    accel: float,
+    duration: np.ndarray,
+    v_end: np.ndarray,
+    dist: np.ndarray,
 ) -> None:
     for k in range(v.shape[0]):
         v_end[k], dist[k] = _accelerate(v[k], target[k], accel, duration[k])
@@ -90,7 +94,9 @@ def closest_approach(rel_start: np.ndarray, rel_end: np.ndarray) -> Approach:
     shape = r0.shape[:-1]
     d = np.empty(int(np.prod(shape)))
     u = np.empty_like(d)
-    _closest_array(np.ascontiguousarray(r0.reshape(-1, 2)), np.ascontiguousarray(r1.reshape(-1, 2)), d, u)
+    _closest_array(
+        np.ascontiguousarray(r0.reshape(-1, 2)), np.ascontiguousarray(r1.reshape(-1, 2)), d, u
+    )
     return Approach(d.reshape(shape), u.reshape(shape))
 
 
@@ -104,8 +110,9 @@ def accelerate(
     shape = v.shape
     v_end = np.empty(v.size)
     dist = np.empty(v.size)
-    _accelerate_array(v.ravel().copy(), tgt.ravel().copy(), float(accel_mps2), dur.ravel().copy(),
-                      v_end, dist)
+    _accelerate_array(
+        v.ravel().copy(), tgt.ravel().copy(), float(accel_mps2), dur.ravel().copy(), v_end, dist
+    )
     return SpeedUpdate(v_end.reshape(shape), dist.reshape(shape))
 
 
@@ -119,13 +126,31 @@ def _leg_at(cum: np.ndarray, r: int, n_legs: int, s: float) -> int:
 
 @_jit
 def advance_kernel(
-    t: float, dt: float, accel: float,
-    status: np.ndarray, release: np.ndarray, route: np.ndarray, cruise: np.ndarray,
-    s: np.ndarray, v: np.ndarray, target: np.ndarray, xy: np.ndarray,
-    depart: np.ndarray, arrive: np.ndarray,
-    vertices: np.ndarray, cum: np.ndarray, length: np.ndarray, n_legs: np.ndarray,
-    active: np.ndarray, t_start: np.ndarray, t_kink: np.ndarray, t_end: np.ndarray,
-    p_start: np.ndarray, p_kink: np.ndarray, flown: np.ndarray, stays: np.ndarray,
+    t: float,
+    dt: float,
+    accel: float,
+    status: np.ndarray,
+    release: np.ndarray,
+    route: np.ndarray,
+    cruise: np.ndarray,
+    s: np.ndarray,
+    v: np.ndarray,
+    target: np.ndarray,
+    xy: np.ndarray,
+    depart: np.ndarray,
+    arrive: np.ndarray,
+    vertices: np.ndarray,
+    cum: np.ndarray,
+    length: np.ndarray,
+    n_legs: np.ndarray,
+    active: np.ndarray,
+    t_start: np.ndarray,
+    t_kink: np.ndarray,
+    t_end: np.ndarray,
+    p_start: np.ndarray,
+    p_kink: np.ndarray,
+    flown: np.ndarray,
+    stays: np.ndarray,
 ) -> int:
     """Move every flight through [t, t + dt]; update state in place and fill the step paths.
 
@@ -174,8 +199,12 @@ def advance_kernel(
             # position at s1 on its leg
             along = s1 - cum[r, leg1]
             seg = cum[r, leg1 + 1] - cum[r, leg1]
-            x1 = vertices[r, leg1, 0] + along / seg * (vertices[r, leg1 + 1, 0] - vertices[r, leg1, 0])
-            y1 = vertices[r, leg1, 1] + along / seg * (vertices[r, leg1 + 1, 1] - vertices[r, leg1, 1])
+            x1 = vertices[r, leg1, 0] + along / seg * (
+                vertices[r, leg1 + 1, 0] - vertices[r, leg1, 0]
+            )
+            y1 = vertices[r, leg1, 1] + along / seg * (
+                vertices[r, leg1 + 1, 1] - vertices[r, leg1, 1]
+            )
             active[b, n] = True
             t_start[b, n] = ts
             p_start[b, n, 0] = xy[b, n, 0]
@@ -202,8 +231,18 @@ def advance_kernel(
 
 
 @_jit
-def _path_at(tq: float, t0: float, tk: float, t1: float,
-             x0: float, y0: float, xk: float, yk: float, x1: float, y1: float) -> tuple[float, float]:
+def _path_at(
+    tq: float,
+    t0: float,
+    tk: float,
+    t1: float,
+    x0: float,
+    y0: float,
+    xk: float,
+    yk: float,
+    x1: float,
+    y1: float,
+) -> tuple[float, float]:
     """Point at time ``tq`` of the two-piece path (t0, p0) -> (tk, pk) -> (t1, p1)."""
     if tq <= tk:
         u = (tq - t0) / (tk - t0) if tk > t0 else 1.0
@@ -216,8 +255,15 @@ def _path_at(tq: float, t0: float, tk: float, t1: float,
 
 @_jit
 def pair_closest(
-    b: int, i: int, j: int, t_start: np.ndarray, t_kink: np.ndarray, t_end: np.ndarray,
-    p_start: np.ndarray, p_kink: np.ndarray, p_end: np.ndarray,
+    b: int,
+    i: int,
+    j: int,
+    t_start: np.ndarray,
+    t_kink: np.ndarray,
+    t_end: np.ndarray,
+    p_start: np.ndarray,
+    p_kink: np.ndarray,
+    p_end: np.ndarray,
 ) -> tuple[float, float, float, bool]:
     """Exact closest approach of flights i and j of episode b within the step.
 
@@ -238,12 +284,30 @@ def pair_closest(
     ry_prev = 0.0
     for k in range(4):
         tq = knots[k]
-        xi, yi = _path_at(tq, t_start[b, i], t_kink[b, i], t_end[b, i],
-                          p_start[b, i, 0], p_start[b, i, 1], p_kink[b, i, 0], p_kink[b, i, 1],
-                          p_end[b, i, 0], p_end[b, i, 1])
-        xj, yj = _path_at(tq, t_start[b, j], t_kink[b, j], t_end[b, j],
-                          p_start[b, j, 0], p_start[b, j, 1], p_kink[b, j, 0], p_kink[b, j, 1],
-                          p_end[b, j, 0], p_end[b, j, 1])
+        xi, yi = _path_at(
+            tq,
+            t_start[b, i],
+            t_kink[b, i],
+            t_end[b, i],
+            p_start[b, i, 0],
+            p_start[b, i, 1],
+            p_kink[b, i, 0],
+            p_kink[b, i, 1],
+            p_end[b, i, 0],
+            p_end[b, i, 1],
+        )
+        xj, yj = _path_at(
+            tq,
+            t_start[b, j],
+            t_kink[b, j],
+            t_end[b, j],
+            p_start[b, j, 0],
+            p_start[b, j, 1],
+            p_kink[b, j, 0],
+            p_kink[b, j, 1],
+            p_end[b, j, 0],
+            p_end[b, j, 1],
+        )
         rx = xi - xj
         ry = yi - yj
         if k > 0:
@@ -258,11 +322,23 @@ def pair_closest(
 
 @_jit
 def separation_kernel(
-    step: int, t0: float, thresholds: np.ndarray, margin: float,
-    active: np.ndarray, t_start: np.ndarray, t_kink: np.ndarray, t_end: np.ndarray,
-    p_start: np.ndarray, p_kink: np.ndarray, p_end: np.ndarray,
-    flown: np.ndarray, stays: np.ndarray,
-    inside: np.ndarray, first_step: np.ndarray, min_d: np.ndarray, t_min: np.ndarray,
+    step: int,
+    t0: float,
+    thresholds: np.ndarray,
+    margin: float,
+    active: np.ndarray,
+    t_start: np.ndarray,
+    t_kink: np.ndarray,
+    t_end: np.ndarray,
+    p_start: np.ndarray,
+    p_kink: np.ndarray,
+    p_end: np.ndarray,
+    flown: np.ndarray,
+    stays: np.ndarray,
+    inside: np.ndarray,
+    first_step: np.ndarray,
+    min_d: np.ndarray,
+    t_min: np.ndarray,
 ) -> tuple[np.ndarray, int]:
     """Track every pair's encounters through one step; update encounter state in place.
 

@@ -25,8 +25,14 @@ LEVELS = ("lowc", "nmac", "mac")
 """Separation levels, from the largest threshold to the smallest."""
 
 EVENT_COLUMNS = (
-    "episode", "flight_a", "flight_b", "level", "first_step", "last_step",
-    "min_distance_m", "t_min_s",
+    "episode",
+    "flight_a",
+    "flight_b",
+    "level",
+    "first_step",
+    "last_step",
+    "min_distance_m",
+    "t_min_s",
 )
 """Columns of the separation-event log."""
 
@@ -103,10 +109,23 @@ class SeparationMonitor:
     def update(self, step: int, t0_s: float, paths: StepPaths) -> None:
         """Process the step with index ``step`` that starts at time ``t0_s`` [s]."""
         ended, examined = separation_kernel(
-            step, t0_s, self.thresholds_m, _BROAD_PHASE_SLACK_M,
-            paths.active, paths.t_start, paths.t_kink, paths.t_end,
-            paths.p_start, paths.p_kink, paths.p_end, paths.flown_m, paths.stays,
-            self._inside, self._first_step, self._min_d, self._t_min,
+            step,
+            t0_s,
+            self.thresholds_m,
+            _BROAD_PHASE_SLACK_M,
+            paths.active,
+            paths.t_start,
+            paths.t_kink,
+            paths.t_end,
+            paths.p_start,
+            paths.p_kink,
+            paths.p_end,
+            paths.flown_m,
+            paths.stays,
+            self._inside,
+            self._first_step,
+            self._min_d,
+            self._t_min,
         )
         self.pairs_examined += examined
         if len(ended):

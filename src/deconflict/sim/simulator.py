@@ -13,7 +13,7 @@ from deconflict.errors import InputError
 from deconflict.sim.kernel import advance_kernel
 from deconflict.sim.routes import RouteTable
 from deconflict.sim.separation import SeparationMonitor, StepPaths
-from deconflict.sim.state import AIRBORNE, ARRIVED, WAITING, Controls, DecisionHook, TrafficState
+from deconflict.sim.state import ARRIVED, WAITING, Controls, DecisionHook, TrafficState
 
 
 @dataclass(frozen=True)
@@ -114,7 +114,8 @@ class Simulator:
         reach = network.aircraft.max_speed_mps * self.config.dt_s
         if network.min_leg_length_m <= reach:
             raise InputError(
-                f"network '{network.name}' has a leg of {network.min_leg_length_m:.0f} m, not longer "
+                f"network '{network.name}' has a leg of {network.min_leg_length_m:.0f} m, "
+                f"not longer "
                 f"than one step at maximum speed ({reach:.0f} m): use a smaller dt_s"
             )
 
@@ -222,13 +223,31 @@ class Simulator:
         """Move every flight through [t, t + dt], filling ``paths``; returns flights airborne."""
         routes = self.routes
         return advance_kernel(
-            t, self.config.dt_s, self.network.aircraft.acceleration_mps2,
-            state.status, state.release_s, state.route, state.cruise_mps,
-            state.s_m, state.speed_mps, state.target_mps, state.xy_m,
-            state.depart_s, state.arrive_s,
-            routes.vertices_m, routes.cumulative_m, routes.length_m, routes.n_legs,
-            paths.active, paths.t_start, paths.t_kink, paths.t_end,
-            paths.p_start, paths.p_kink, paths.flown_m, paths.stays,
+            t,
+            self.config.dt_s,
+            self.network.aircraft.acceleration_mps2,
+            state.status,
+            state.release_s,
+            state.route,
+            state.cruise_mps,
+            state.s_m,
+            state.speed_mps,
+            state.target_mps,
+            state.xy_m,
+            state.depart_s,
+            state.arrive_s,
+            routes.vertices_m,
+            routes.cumulative_m,
+            routes.length_m,
+            routes.n_legs,
+            paths.active,
+            paths.t_start,
+            paths.t_kink,
+            paths.t_end,
+            paths.p_start,
+            paths.p_kink,
+            paths.flown_m,
+            paths.stays,
         )
 
 

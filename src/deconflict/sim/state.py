@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
@@ -14,7 +14,13 @@ if TYPE_CHECKING:
     from deconflict.sim.simulator import Episode
 
 __all__ = [
-    "AIRBORNE", "ARRIVED", "WAITING", "Controls", "DecisionHook", "HookFactory", "TrafficState",
+    "AIRBORNE",
+    "ARRIVED",
+    "WAITING",
+    "Controls",
+    "DecisionHook",
+    "HookFactory",
+    "TrafficState",
 ]
 
 
@@ -87,7 +93,9 @@ class DecisionHook(Protocol):
         ...
 
 
-HookFactory = Callable[["Sequence[Episode]", "Sequence[np.random.SeedSequence]"], Sequence[DecisionHook]]
+HookFactory = Callable[
+    ["Sequence[Episode]", "Sequence[np.random.SeedSequence]"], Sequence[DecisionHook]
+]
 """Builds the decision hooks for one batch of episodes, given the episodes and their seeds.
 
 Hooks hold per-batch state (and any randomness, drawn from the episode seeds), so

@@ -19,7 +19,7 @@ class DelayPlan:
     """Release times for every flight of one schedule, handed to the simulator in memory."""
 
     release_s: np.ndarray
-    """Release (required departure) time R_f per flight, same order as the schedule, shape (n,) [s]."""
+    """Release (required departure) time R_f per flight, schedule order, shape (n,) [s]."""
     method: str
     """Name of the planner that made the plan."""
     info: dict[str, float] = field(default_factory=dict)
@@ -29,7 +29,7 @@ class DelayPlan:
 def separate_departures(
     schedule: Schedule, network: Network, separation_s: float = NO_DCB_SEPARATION_S
 ) -> DelayPlan:
-    """Release each flight at the earliest time ≥ S_f that keeps Δ to the previous one at its origin.
+    """Release each flight at the earliest time ≥ S_f keeping Δ to the previous one at its origin.
 
     Flights leave each origin vertiport in scheduled order (ties by array order).
     R_k = max(S_k, R_{k-1} + Δ), computed in closed form as

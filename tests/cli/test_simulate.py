@@ -1,0 +1,132 @@
+"""The simulate command end to end: run directory, JSON, determinism, custom files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from tests.cli_helpers import run_cli
+
+KEYS = [
+    "flights",
+    "flight_hours",
+    "lowc_per_fh",
+    "nmac_per_fh",
+    "mac_est_per_100k_fh",
+    "lowc_encounters_per_fh",
+    "nmac_encounters_per_fh",
+    "mac_events",
+    "ground_delay_s",
+    "airborne_delay_s",
+    "alerts_per_flight",
+]
+
+
+def simulate(tmp_path: Path, capsys, name: str, *extra: str) -> tuple[dict, Path]:
+    out = tmp_path / name
+    res = run_cli(
+        ["simulate", "--runs", "12", "--seed", "7", "--json", "--out", str(out), *extra], capsys
+    )
+    assert res.code == 0, res.err
+    return json.loads(res.out), out
+
+
+def test_json_has_every_metric_with_ci(tmp_path, capsys):
+    summary, out = simulate(tmp_path, capsys, "a")
+    for key in KEYS:
+        assert key in summary and f"{key}_ci95" in summary
+    assert summary["flights"] == 30
+    assert summary["lowc_per_fh"] > 0 and summary["ground_delay_s"] > 0
+    assert summary["airborne_delay_s"] == 0 and summary["alerts_per_flight"] == 0
+    for name in (
+        "config.json",
+        "manifest.json",
+        "flights.csv",
+        "episodes.csv",
+        "events.csv",
+        "summary.json",
+    ):
+        assert (out / name).exists(), name
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["seed"] == 7 and manifest["version"]
+    assert len(pd.read_csv(out / "episodes.csv")) == 12
+    assert len(pd.read_csv(out / "flights.csv")) == 12 * 30
+
+
+def test_same_seed_same_tables_whatever_the_batch_size(tmp_path, capsys):
+    s1, a = simulate(tmp_path, capsys, "a")
+    s2, b = simulate(tmp_path, capsys, "b", "--batch-size", "5")
+    for name in ("flights.csv", "episodes.csv", "events.csv"):
+        pd.testing.assert_frame_equal(pd.read_csv(a / name), pd.read_csv(b / name))
+    assert {k: s1[k] for k in KEYS} == {k: s2[k] for k in KEYS}
+    s3, _ = simulate(tmp_path, capsys, "c", "--seed", "8")
+    assert s3["lowc_per_fh"] != s1["lowc_per_fh"]
+
+
+def test_custom_network_and_demand_file(tmp_path, capsys):
+    net = tmp_path / "my_network.toml"
+    assert run_cli(["scenario", "export", "icm-paper-v1", "--out", str(net)], capsys).code == 0
+    demand = tmp_path / "demand.csv"
+    assert (
+        run_cli(
+            [
+                "demand",
+                "--scenario",
+                str(net),
+                "--level",
+                "medium",
+                "--seed",
+                "3",
+                "--out",
+                str(demand),
+            ],
+            capsys,
+        ).code
+        == 0
+    )
+    res = run_cli(
+        [
+            "simulate",
+            "--scenario",
+            str(net),
+            "--demand",
+            str(demand),
+            "--runs",
+            "1",
+            "--json",
+            "--out",
+            str(tmp_path / "r"),
+        ],
+        capsys,
+    )
+    assert res.code == 0, res.err
+    summary = json.loads(res.out)
+    assert summary["flights"] == 30
+    assert summary["runs"] == 1 and summary["lowc_per_fh_ci95"] is None
+
+
+def test_table_output(tmp_path, capsys):
+    res = run_cli(
+        ["simulate", "--runs", "3", "--level", "low", "--out", str(tmp_path / "t")], capsys
+    )
+    assert res.code == 0
+    assert "est. MAC / 100k fh" in res.out and "run directory" in res.out
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--runs", "0"], "runs must be >= 1"),
+        (["--level", "extreme"], "unknown demand level"),
+        (["--tactical", "psychic"], "unknown tactical method"),
+        (["--strategic", "oracle"], "unknown strategic method"),
+        (["--dt", "2", "--decision-interval", "5"], "must be a positive multiple"),
+    ],
+)
+def test_bad_options_exit_2(tmp_path, capsys, args, message):
+    res = run_cli(["simulate", *args, "--out", str(tmp_path / "x")], capsys)
+    assert res.code == 2
+    assert message in res.err

@@ -1,0 +1,53 @@
+"""Small networks and episodes built in code, for analytic tests."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from deconflict.airspace import Network, parse_network
+from deconflict.demand import Schedule
+from deconflict.sim import Episode
+
+AIRCRAFT = {
+    "cruise_speeds_kt": [64, 66, 68, 70],
+    "min_speed_kt": 10,
+    "max_speed_kt": 70,
+    "speed_step_kt": 5,
+    "acceleration_mps2": 3.5,
+}
+
+
+def xy_network(
+    waypoints: dict[str, tuple[float, float]],
+    routes: dict[str, list[str]],
+    resources: Sequence[str] = (),
+    name: str = "test",
+) -> Network:
+    """A network from local x/y coordinates [m]."""
+    return parse_network(
+        {
+            "name": name,
+            "aircraft": AIRCRAFT,
+            "waypoints": {k: {"x_m": x, "y_m": y} for k, (x, y) in waypoints.items()},
+            "routes": routes,
+            "resources": {r: {} for r in resources},
+        }
+    )
+
+
+def episode(
+    network: Network,
+    routes: Sequence[str],
+    departures_s: Sequence[float],
+    speeds_mps: Sequence[float],
+) -> Episode:
+    """One episode with the given flights (released at their scheduled time)."""
+    schedule = Schedule(
+        flight_id=np.array([f"F{k}" for k in range(len(routes))], dtype=object),
+        route=np.array([network.route_index[r] for r in routes]),
+        scheduled_departure_s=np.asarray(departures_s, dtype=float),
+        cruise_speed_mps=np.asarray(speeds_mps, dtype=float),
+    )
+    return Episode(schedule, schedule.scheduled_departure_s.copy())
