@@ -40,7 +40,8 @@ class TacticalOptions:
     def __post_init__(self) -> None:
         if self.detection not in DETECTION_MODES:
             raise InputError(
-                f"unknown detection mode '{self.detection}': use one of {', '.join(DETECTION_MODES)}"
+                f"unknown detection mode '{self.detection}': "
+                f"use one of {', '.join(DETECTION_MODES)}"
             )
         if not self.observation_range_m > 0:
             raise InputError(f"observation range must be > 0 m (got {self.observation_range_m})")
