@@ -120,51 +120,25 @@ class Simulator:
             )
 
     def run(self, episodes: Sequence[Episode], hooks: Sequence[DecisionHook] = ()) -> SimResult:
-        """Simulate ``episodes`` together until every flight has arrived (or the time limit)."""
+        """Simulate ``episodes`` together until every flight has arrived (or the time limit).
+
+        At every decision instant each hook sees the state and its controls are applied.
+        """
+        batch = self.start(episodes)
+        while not batch.done:
+            if batch.at_decision:
+                for hook in hooks:
+                    controls = hook(batch.t_s, batch.state)
+                    if controls is not None:
+                        batch.apply(controls)
+            batch.step()
+        return batch.finish()
+
+    def start(self, episodes: Sequence[Episode]) -> RunningBatch:
+        """Begin a batch that the caller steps itself (environments, training loops)."""
         if not episodes:
             raise InputError("no episodes to simulate")
-        state = self._initial_state(episodes)
-        cfg = self.config
-        monitor = SeparationMonitor(*state.shape, cfg.thresholds_m)
-        paths = StepPaths.empty(*state.shape)
-        paths.p_end = state.xy_m  # the kernel leaves each flight's path end in state.xy_m
-        record: list[tuple[np.ndarray, np.ndarray]] = []
-        steps_per_decision = cfg.steps_per_decision
-        max_steps = int(np.ceil(cfg.max_duration_s / cfg.dt_s))
-        step, airborne_steps = 0, 0
-        while step < max_steps and np.any(state.exists & (state.status != ARRIVED)):
-            t = step * cfg.dt_s
-            if cfg.record_trajectories:
-                record.append(_snapshot(state))
-            if step % steps_per_decision == 0:
-                for hook in hooks:
-                    controls = hook(t, state)
-                    if controls is not None:
-                        self._apply(controls, state)
-            airborne_steps += self._advance(t, state, paths)
-            monitor.update(step, t, paths)
-            step += 1
-        if cfg.record_trajectories:
-            record.append(_snapshot(state))
-        events = monitor.close(step - 1)
-        trajectories = None
-        if record:
-            trajectories = Trajectories(
-                t_s=np.arange(len(record)) * cfg.dt_s,
-                xy_m=np.stack([r[0] for r in record]),
-                speed_mps=np.stack([r[1] for r in record]),
-            )
-        return SimResult(
-            episodes=tuple(episodes),
-            state=state,
-            events=events,
-            config=cfg,
-            steps=step,
-            end_s=step * cfg.dt_s,
-            route_length_m=self.routes.length_m[state.route],
-            airborne_steps=airborne_steps,
-            trajectories=trajectories,
-        )
+        return RunningBatch(self, episodes, self._initial_state(episodes))
 
     def _initial_state(self, episodes: Sequence[Episode]) -> TrafficState:
         batch = len(episodes)
@@ -248,6 +222,88 @@ class Simulator:
             paths.p_kink,
             paths.flown_m,
             paths.stays,
+        )
+
+
+class RunningBatch:
+    """A batch of episodes in flight: its state, clock, separation monitor and recordings."""
+
+    def __init__(
+        self, simulator: Simulator, episodes: Sequence[Episode], state: TrafficState
+    ) -> None:
+        self.simulator = simulator
+        self.episodes = tuple(episodes)
+        self.state = state
+        cfg = simulator.config
+        self.monitor = SeparationMonitor(*state.shape, cfg.thresholds_m)
+        self._paths = StepPaths.empty(*state.shape)
+        self._paths.p_end = state.xy_m  # the kernel leaves each flight's path end in state.xy_m
+        self._record: list[tuple[np.ndarray, np.ndarray]] = []
+        self._max_steps = int(np.ceil(cfg.max_duration_s / cfg.dt_s))
+        self.steps = 0
+        """Integration steps done."""
+        self.airborne_steps = 0
+        """Aircraft-steps flown so far."""
+        self._remaining = int(np.count_nonzero(state.exists & (state.status != ARRIVED)))
+
+    @property
+    def t_s(self) -> float:
+        """Current simulated time [s]."""
+        return self.steps * self.simulator.config.dt_s
+
+    @property
+    def at_decision(self) -> bool:
+        """The current time is a decision instant."""
+        return self.steps % self.simulator.config.steps_per_decision == 0
+
+    @property
+    def done(self) -> bool:
+        """Every flight has arrived, or the time limit is reached."""
+        return self._remaining == 0 or self.steps >= self._max_steps
+
+    def apply(self, controls: Controls) -> None:
+        """Apply a decision's controls (speed targets, releases) to the state."""
+        self.simulator._apply(controls, self.state)
+
+    def step(self) -> None:
+        """Advance one integration step (exact separation included)."""
+        if self.simulator.config.record_trajectories:
+            self._record.append(_snapshot(self.state))
+        t = self.t_s
+        self.airborne_steps += self.simulator._advance(t, self.state, self._paths)
+        self.monitor.update(self.steps, t, self._paths)
+        self.steps += 1
+        self._remaining = int(np.count_nonzero(self.state.exists & (self.state.status != ARRIVED)))
+
+    def step_to_next_decision(self) -> None:
+        """Advance until the next decision instant (or the end)."""
+        self.step()
+        while not self.done and not self.at_decision:
+            self.step()
+
+    def finish(self) -> SimResult:
+        """Close the event log and return the result."""
+        cfg = self.simulator.config
+        if cfg.record_trajectories:
+            self._record.append(_snapshot(self.state))
+        events = self.monitor.close(self.steps - 1)
+        trajectories = None
+        if self._record:
+            trajectories = Trajectories(
+                t_s=np.arange(len(self._record)) * cfg.dt_s,
+                xy_m=np.stack([r[0] for r in self._record]),
+                speed_mps=np.stack([r[1] for r in self._record]),
+            )
+        return SimResult(
+            episodes=self.episodes,
+            state=self.state,
+            events=events,
+            config=cfg,
+            steps=self.steps,
+            end_s=self.t_s,
+            route_length_m=self.simulator.routes.length_m[self.state.route],
+            airborne_steps=self.airborne_steps,
+            trajectories=trajectories,
         )
 
 
