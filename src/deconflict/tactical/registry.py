@@ -15,9 +15,8 @@ from deconflict.airspace.network import Network
 from deconflict.errors import InputError
 from deconflict.sim.simulator import SimConfig
 from deconflict.sim.state import HookFactory
-
-DETECTION_MODES = ("forward", "all")
-"""Intruder detection: ``forward`` (Stackelberg, aircraft ahead only) or ``all`` in range."""
+from deconflict.tactical.detection import DETECTION_MODES
+from deconflict.tactical.rule import build_rule
 
 
 @dataclass(frozen=True)
@@ -45,6 +44,15 @@ class TacticalOptions:
             )
         if not self.observation_range_m > 0:
             raise InputError(f"observation range must be > 0 m (got {self.observation_range_m})")
+        for name, value in (("d_ls", self.d_ls_m), ("d_hs", self.d_hs_m)):
+            if value is not None and not value > 0:
+                raise InputError(f"{name} must be > 0 m (got {value})")
+        if self.d_ls_m is not None and self.d_hs_m is not None and self.d_ls_m >= self.d_hs_m:
+            raise InputError(
+                f"d_ls ({self.d_ls_m:g} m) must be smaller than d_hs ({self.d_hs_m:g} m): "
+                "between them the rule holds speed (for the authors' single boundary use "
+                "--rule-preset paper)"
+            )
 
 
 TacticalBuilder = Callable[[TacticalOptions, Network, SimConfig], HookFactory | None]
@@ -52,10 +60,12 @@ TacticalBuilder = Callable[[TacticalOptions, Network, SimConfig], HookFactory | 
 
 
 def _none(options: TacticalOptions, network: Network, sim: SimConfig) -> HookFactory | None:
+    # No hooks at all: the same as a policy that always holds
+    # (:class:`~deconflict.tactical.policy.HoldPolicy`), without the per-decision work.
     return None
 
 
-TACTICAL_METHODS: dict[str, TacticalBuilder] = {"none": _none}
+TACTICAL_METHODS: dict[str, TacticalBuilder] = {"none": _none, "rule": build_rule}
 """Tactical method builders by name."""
 
 

@@ -1,0 +1,40 @@
+"""``deconflict replay``: animate one recorded episode of a run directory."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from deconflict.cli import app
+from deconflict.cli.common import console, output_path
+from deconflict.plots.recorded import load_recorded_episode
+from deconflict.plots.replay import save_replay
+
+RunDirArg = Annotated[
+    Path, typer.Argument(help="Run directory written by `deconflict simulate --trajectories`.")
+]
+OutOpt = Annotated[
+    Path, typer.Option(help="File to write: .gif (animation) or .html (player with a slider).")
+]
+EveryOpt = Annotated[float, typer.Option("--every", help="Simulated time between frames (s).")]
+TrailOpt = Annotated[float, typer.Option("--trail", help="Trail behind each aircraft (s).")]
+
+
+@app.command("replay")
+def replay(
+    run_dir: RunDirArg,
+    episode: Annotated[int, typer.Option(help="Episode of the run to replay.")] = 0,
+    out: OutOpt = Path("replay.gif"),
+    every_s: EveryOpt = 5.0,
+    fps: Annotated[int, typer.Option(help="Frames per second of the animation.")] = 10,
+    trail_s: TrailOpt = 60.0,
+    labels: Annotated[bool, typer.Option(help="Write flight ids beside the aircraft.")] = True,
+) -> None:
+    """Animated map of one episode: routes, resources, aircraft coloured by separation state."""
+    output_path(out, "the replay")
+    record = load_recorded_episode(run_dir, episode)
+    frames = save_replay(record, out, every_s=every_s, fps=fps, trail_s=trail_s, labels=labels)
+    console.print(f"episode {episode} of {run_dir}: {frames} frames "
+                  f"({record.t_s[-1]:.0f} s simulated) written to {out}")

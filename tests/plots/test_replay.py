@@ -1,0 +1,97 @@
+"""Replay of recorded episodes: frames, separation colouring, GIF and HTML files, bad input."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from PIL import Image
+
+from deconflict.errors import InputError
+from deconflict.plots.recorded import load_recorded_episode
+from deconflict.plots.replay import plot_replay_frame, save_replay, separation_frames
+from tests.cli_helpers import run_cli
+from tests.plots.plots_helpers import invoke
+
+
+def test_replay_writes_a_multi_frame_gif(recorded: dict[str, Path], tmp_path: Path) -> None:
+    out = tmp_path / "replay.gif"
+    text = invoke("replay", str(recorded["paper"]), "--episode", "1", "--out", str(out),
+                  "--every", "30")
+    record = load_recorded_episode(recorded["paper"], 1)
+    expected = len(range(0, len(record.t_s), 30))
+    with Image.open(out) as gif:
+        assert gif.n_frames == expected > 5
+        assert gif.info["duration"] == 100  # 10 fps
+    assert f"{expected} frames" in text
+
+
+def test_replay_writes_an_html_player(recorded: dict[str, Path], tmp_path: Path) -> None:
+    out = tmp_path / "replay.html"
+    record = load_recorded_episode(recorded["default"], 0)
+    frames = save_replay(record, out, every_s=60.0, labels=False)
+    page = out.read_text(encoding="utf-8")
+    assert page.count("iVBORw0KGgo") == frames > 2  # one base64 PNG per frame
+    assert 'type="range"' in page
+
+
+def test_colours_follow_the_exact_event_log(recorded: dict[str, Path]) -> None:
+    record = load_recorded_episode(recorded["paper"], 0)
+    frames = separation_frames(record, every_s=record.dt_s)
+    nmac = record.events[record.events["level"] == "nmac"]
+    assert not nmac.empty, "the paper rule at high demand should cause an NMAC"
+    for row in nmac.itertuples():
+        k = row.first_step + 1  # the frame after the step the NMAC began in
+        assert frames.state[k, row.index_a] >= 2 and frames.state[k, row.index_b] >= 2
+    # Where no event is logged, the colour is the sampled pairwise distance.
+    xy = record.xy_m[frames.index]
+    dist = np.hypot(*(xy[:, None] - xy[:, :, None]).transpose(3, 0, 1, 2))
+    dist[:, np.arange(xy.shape[1]), np.arange(xy.shape[1])] = np.inf
+    sampled = (dist < record.thresholds_m[0]).any(axis=2)
+    assert np.all(frames.state[sampled] >= 1)
+    assert frames.state.max() <= 3 and frames.pairs.shape == (len(frames.index), 3)
+
+
+def test_a_still_frame_draws_on_given_axes(recorded: dict[str, Path]) -> None:
+    record = load_recorded_episode(recorded["default"], 0)
+    fig = Figure()
+    FigureCanvasAgg(fig)
+    ax = plot_replay_frame(record, fig.add_subplot(), t_s=200.0)
+    assert "t =   200 s" in "".join(t.get_text() for t in ax.texts)
+    fig.canvas.draw()
+
+
+def test_replay_without_trajectories_says_how_to_rerun(
+    recorded: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    res = run_cli(["replay", str(recorded["bare"]), "--out", str(tmp_path / "r.gif")], capsys)
+    err = " ".join(res.err.split())
+    assert res.code == 2 and "did not record trajectories" in err and "--trajectories" in err
+    assert not (tmp_path / "r.gif").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--episode", "7"], "no episode 7"),
+        (["--out", "replay.avi"], "use one of .gif, .html"),
+        (["--every", "0"], "--every > 0"),
+    ],
+)
+def test_bad_replay_requests_exit_2(
+    recorded: dict[str, Path], monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
+    capsys: pytest.CaptureFixture[str], args: list[str], message: str,
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    res = run_cli(["replay", str(recorded["paper"]), *args], capsys)
+    assert res.code == 2 and message in " ".join(res.err.split())
+
+
+def test_not_a_run_directory(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="not a run directory"):
+        load_recorded_episode(tmp_path)
+    with pytest.raises(InputError, match="does not exist"):
+        load_recorded_episode(tmp_path / "missing")
