@@ -31,7 +31,7 @@ LevelOpt = Annotated[
 IntervalOpt = Annotated[
     float | None,
     typer.Option(
-        "--interval", help="Custom mean inter-departure time λ per route [s]; overrides --level."
+        "--interval", help="Custom mean inter-departure time λ per route (s); overrides --level."
     ),
 ]
 GeneratorOpt = Annotated[

@@ -50,8 +50,10 @@ def speed_curves_cmd(
     for record, ax in zip(records, axes, strict=True):
         present = [f for f in ids if f in record.flight_ids]
         if not present:
-            raise InputError(f"none of the flights {', '.join(ids)} is in episode {episode} of "
-                             f"'{record.run_dir}': compare runs of the same demand")
+            raise InputError(
+                f"none of the flights {', '.join(ids)} is in episode {episode} of "
+                f"'{record.run_dir}': compare runs of the same demand"
+            )
         plot_speed_curves(speed_curves(record, present), ax, colors)
     for ax in axes[:-1]:
         ax.set_xlabel("")
@@ -62,3 +64,41 @@ def speed_curves_cmd(
     except ValueError as exc:  # unknown image format
         raise InputError(f"cannot write '{out}': {exc}") from exc
     console.print(f"speed curves of {len(ids)} aircraft, {len(records)} runs, written to {out}")
+
+
+@plot_app.command("learning-curves")
+def learning_curves_cmd(
+    runs: Annotated[list[Path], typer.Argument(help="Training run directories (with log.csv).")],
+    window: Annotated[int, typer.Option(help="Moving-average window in updates.")] = 10,
+    out: Annotated[Path, typer.Option(help="Figure file (PNG, PDF, SVG).")] = Path("lc.png"),
+) -> None:
+    """Reward per aircraft by component, one panel per run, plus all totals together
+    (the paper's Figures 6 and 7)."""
+    import pandas as pd
+
+    from deconflict.plots.learning import plot_learning_comparison, plot_learning_curve
+
+    output_path(out, "the figure")
+    logs = {}
+    for run in runs:
+        path = run / "log.csv"
+        if not path.exists():
+            raise InputError(
+                "not a training run (no log.csv): train one with `deconflict train --out DIR`",
+                source=str(run),
+            )
+        logs[run.name] = pd.read_csv(path)
+    n = len(logs) + (1 if len(logs) > 1 else 0)
+    cols = min(n, 2)
+    rows = -(-n // cols)
+    fig = Figure(figsize=(6.5 * cols, 4.0 * rows), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, cols, squeeze=False).ravel()
+    for ax, (name, log) in zip(axes, logs.items(), strict=False):
+        plot_learning_curve(log, ax, title=name, window=window)
+    if len(logs) > 1:
+        plot_learning_comparison(logs, axes[len(logs)], window=window)
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    fig.savefig(out, dpi=130)
+    console.print(f"learning curves written to {out}")

@@ -75,44 +75,46 @@ def simulate(
     capacity: Annotated[
         int | None, typer.Option(help="DCB capacity C: flights per window at each resource.")
     ] = None,
-    window_s: Annotated[float, typer.Option("--window", help="DCB window length W [s].")] = 200.0,
+    window_s: Annotated[float, typer.Option("--window", help="DCB window length W (s).")] = 200.0,
     separation_s: Annotated[
         float | None,
         typer.Option(
             "--separation",
-            help="Departure separation Δ [s] (default 20 s, or max(⌊W/C⌋, 20) with DCB).",
+            help="Departure separation Δ (s) (default 20 s, or max(⌊W/C⌋, 20) with DCB).",
         ),
     ] = None,
     eta_mode: Annotated[
         str, typer.Option(help="DCB time-to-resource estimate: geometry or paper.")
     ] = "geometry",
     time_limit_s: Annotated[
-        float | None, typer.Option("--time-limit", help="MILP time limit per plan [s].")
+        float | None, typer.Option("--time-limit", help="MILP time limit per plan (s).")
     ] = None,
     tactical: Annotated[str, typer.Option(help="Tactical method: none, rule, marl.")] = "none",
     detection: Annotated[
         str, typer.Option(help="Intruder detection: forward (Stackelberg) or all.")
     ] = "forward",
     obs_range_m: Annotated[
-        float, typer.Option("--obs-range", help="Observation range [m].")
+        float, typer.Option("--obs-range", help="Observation range (m).")
     ] = 1500.0,
     rule_preset: Annotated[
         str | None,
-        typer.Option(help="Rule-based preset (default: hysteresis; paper = one 1000 m boundary)."),
+        typer.Option(
+            help="Rule-based preset: default (hold band 900-1100 m) or paper (one 1000 m boundary)."
+        ),
     ] = None,
     d_ls_m: Annotated[
-        float | None, typer.Option("--d-ls", help="Rule-based low-separation boundary [m].")
+        float | None, typer.Option("--d-ls", help="Rule-based low-separation boundary (m).")
     ] = None,
     d_hs_m: Annotated[
-        float | None, typer.Option("--d-hs", help="Rule-based high-separation boundary [m].")
+        float | None, typer.Option("--d-hs", help="Rule-based high-separation boundary (m).")
     ] = None,
     model: Annotated[
         Path | None,
         typer.Option(help="Learned policy file for --tactical marl (default: the shipped one)."),
     ] = None,
-    dt_s: Annotated[float, typer.Option("--dt", help="Integration step [s].")] = 1.0,
+    dt_s: Annotated[float, typer.Option("--dt", help="Integration step (s).")] = 1.0,
     decision_interval_s: Annotated[
-        float, typer.Option("--decision-interval", help="Decision interval [s].")
+        float, typer.Option("--decision-interval", help="Decision interval (s).")
     ] = 5.0,
     p_mac: Annotated[
         float, typer.Option(help="P(MAC|NMAC) for estimated MACs (default: the paper's).")

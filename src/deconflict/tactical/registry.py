@@ -69,6 +69,17 @@ TACTICAL_METHODS: dict[str, TacticalBuilder] = {"none": _none, "rule": build_rul
 """Tactical method builders by name."""
 
 
+def _marl(options: TacticalOptions, network: Network, sim: SimConfig) -> HookFactory | None:
+    # The learned policy lives in deconflict.rl, which imports this package; importing it
+    # only when asked for keeps the dependency one way (tactical -> rl) at import time.
+    from deconflict.rl.inference import build_marl
+
+    return build_marl(options, network, sim)
+
+
+TACTICAL_METHODS["marl"] = _marl
+
+
 def make_hook_factory(
     method: str, options: TacticalOptions, network: Network, sim: SimConfig
 ) -> HookFactory | None:

@@ -1,0 +1,127 @@
+"""``deconflict train``: PPO training of the shared policy, with exact resume."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+from deconflict.cli import app
+from deconflict.cli.common import console, limit_threads
+from deconflict.errors import InputError
+from deconflict.experiments.rundir import manifest, write_json
+
+
+def _capacity(text: str) -> int | None:
+    if text.lower() == "none":
+        return None
+    try:
+        value = int(text)
+    except ValueError:
+        raise InputError(f"--capacity must be an integer or 'none' (got '{text}')") from None
+    if value < 1:
+        raise InputError(f"--capacity must be >= 1 (got {value})")
+    return value
+
+
+@app.command("train")
+def train(
+    scenario: Annotated[str, typer.Option(help="Scenario name or network file.")] = "icm-paper-v1",
+    capacity: Annotated[
+        str, typer.Option(help="DCB capacity of the training tables, or 'none' for Δ only.")
+    ] = "10",
+    dcb_method: Annotated[
+        str, typer.Option(help="Planner for the training tables: heuristic or milp.")
+    ] = "heuristic",
+    level: Annotated[str, typer.Option(help="Demand level of the training tables.")] = "high",
+    detection: Annotated[
+        str, typer.Option(help="Intruder detection: forward (Stackelberg) or all.")
+    ] = "forward",
+    episodes: Annotated[
+        int | None,
+        typer.Option(
+            help="Training episodes in total (default 20000; with --resume, a new total)."
+        ),
+    ] = None,
+    episodes_per_update: Annotated[int, typer.Option(help="Episodes per PPO update.")] = 32,
+    pool_size: Annotated[int, typer.Option(help="Schedule tables in the training pool.")] = 100,
+    eval_every: Annotated[
+        int, typer.Option(help="Updates between greedy evaluations (best model).")
+    ] = 10,
+    eval_episodes: Annotated[int, typer.Option(help="Tables in the fixed evaluation set.")] = 32,
+    seed: Annotated[int, typer.Option(help="Root seed.")] = 0,
+    threads: Annotated[int, typer.Option(help="torch threads for the PPO update.")] = 1,
+    out: Annotated[
+        Path | None, typer.Option(help="Run directory (config, log.csv, checkpoints, best.pt).")
+    ] = None,
+    resume: Annotated[
+        Path | None,
+        typer.Option(help="Continue the run in this directory exactly where it stopped."),
+    ] = None,
+) -> None:
+    """Train the attention policy with PPO on DCB-conditioned schedule tables."""
+    limit_threads()
+    import torch
+
+    from deconflict.rl.train import TrainConfig, Trainer
+
+    torch.set_num_threads(max(1, threads))
+    if resume is not None:
+        cfg_path = resume / "config.json"
+        if not cfg_path.exists():
+            raise InputError("not a training run directory (no config.json)", source=str(resume))
+        cfg = TrainConfig.from_json(json.loads(cfg_path.read_text())["train"])
+        if episodes is not None:  # an explicit --episodes sets a new total for the run
+            cfg = dataclasses.replace(cfg, episodes=episodes)
+        run_dir = resume
+        trainer = Trainer(cfg, run_dir)
+        trainer.load_checkpoint()
+    else:
+        if out is None:
+            raise InputError("give --out DIR for a new run, or --resume DIR to continue one")
+        if (out / "checkpoint.pt").exists():
+            raise InputError(f"'{out}' already holds a training run: use --resume {out}")
+        cfg = TrainConfig(
+            scenario=scenario,
+            capacity=_capacity(capacity),
+            dcb_method=dcb_method,
+            level=level,
+            detection=detection,
+            episodes=episodes or 20000,
+            episodes_per_update=episodes_per_update,
+            seed=seed,
+            pool_size=pool_size,
+            eval_every=eval_every,
+            eval_episodes=eval_episodes,
+        )
+        run_dir = out
+        run_dir.mkdir(parents=True, exist_ok=True)
+        trainer = Trainer(cfg, run_dir)
+    write_json(run_dir / "config.json", {"train": cfg.to_json()})
+    write_json(run_dir / "manifest.json", manifest(cfg.seed))
+    with Progress(
+        TextColumn("training"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeRemainingColumn(),
+        TextColumn("{task.fields[info]}"),
+        console=console,
+    ) as progress:
+        task = progress.add_task("updates", total=cfg.updates, completed=trainer.update, info="")
+
+        def on_update(row: dict[str, float]) -> None:
+            info = (
+                f"reward/agent {row['reward_per_agent']:.3f}  NMAC/ep {row['nmac_per_episode']:.1f}"
+                f"  {row['episodes_per_s']:.1f} ep/s"
+            )
+            progress.update(task, completed=trainer.update, info=info)
+
+        trainer.train(on_update)
+    console.print(
+        f"done: {trainer.update} updates; models in {run_dir} (best.pt, last.pt), "
+        f"log in {run_dir / 'log.csv'}"
+    )

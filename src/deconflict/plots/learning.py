@@ -1,0 +1,65 @@
+"""Learning curves (the paper's Figures 6 and 7) from training logs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from matplotlib.axes import Axes
+
+from deconflict.rl.rewards import REWARD_TERMS
+
+_TERM_LABELS = {
+    "safety_nmac": "NMAC penalty",
+    "safety_lowc": "LoWC penalty",
+    "time_step": "step penalty",
+    "time_over": "over-time penalty",
+    "action": "speed-change penalty",
+}
+
+
+def smooth(values: np.ndarray, window: int) -> np.ndarray:
+    """Trailing moving average (shorter at the start)."""
+    s = pd.Series(values).rolling(window, min_periods=1).mean()
+    return s.to_numpy()
+
+
+def plot_learning_curve(log: pd.DataFrame, ax: Axes, title: str = "", window: int = 10) -> Axes:
+    """Total reward per agent and each reward component against training episodes."""
+    x = log["episodes"].to_numpy()
+    ax.plot(
+        x, smooth(log["reward_per_agent"].to_numpy(), window), color="k", lw=2, label="total reward"
+    )
+    for k, term in enumerate(REWARD_TERMS):
+        col = f"reward_{term}"
+        if col in log and np.any(log[col].to_numpy() != 0):
+            ax.plot(
+                x,
+                smooth(log[col].to_numpy(), window),
+                lw=1.2,
+                color=f"C{k}",
+                label=_TERM_LABELS[term],
+            )
+    ax.set_xlabel("training episodes")
+    ax.set_ylabel("reward per aircraft")
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    return ax
+
+
+def plot_learning_comparison(logs: dict[str, pd.DataFrame], ax: Axes, window: int = 10) -> Axes:
+    """Total reward per agent of several runs on one axis (e.g. forward vs all detection)."""
+    for k, (name, log) in enumerate(logs.items()):
+        ax.plot(
+            log["episodes"],
+            smooth(log["reward_per_agent"].to_numpy(), window),
+            lw=1.8,
+            color=f"C{k}",
+            label=name,
+        )
+    ax.set_xlabel("training episodes")
+    ax.set_ylabel("reward per aircraft")
+    ax.set_title("total reward")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    return ax

@@ -1,0 +1,1 @@
+"""Reinforcement learning: observations, rewards, attention network, PPO, training, env."""

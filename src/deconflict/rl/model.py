@@ -1,0 +1,156 @@
+"""Model files of the learned policy: save, load with checks, and the inference policy.
+
+A model file is a ``torch.save`` dictionary of plain values and tensors, read
+with ``weights_only=True`` (no pickled code, no torch warnings). It records
+the observation feature set, the detection mode and range, the normalisation
+scales and the network sizes, so that a model is never applied to inputs it
+was not trained on.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from deconflict.errors import InputError
+from deconflict.rl.network import AttentionActorCritic, NetworkConfig
+from deconflict.rl.observations import (
+    FEATURE_SET,
+    INTRUDER_FEATURES,
+    OWN_FEATURES,
+    Scales,
+    build_features,
+)
+from deconflict.tactical.policy import Advisory, Observation
+
+MODEL_FORMAT = "deconflict-marl-model-v1"
+"""Format tag of model files."""
+
+
+@dataclasses.dataclass(frozen=True)
+class PolicySpec:
+    """What a trained network expects: inputs, detection, scales."""
+
+    detection: str
+    """Intruder detection mode the policy was trained with."""
+    range_m: float
+    """Observation range [m]."""
+    k_max: int
+    """Intruders observed per ownship."""
+    scales: Scales
+    """Feature normalisation."""
+    network: NetworkConfig
+    """Network sizes."""
+
+
+def save_model(
+    path: Path, net: AttentionActorCritic, spec: PolicySpec, extra: dict[str, Any] | None = None
+) -> None:
+    """Write a model file (atomically: a crash never leaves half a file)."""
+    data = {
+        "format": MODEL_FORMAT,
+        "feature_set": FEATURE_SET,
+        "own_features": list(OWN_FEATURES),
+        "intruder_features": list(INTRUDER_FEATURES),
+        "detection": spec.detection,
+        "range_m": spec.range_m,
+        "k_max": spec.k_max,
+        "scales": dataclasses.asdict(spec.scales),
+        "network": dataclasses.asdict(spec.network),
+        "state_dict": {k: v.detach().clone() for k, v in net.state_dict().items()},
+        "extra": extra or {},
+    }
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    torch.save(data, tmp)
+    tmp.replace(path)
+
+
+def load_model(path: Path) -> tuple[AttentionActorCritic, PolicySpec, dict[str, Any]]:
+    """Read a model file, checking that it is one and that its inputs match this code.
+
+    Raises:
+        InputError: missing, corrupt, another format, or trained for other features.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError("model file not found", source=str(path))
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch raises many types for a corrupt file
+        raise InputError(
+            f"not a readable model file ({type(exc).__name__}: {exc})", source=str(path)
+        ) from exc
+    if not isinstance(data, dict) or data.get("format") != MODEL_FORMAT:
+        raise InputError(
+            f"not a deconflict model file (expected format '{MODEL_FORMAT}')", source=str(path)
+        )
+    if (
+        data.get("feature_set") != FEATURE_SET
+        or tuple(data.get("own_features", ())) != OWN_FEATURES
+        or tuple(data.get("intruder_features", ())) != INTRUDER_FEATURES
+    ):
+        raise InputError(
+            f"model was trained for observation features '{data.get('feature_set')}' "
+            f"{data.get('own_features')} / {data.get('intruder_features')}, but this version uses "
+            f"'{FEATURE_SET}' {list(OWN_FEATURES)} / {list(INTRUDER_FEATURES)}: retrain it "
+            "with `deconflict train`",
+            source=str(path),
+        )
+    try:
+        spec = PolicySpec(
+            detection=str(data["detection"]),
+            range_m=float(data["range_m"]),
+            k_max=int(data["k_max"]),
+            scales=Scales(**data["scales"]),
+            network=NetworkConfig(**data["network"]),
+        )
+        net = AttentionActorCritic(spec.network)
+        net.load_state_dict(data["state_dict"])
+    except (KeyError, TypeError, RuntimeError) as exc:
+        raise InputError(
+            f"model file is incomplete or inconsistent: {exc}", source=str(path)
+        ) from exc
+    net.eval()
+    return net, spec, dict(data.get("extra", {}))
+
+
+class MarlPolicy:
+    """The learned shared policy as a :class:`~deconflict.tactical.policy.TacticalPolicy`.
+
+    Acts greedily (most probable action) unless ``sample`` is set.
+    """
+
+    def __init__(
+        self,
+        net: AttentionActorCritic,
+        spec: PolicySpec,
+        sample: bool = False,
+        generator: torch.Generator | None = None,
+    ) -> None:
+        self.net, self.spec, self.sample, self.generator = net, spec, sample, generator
+
+    def act(self, observation: Observation) -> np.ndarray:
+        """Advisories −Δv / hold / +Δv for every due aircraft, shape (batch, n_max)."""
+        out = np.full(observation.due.shape, Advisory.HOLD, dtype=np.int8)
+        if not observation.due.any():
+            return out
+        feats = build_features(observation, self.spec.scales)
+        due = observation.due
+        with torch.no_grad():
+            logits, _ = self.net(
+                torch.from_numpy(feats.own[due]),
+                torch.from_numpy(feats.intruders[due]),
+                torch.from_numpy(feats.mask[due]),
+            )
+            if self.sample:
+                action = torch.multinomial(torch.softmax(logits, -1), 1, generator=self.generator)
+                action = action[:, 0]
+            else:
+                action = logits.argmax(-1)
+        # Actions 0, 1, 2 are exactly Advisory.SLOW_DOWN, HOLD, SPEED_UP.
+        out[due] = action.numpy().astype(np.int8)
+        return out

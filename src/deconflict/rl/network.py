@@ -1,0 +1,72 @@
+"""Shared actor-critic with attention over a variable number of intruders (D2MAV-A lineage).
+
+Ownship and each intruder are embedded by a dense layer; each intruder's score
+is the dot product of its embedding with a projection of the ownship embedding
+(the same bilinear form as projecting every intruder, ``(W e_i)·e_o = e_i·(Wᵀ e_o)``,
+at the cost of one projection per ownship instead of one per intruder);
+softmax over the *present* intruders (a mask, not zero padding) weights their
+embeddings into a context vector; context ⊕ ownship embedding go through two
+dense layers to the policy logits and the value. An absent intruder never
+changes the output, whatever its (padding) features hold.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+
+@dataclass(frozen=True)
+class NetworkConfig:
+    """Sizes of the attention actor-critic."""
+
+    own_features: int
+    """Ownship feature count."""
+    intruder_features: int
+    """Per-intruder feature count."""
+    width: int = 128
+    """Embedding and hidden width."""
+    n_actions: int = 3
+    """Discrete actions (−Δv, hold, +Δv)."""
+
+
+class AttentionActorCritic(nn.Module):
+    """π(a | s) and V(s) for one agent, batched over agents."""
+
+    def __init__(self, config: NetworkConfig) -> None:
+        super().__init__()
+        self.config = config
+        w = config.width
+        self.own_embed = nn.Linear(config.own_features, w)
+        self.intruder_embed = nn.Linear(config.intruder_features, w)
+        self.query = nn.Linear(w, w, bias=False)
+        self.trunk = nn.Sequential(nn.Linear(2 * w, w), nn.ReLU(), nn.Linear(w, w), nn.ReLU())
+        self.policy_head = nn.Linear(w, config.n_actions)
+        self.value_head = nn.Linear(w, 1)
+        nn.init.orthogonal_(self.policy_head.weight, gain=0.01)
+        nn.init.zeros_(self.policy_head.bias)
+
+    def forward(
+        self, own: torch.Tensor, intruders: torch.Tensor, mask: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Policy logits (m, n_actions) and values (m,).
+
+        Args:
+            own: ownship features, (m, own_features).
+            intruders: intruder features, (m, k, intruder_features); rows past the mask are ignored.
+            mask: intruder present, (m, k) [bool].
+        """
+        e_own = torch.relu(self.own_embed(own))  # (m, w)
+        e_int = torch.relu(self.intruder_embed(intruders))  # (m, k, w)
+        query = self.query(e_own)  # (m, w)
+        scores = (e_int * query[:, None, :]).sum(-1) / math.sqrt(e_own.shape[-1])
+        scores = scores.masked_fill(~mask, float("-inf"))
+        weights = torch.softmax(scores, dim=-1)
+        # A row with no intruder is all -inf -> NaN weights; its context is zero.
+        weights = torch.where(mask, weights, torch.zeros_like(weights))
+        context = (weights[..., None] * e_int).sum(dim=1)  # (m, w)
+        hidden = self.trunk(torch.cat([context, e_own], dim=-1))
+        return self.policy_head(hidden), self.value_head(hidden).squeeze(-1)

@@ -1,0 +1,151 @@
+"""Proximal policy optimisation for a shared multi-agent policy, CleanRL-style but importable.
+
+Phases, as in CleanRL's ``ppo.py``: *rollout* (in :mod:`deconflict.rl.train`), *GAE*
+(:func:`compute_gae`), *update* (:func:`ppo_update`), *log* (the returned stats). Every
+agent-decision is one sample; agents of all episodes share the network.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from deconflict.rl.network import AttentionActorCritic
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """PPO hyper-parameters.
+
+    Defaults follow the public anchors of the D2MAV-A lineage (lr 1e-4, clip 0.2,
+    entropy 1e-4, γ = λ = 0.95) except epochs (8 → 4) and minibatch (512 → 2048),
+    which keep an update within a CPU budget at about 50,000 samples per update.
+    """
+
+    learning_rate: float = 1e-4
+    """Adam step size."""
+    gamma: float = 0.95
+    """Discount per decision step."""
+    gae_lambda: float = 0.95
+    """GAE λ."""
+    clip_coef: float = 0.2
+    """Policy-ratio clip ε."""
+    ent_coef: float = 3e-3
+    """Entropy bonus weight (1e-4 in the lineage collapses to never slowing down here)."""
+    vf_coef: float = 0.5
+    """Value-loss weight."""
+    update_epochs: int = 4
+    """Passes over each rollout."""
+    minibatch_size: int = 2048
+    """Samples per gradient step."""
+    max_grad_norm: float = 0.5
+    """Gradient clipping norm."""
+    norm_adv: bool = True
+    """Normalise advantages per minibatch."""
+    target_kl: float | None = 0.02
+    """Stop an update's epochs early once the approximate KL passes this (None = never)."""
+
+
+def compute_gae(
+    rewards: np.ndarray,
+    values: np.ndarray,
+    dones: np.ndarray,
+    next_values: np.ndarray,
+    gamma: float,
+    lam: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Generalised advantage estimates for independent agent trajectories.
+
+    Args:
+        rewards: r_t, (T, m).
+        values: V(s_t), (T, m).
+        dones: 1 where the agent's trajectory ends after step t (arrived), (T, m).
+        next_values: V(s_{T}) after the last step, for trajectories still running, (m,).
+        gamma: discount; lam: GAE λ.
+
+    Returns:
+        (advantages, returns), each (T, m).
+    """
+    steps = rewards.shape[0]
+    adv = np.zeros_like(rewards, dtype=np.float64)
+    last = np.zeros(rewards.shape[1])
+    for t in reversed(range(steps)):
+        nxt = next_values if t == steps - 1 else values[t + 1]
+        live = 1.0 - dones[t]
+        delta = rewards[t] + gamma * nxt * live - values[t]
+        last = delta + gamma * lam * live * last
+        adv[t] = last
+    return adv, adv + values
+
+
+@dataclass(frozen=True)
+class Batch:
+    """Flat PPO samples (one row per agent-decision)."""
+
+    own: torch.Tensor
+    intruders: torch.Tensor
+    mask: torch.Tensor
+    actions: torch.Tensor
+    logprobs: torch.Tensor
+    advantages: torch.Tensor
+    returns: torch.Tensor
+    values: torch.Tensor
+
+
+def ppo_update(
+    net: AttentionActorCritic,
+    optimizer: torch.optim.Optimizer,
+    batch: Batch,
+    cfg: PPOConfig,
+    generator: torch.Generator,
+) -> dict[str, float]:
+    """Clipped-surrogate PPO epochs over ``batch``; returns losses, KL, entropy, clip fraction."""
+    n = batch.actions.shape[0]
+    stats = {
+        "policy_loss": 0.0,
+        "value_loss": 0.0,
+        "entropy": 0.0,
+        "approx_kl": 0.0,
+        "clip_frac": 0.0,
+    }
+    count = 0
+    for _ in range(cfg.update_epochs):
+        if cfg.target_kl is not None and count and stats["approx_kl"] / count > cfg.target_kl:
+            break
+        order = torch.randperm(n, generator=generator)
+        for start in range(0, n, cfg.minibatch_size):
+            mb = order[start : start + cfg.minibatch_size]
+            logits, value = net(batch.own[mb], batch.intruders[mb], batch.mask[mb])
+            dist = torch.distributions.Categorical(logits=logits)
+            new_logp = dist.log_prob(batch.actions[mb])
+            entropy = dist.entropy().mean()
+            log_ratio = new_logp - batch.logprobs[mb]
+            ratio = log_ratio.exp()
+            with torch.no_grad():
+                approx_kl = ((ratio - 1) - log_ratio).mean()
+                clip_frac = ((ratio - 1.0).abs() > cfg.clip_coef).float().mean()
+            adv = batch.advantages[mb]
+            if cfg.norm_adv and adv.numel() > 1:
+                adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+            pg_loss = torch.max(
+                -adv * ratio, -adv * torch.clamp(ratio, 1 - cfg.clip_coef, 1 + cfg.clip_coef)
+            ).mean()
+            v_loss = 0.5 * ((value - batch.returns[mb]) ** 2).mean()
+            loss = pg_loss - cfg.ent_coef * entropy + cfg.vf_coef * v_loss
+            optimizer.zero_grad()
+            loss.backward()
+            nn.utils.clip_grad_norm_(net.parameters(), cfg.max_grad_norm)
+            optimizer.step()
+            for key, val in (
+                ("policy_loss", pg_loss),
+                ("value_loss", v_loss),
+                ("entropy", entropy),
+                ("approx_kl", approx_kl),
+                ("clip_frac", clip_frac),
+            ):
+                stats[key] += float(val.detach())
+            count += 1
+    return {k: v / max(count, 1) for k, v in stats.items()}

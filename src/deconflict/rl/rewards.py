@@ -1,0 +1,59 @@
+"""The paper's reward R = R(s) + R(t) + R(a), as named terms with a weights dataclass."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+REWARD_TERMS = ("safety_nmac", "safety_lowc", "time_step", "time_over", "action")
+"""Names of the logged reward terms (R(s) split into its NMAC and LoWC parts)."""
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights and thresholds of the reward (SPEC §5, paper §"Reward Function")."""
+
+    nmac_penalty: float = 1.0
+    """Penalty when the nearest intruder is inside the NMAC threshold."""
+    alpha: float = 0.1
+    """LoWC-band penalty −α + δ·d, δ = α / d_LoWC (continuous at d_LoWC)."""
+    step_penalty: float = 0.01
+    """η: penalty per decision step while flying."""
+    overtime_penalty: float = 1.0
+    """Penalty when the flight time exceeds T."""
+    max_time_factor: float = 2.0
+    """T as a multiple of the flight's nominal time (route length / cruise speed)."""
+    action_penalty: float = 0.005
+    """ψ: penalty per speed change."""
+    nmac_m: float = 150.0
+    """d_NMAC [m]."""
+    lowc_m: float = 500.0
+    """d_LoWC [m]."""
+
+    @property
+    def delta(self) -> float:
+        """δ = α / d_LoWC [1/m]."""
+        return self.alpha / self.lowc_m
+
+
+def reward_terms(
+    nearest_m: np.ndarray, changed: np.ndarray, overtime: np.ndarray, w: RewardWeights
+) -> dict[str, np.ndarray]:
+    """Every reward term per agent (arrays of one shape).
+
+    Args:
+        nearest_m: distance to the nearest observed intruder (+inf if none) [m].
+        changed: the agent's action changed its commanded speed [bool].
+        overtime: the agent's flight time passed T at this step [bool].
+        w: weights.
+    """
+    inside = nearest_m < w.nmac_m
+    band = ~inside & (nearest_m <= w.lowc_m)
+    return {
+        "safety_nmac": np.where(inside, -w.nmac_penalty, 0.0),
+        "safety_lowc": np.where(band, -w.alpha + w.delta * np.where(band, nearest_m, 0.0), 0.0),
+        "time_step": np.where(overtime, 0.0, -w.step_penalty),
+        "time_over": np.where(overtime, -w.overtime_penalty, 0.0),
+        "action": np.where(changed, -w.action_penalty, 0.0),
+    }

@@ -1,0 +1,302 @@
+"""Training the shared policy with PPO on DCB-conditioned schedule tables.
+
+One *update*: draw ``episodes_per_update`` tables from the pool (with
+replacement), fly them together in the simulator with the policy sampling
+actions (:class:`~deconflict.rl.rollout.TrainingHook`), compute GAE, run PPO
+epochs, log every reward term, NMAC/LoWC counts, losses, KL and entropy, and
+checkpoint (model, optimiser, both random generators, log position).
+``resume`` continues exactly where the last checkpoint stopped: an interrupted
+run loses at most the update in progress. Every ``eval_every`` updates the
+greedy policy flies a fixed evaluation set; the best one is kept as ``best.pt``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import torch
+
+from deconflict.airspace import Network, load_scenario
+from deconflict.demand import generate_schedule, resolve_interval_s
+from deconflict.errors import InputError
+from deconflict.metrics import episode_table, event_table, flight_table
+from deconflict.rl.model import MarlPolicy, PolicySpec, save_model
+from deconflict.rl.network import AttentionActorCritic, NetworkConfig
+from deconflict.rl.observations import INTRUDER_FEATURES, OWN_FEATURES, Scales
+from deconflict.rl.ppo import Batch, PPOConfig, compute_gae, ppo_update
+from deconflict.rl.rewards import REWARD_TERMS, RewardWeights
+from deconflict.rl.rollout import TrainingHook
+from deconflict.sim import Episode, SimConfig, Simulator
+from deconflict.strategic import StrategicOptions, make_planner
+from deconflict.tactical.detection import IntruderDetector
+from deconflict.tactical.policy import PolicyHook
+
+log = logging.getLogger(__name__)
+
+EVAL_COLUMNS = ("eval_nmac_per_fh", "eval_lowc_per_fh", "eval_airborne_delay_s", "eval_score")
+"""Log columns filled at evaluation updates (NaN elsewhere)."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything that defines a training run (saved as ``config.json``)."""
+
+    scenario: str = "icm-paper-v1"
+    """Scenario name or network file."""
+    capacity: int | None = 10
+    """DCB capacity of the training tables; None = no DCB (Δ = 20 s only)."""
+    dcb_method: str = "heuristic"
+    """Planner that conditions the tables (``milp`` or ``heuristic``)."""
+    level: str = "high"
+    """Demand level of the tables."""
+    pool_size: int = 100
+    """Schedule tables in the pool (paper: 100)."""
+    detection: str = "forward"
+    """Intruder detection (``forward`` Stackelberg, or ``all``)."""
+    range_m: float = 1500.0
+    """Observation range [m]."""
+    k_max: int = 8
+    """Intruders observed per ownship (nearest first)."""
+    episodes: int = 20000
+    """Training episodes in total."""
+    episodes_per_update: int = 32
+    """Episodes flown per PPO update."""
+    seed: int = 0
+    """Root seed (pool, sampling, initial weights)."""
+    width: int = 64
+    """Attention width (the lineage's 128 costs 3x the CPU time per update)."""
+    eval_every: int = 10
+    """Updates between greedy evaluations for best-model selection."""
+    eval_episodes: int = 32
+    """Tables in the fixed evaluation set."""
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    """PPO hyper-parameters."""
+    reward: RewardWeights = field(default_factory=RewardWeights)
+    """Reward weights."""
+
+    def __post_init__(self) -> None:
+        if self.episodes < 1 or self.episodes_per_update < 1 or self.pool_size < 1:
+            raise InputError("episodes, episodes per update and pool size must be >= 1")
+
+    @property
+    def updates(self) -> int:
+        """PPO updates in the run."""
+        return -(-self.episodes // self.episodes_per_update)
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain-data form."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> TrainConfig:
+        """Inverse of :meth:`to_json`."""
+        data = dict(data)
+        data["ppo"] = PPOConfig(**data["ppo"])
+        data["reward"] = RewardWeights(**data["reward"])
+        return cls(**data)
+
+
+def build_pool(network: Network, cfg: TrainConfig, seed: int, size: int) -> list[Episode]:
+    """Schedule tables with cruise speeds, released by the DCB planner (or Δ only)."""
+    lam = resolve_interval_s(cfg.level, None)
+    method = "separation" if cfg.capacity is None else cfg.dcb_method
+    planner = make_planner(method, StrategicOptions(capacity=cfg.capacity))
+    pool = []
+    for seq in np.random.SeedSequence(seed).spawn(size):
+        sched = generate_schedule(network, np.random.default_rng(seq), interval_s=lam)
+        pool.append(Episode(sched, planner(sched, network).release_s))
+    return pool
+
+
+class Trainer:
+    """A training run living in ``out`` (config, log, checkpoints, models)."""
+
+    def __init__(self, cfg: TrainConfig, out: Path) -> None:
+        self.cfg, self.out = cfg, out
+        self.network = load_scenario(cfg.scenario)
+        self.sim_config = SimConfig()
+        self.simulator = Simulator(self.network, self.sim_config)
+        self.detector = IntruderDetector(self.network, cfg.detection, cfg.range_m, cfg.k_max)
+        longest = float(max(r.length_m for r in self.network.routes))
+        self.spec = PolicySpec(
+            detection=cfg.detection,
+            range_m=cfg.range_m,
+            k_max=cfg.k_max,
+            scales=Scales.of(longest, cfg.range_m, self.sim_config.nmac_m, self.network.aircraft),
+            network=NetworkConfig(len(OWN_FEATURES), len(INTRUDER_FEATURES), cfg.width),
+        )
+        torch.manual_seed(cfg.seed)
+        self.net = AttentionActorCritic(self.spec.network)
+        self.optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.ppo.learning_rate, eps=1e-5)
+        self.rng = np.random.default_rng(np.random.SeedSequence(cfg.seed).spawn(3)[0])
+        self.torch_gen = torch.Generator().manual_seed(cfg.seed + 1)
+        self.pool = build_pool(self.network, cfg, cfg.seed, cfg.pool_size)
+        self.eval_set = build_pool(self.network, cfg, cfg.seed + 10_000, cfg.eval_episodes)
+        self.update = 0
+        self.best_score = float("inf")
+
+    # ---- checkpoints -------------------------------------------------------------------------
+    def save_checkpoint(self) -> None:
+        """Everything needed to continue exactly (atomic write)."""
+        data = {
+            "update": self.update,
+            "best_score": self.best_score,
+            "net": self.net.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "rng": json.dumps(self.rng.bit_generator.state),
+            "torch_gen": self.torch_gen.get_state(),
+        }
+        tmp = self.out / "checkpoint.pt.tmp"
+        torch.save(data, tmp)
+        tmp.replace(self.out / "checkpoint.pt")
+        save_model(self.out / "last.pt", self.net, self.spec, self._model_extra())
+
+    def load_checkpoint(self) -> None:
+        """Restore the last checkpoint of ``out``."""
+        path = self.out / "checkpoint.pt"
+        if not path.exists():
+            raise InputError("no checkpoint.pt to resume from", source=str(self.out))
+        data = torch.load(path, map_location="cpu", weights_only=True)
+        self.update = int(data["update"])
+        self.best_score = float(data["best_score"])
+        self.net.load_state_dict(data["net"])
+        self.optimizer.load_state_dict(data["optimizer"])
+        self.rng.bit_generator.state = json.loads(data["rng"])
+        self.torch_gen.set_state(data["torch_gen"])
+        log_path = self.out / "log.csv"
+        if log_path.exists():  # drop rows of an update that did not reach its checkpoint
+            rows = pd.read_csv(log_path)
+            rows[rows["update"] < self.update].to_csv(log_path, index=False)
+
+    def _model_extra(self) -> dict[str, Any]:
+        return {"train_config": json.dumps(self.cfg.to_json()), "update": self.update}
+
+    # ---- one update --------------------------------------------------------------------------
+    def rollout(self, episodes: list[Episode]) -> tuple[Any, Any]:
+        """Fly ``episodes`` with the sampling policy; return (rollout, sim result)."""
+        batch = self.simulator.start(episodes)
+        st = batch.state
+        nominal = self.simulator.routes.length_m[st.route] / st.cruise_mps
+        hook = TrainingHook(
+            self.net,
+            self.detector,
+            self.spec.scales,
+            self.network.aircraft,
+            self.cfg.reward,
+            nominal,
+            self.torch_gen,
+        )
+        while not batch.done:
+            if batch.at_decision:
+                batch.apply(hook(batch.t_s, batch.state))
+            batch.step()
+        return hook.finish(batch.state), batch.finish()
+
+    def step(self) -> dict[str, float]:
+        """One PPO update; returns its log row."""
+        t0 = time.perf_counter()
+        picks = self.rng.integers(0, len(self.pool), self.cfg.episodes_per_update)
+        roll, result = self.rollout([self.pool[k] for k in picks])
+        t_roll = time.perf_counter() - t0
+        ppo = self.cfg.ppo
+        adv, ret = compute_gae(
+            roll.rewards,
+            roll.values,
+            roll.dones,
+            np.zeros(roll.rewards.shape[1]),
+            ppo.gamma,
+            ppo.gae_lambda,
+        )
+        v = roll.valid
+        batch = Batch(
+            own=torch.from_numpy(roll.own),
+            intruders=torch.from_numpy(roll.intruders),
+            mask=torch.from_numpy(roll.mask),
+            actions=torch.from_numpy(roll.actions),
+            logprobs=torch.from_numpy(roll.logprobs).float(),
+            advantages=torch.from_numpy(adv[v]).float(),
+            returns=torch.from_numpy(ret[v]).float(),
+            values=torch.from_numpy(roll.values[v]).float(),
+        )
+        stats = ppo_update(self.net, self.optimizer, batch, ppo, self.torch_gen)
+        wall = time.perf_counter() - t0
+        counts = _separation_counts(result, self.network, self.sim_config)
+        n_ep = len(picks)
+        row = {
+            "update": self.update,
+            "episodes": (self.update + 1) * self.cfg.episodes_per_update,
+            "samples": int(v.sum()),
+            "agents": roll.agents,
+            "reward_per_agent": float(roll.rewards.sum()) / max(roll.agents, 1),
+            **{f"reward_{k}": roll.terms[k] / max(roll.agents, 1) for k in REWARD_TERMS},
+            "nmac_per_episode": counts["nmac_pair_steps"] / n_ep,
+            "lowc_per_episode": counts["lowc_pair_steps"] / n_ep,
+            "nmac_per_fh": counts["nmac_pair_steps"] / counts["flight_hours"],
+            "lowc_per_fh": counts["lowc_pair_steps"] / counts["flight_hours"],
+            **stats,
+            "rollout_s": t_roll,
+            "wall_s": wall,
+            "episodes_per_s": n_ep / wall,
+            "decisions_per_s": int(v.sum()) / wall,
+        }
+        self.update += 1
+        return row
+
+    def evaluate(self) -> dict[str, float]:
+        """Greedy policy on the fixed evaluation set: NMAC and LoWC per flight hour, delay."""
+        hook = PolicyHook(
+            MarlPolicy(self.net, self.spec), self.detector, self.network.aircraft, ceiling="max"
+        )
+        self.net.eval()
+        result = self.simulator.run(self.eval_set, [hook])
+        self.net.train()
+        counts = _separation_counts(result, self.network, self.sim_config)
+        fh = counts["flight_hours"]
+        score = counts["nmac_pair_steps"] / fh + 1e-3 * counts["lowc_pair_steps"] / fh
+        return {
+            "eval_nmac_per_fh": counts["nmac_pair_steps"] / fh,
+            "eval_lowc_per_fh": counts["lowc_pair_steps"] / fh,
+            "eval_airborne_delay_s": counts["airborne_delay_s"],
+            "eval_score": score,
+        }
+
+    def train(self, on_update: Callable[[dict[str, float]], None] | None = None) -> None:
+        """Run (or continue) until ``cfg.updates`` updates are done."""
+        log_path = self.out / "log.csv"
+        while self.update < self.cfg.updates:
+            row = self.step()
+            row.update(dict.fromkeys(EVAL_COLUMNS, float("nan")))  # same columns every row
+            if self.update % self.cfg.eval_every == 0 or self.update == self.cfg.updates:
+                row.update(self.evaluate())
+                if row["eval_score"] < self.best_score:
+                    self.best_score = row["eval_score"]
+                    save_model(self.out / "best.pt", self.net, self.spec, self._model_extra())
+            row["best_score"] = self.best_score
+            pd.DataFrame([row]).to_csv(
+                log_path, mode="a", header=not log_path.exists(), index=False
+            )
+            self.save_checkpoint()
+            if on_update is not None:
+                on_update(row)
+
+
+def _separation_counts(result: Any, network: Network, sim: SimConfig) -> dict[str, float]:
+    flights = flight_table(result, network)
+    table = episode_table(
+        flights, event_table(result), sim.steps_per_decision, len(result.episodes)
+    )
+    return {
+        "nmac_pair_steps": float(table["nmac_pair_steps"].sum()),
+        "lowc_pair_steps": float(table["lowc_pair_steps"].sum()),
+        "flight_hours": float(table["flight_hours"].sum()),
+        "airborne_delay_s": float(flights["airborne_delay_s"].mean()),
+    }

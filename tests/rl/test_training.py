@@ -1,0 +1,180 @@
+"""Training through the real CLI: save, exact resume, evaluate; model files; the env API."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import pandas as pd
+import pytest
+import torch
+
+from deconflict.errors import InputError
+from deconflict.rl.model import load_model
+from tests.cli_helpers import run_cli
+
+TINY = [
+    "--capacity",
+    "none",
+    "--episodes-per-update",
+    "4",
+    "--pool-size",
+    "6",
+    "--eval-every",
+    "2",
+    "--eval-episodes",
+    "3",
+]
+
+
+def train(capsys, *args: str) -> None:
+    res = run_cli(["train", *args], capsys)
+    assert res.code == 0, res.err
+
+
+def test_train_save_resume_is_exact(tmp_path, capsys):
+    straight, split = tmp_path / "straight", tmp_path / "split"
+    train(capsys, *TINY, "--episodes", "12", "--out", str(straight))
+    train(capsys, *TINY, "--episodes", "8", "--out", str(split))
+    train(capsys, "--resume", str(split), "--episodes", "12")
+    a, _, _ = load_model(straight / "last.pt")
+    b, _, _ = load_model(split / "last.pt")
+    for (name, pa), pb in zip(a.state_dict().items(), b.state_dict().values(), strict=True):
+        torch.testing.assert_close(pa, pb, msg=name)
+    log_a = pd.read_csv(straight / "log.csv")
+    log_b = pd.read_csv(split / "log.csv")
+    assert log_a["update"].tolist() == log_b["update"].tolist() == [0, 1, 2]
+    pd.testing.assert_series_equal(log_a["reward_per_agent"], log_b["reward_per_agent"])
+    for col in (
+        "reward_safety_nmac",
+        "reward_time_step",
+        "reward_action",
+        "nmac_per_episode",
+        "lowc_per_episode",
+        "policy_loss",
+        "value_loss",
+        "approx_kl",
+        "entropy",
+    ):
+        assert col in log_a
+    assert (straight / "best.pt").exists()
+    config = json.loads((straight / "config.json").read_text())
+    assert config["train"]["capacity"] is None
+
+
+def test_trained_model_evaluates_through_simulate(tmp_path, capsys):
+    run = tmp_path / "run"
+    train(capsys, *TINY, "--episodes", "4", "--out", str(run))
+    res = run_cli(
+        [
+            "simulate",
+            "--runs",
+            "2",
+            "--tactical",
+            "marl",
+            "--model",
+            str(run / "best.pt"),
+            "--json",
+            "--out",
+            str(tmp_path / "eval"),
+        ],
+        capsys,
+    )
+    assert res.code == 0, res.err
+    assert json.loads(res.out)["alerts_per_flight"] >= 0
+
+
+def test_resume_without_run_and_existing_run(tmp_path, capsys):
+    res = run_cli(["train", "--resume", str(tmp_path / "nothing")], capsys)
+    assert res.code == 2 and "no config.json" in res.err
+    run = tmp_path / "run"
+    train(capsys, *TINY, "--episodes", "4", "--out", str(run))
+    res = run_cli(["train", *TINY, "--out", str(run)], capsys)
+    assert res.code == 2 and "--resume" in res.err
+
+
+def test_bad_model_files(tmp_path, capsys):
+    with pytest.raises(InputError, match="not found"):
+        load_model(tmp_path / "missing.pt")
+    corrupt = tmp_path / "corrupt.pt"
+    corrupt.write_bytes(b"not a torch file")
+    with pytest.raises(InputError, match="not a readable model file"):
+        load_model(corrupt)
+    other = tmp_path / "other.pt"
+    torch.save({"format": "something-else"}, other)
+    with pytest.raises(InputError, match="not a deconflict model file"):
+        load_model(other)
+    res = run_cli(
+        [
+            "simulate",
+            "--runs",
+            "1",
+            "--tactical",
+            "marl",
+            "--model",
+            str(corrupt),
+            "--out",
+            str(tmp_path / "x"),
+        ],
+        capsys,
+    )
+    assert res.code == 2 and "corrupt.pt" in res.err
+
+
+def test_model_for_other_features_is_refused(tmp_path, capsys):
+    run = tmp_path / "run"
+    train(capsys, *TINY, "--episodes", "4", "--out", str(run))
+    data = torch.load(run / "best.pt", weights_only=True)
+    data["intruder_features"] = data["intruder_features"][:-1]
+    torch.save(data, tmp_path / "old.pt")
+    with pytest.raises(InputError, match="trained for observation features"):
+        load_model(tmp_path / "old.pt")
+    res = run_cli(
+        [
+            "simulate",
+            "--runs",
+            "1",
+            "--tactical",
+            "marl",
+            "--model",
+            str(run / "best.pt"),
+            "--detection",
+            "all",
+            "--out",
+            str(tmp_path / "y"),
+        ],
+        capsys,
+    )
+    assert res.code == 2 and "trained with --detection forward" in res.err
+
+
+def test_parallel_env_passes_pettingzoo_api_test():
+    from pettingzoo.test import parallel_api_test
+
+    from deconflict.rl.env import DeconflictParallelEnv
+
+    env = DeconflictParallelEnv(flights_per_route=4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the API test reports contract slips as warnings
+        parallel_api_test(env, num_cycles=1000)
+
+
+def test_env_rewards_and_agents_follow_flights():
+    from deconflict.rl.env import DeconflictParallelEnv
+
+    env = DeconflictParallelEnv(flights_per_route=3)
+    obs, _ = env.reset(seed=1)
+    seen = set(env.agents)
+    total_terms = 0.0
+    steps = 0
+    while env.agents:
+        obs, rew, term, trunc, info = env.step(dict.fromkeys(env.agents, 1))
+        seen |= set(obs)
+        for name, r in rew.items():
+            if "reward_terms" in info[name]:
+                assert r == pytest.approx(sum(info[name]["reward_terms"].values()))
+                total_terms += r
+        steps += 1
+    assert seen == set(env.possible_agents)  # every flight appeared and left
+    assert total_terms < 0  # the step penalty at least
+    assert steps > 10
