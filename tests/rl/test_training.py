@@ -178,3 +178,21 @@ def test_env_rewards_and_agents_follow_flights():
     assert seen == set(env.possible_agents)  # every flight appeared and left
     assert total_terms < 0  # the step penalty at least
     assert steps > 10
+
+
+def test_shipped_model_loads_without_warnings_and_acts(tmp_path, capsys):
+    from deconflict.rl.inference import shipped_model_path
+
+    path = shipped_model_path()
+    assert path.stat().st_size < 2 * 1024 * 1024
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        net, spec, extra = load_model(path)
+    assert spec.detection == "forward" and "train_config" in extra
+    res = run_cli(["simulate", "--runs", "3", "--tactical", "marl", "--json",
+                   "--out", str(tmp_path / "m")], capsys)
+    assert res.code == 0, res.err
+    summary = json.loads(res.out)
+    assert summary["alerts_per_flight"] > 0  # it does give advisories
+    base = run_cli(["simulate", "--runs", "3", "--json", "--out", str(tmp_path / "n")], capsys)
+    assert summary["nmac_per_fh"] < json.loads(base.out)["nmac_per_fh"]
