@@ -23,7 +23,7 @@ _err = Console(stderr=True)
 
 def _register() -> None:
     # Command modules register themselves on import; imported here to keep start-up in one place.
-    from deconflict.cli import demand, plot, replay, scenario, simulate, train  # noqa: F401
+    from deconflict.cli import demand, plan, plot, replay, scenario, simulate, train  # noqa: F401
 
 
 def main() -> None:

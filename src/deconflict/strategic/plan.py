@@ -9,9 +9,9 @@ import numpy as np
 from deconflict.airspace.network import Network
 from deconflict.demand.schedule import Schedule
 from deconflict.errors import InputError
+from deconflict.strategic.options import NO_DCB_SEPARATION_S
 
-NO_DCB_SEPARATION_S = 20.0
-"""Departure separation Δ at a vertiport without DCB [s] (SPEC §4)."""
+__all__ = ["NO_DCB_SEPARATION_S", "DelayPlan", "separate_departures"]
 
 
 @dataclass(frozen=True)
@@ -22,8 +22,8 @@ class DelayPlan:
     """Release (required departure) time R_f per flight, schedule order, shape (n,) [s]."""
     method: str
     """Name of the planner that made the plan."""
-    info: dict[str, float] = field(default_factory=dict)
-    """Planner diagnostics (solve time, gap, ...)."""
+    info: dict[str, float | str] = field(default_factory=dict)
+    """Planner diagnostics: ``solve_time_s``, ``gap``, ``status``, ... (see each planner)."""
 
 
 def separate_departures(

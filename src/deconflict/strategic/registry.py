@@ -2,55 +2,32 @@
 
 Every planner is a callable ``(schedule, network) -> DelayPlan``; the runner
 and the CLI ask :func:`make_planner` for one by name and never look inside.
+Every DCB plan passes :func:`~deconflict.strategic.verify.verify_plan` before it
+is returned.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+
+import numpy as np
 
 from deconflict.airspace.network import Network
 from deconflict.demand.schedule import Schedule
 from deconflict.errors import InputError
-from deconflict.strategic.plan import NO_DCB_SEPARATION_S, DelayPlan, separate_departures
+from deconflict.strategic.heuristic import solve_heuristic
+from deconflict.strategic.milp import solve_milp
+from deconflict.strategic.options import NO_DCB_SEPARATION_S, StrategicOptions
+from deconflict.strategic.plan import DelayPlan, separate_departures
+from deconflict.strategic.problem import DCBProblem, build_problem
+from deconflict.strategic.verify import verify_plan
+
+__all__ = ["PLANNERS", "Planner", "StrategicOptions", "make_planner"]
 
 Planner = Callable[[Schedule, Network], DelayPlan]
 """Turns one schedule into release times."""
 
-
-@dataclass(frozen=True)
-class StrategicOptions:
-    """Options shared by the strategic planners (SPEC §4)."""
-
-    capacity: int | None = None
-    """Flights per window at every resource without its own capacity; None = no DCB limit."""
-    window_s: float = 200.0
-    """DCB window length W [s]."""
-    separation_s: float | None = None
-    """Departure separation Δ [s]; None = max(⌊W / C⌋, 20) with DCB, 20 without."""
-    eta_mode: str = "geometry"
-    """Estimated time to each resource: ``geometry`` (route length / cruise) or ``paper`` preset."""
-    time_limit_s: float | None = None
-    """MILP wall-clock limit [s]; None = solve to proven optimality."""
-
-    def __post_init__(self) -> None:
-        if self.capacity is not None and self.capacity < 1:
-            raise InputError(f"capacity must be >= 1 flight per window (got {self.capacity})")
-        if not self.window_s > 0:
-            raise InputError(f"window must be > 0 s (got {self.window_s})")
-        if self.separation_s is not None and self.separation_s < 0:
-            raise InputError(f"departure separation must be >= 0 s (got {self.separation_s})")
-        if self.time_limit_s is not None and not self.time_limit_s > 0:
-            raise InputError(f"time limit must be > 0 s (got {self.time_limit_s})")
-
-    @property
-    def resolved_separation_s(self) -> float:
-        """Δ actually used: the explicit value, else the authors' rule."""
-        if self.separation_s is not None:
-            return self.separation_s
-        if self.capacity is None:
-            return NO_DCB_SEPARATION_S
-        return max(float(self.window_s // self.capacity), NO_DCB_SEPARATION_S)
+Solver = Callable[[DCBProblem], tuple[np.ndarray, dict[str, float | str]]]
 
 
 def _separation(options: StrategicOptions) -> Planner:
@@ -62,7 +39,32 @@ def _separation(options: StrategicOptions) -> Planner:
     return plan
 
 
-PLANNERS: dict[str, Callable[[StrategicOptions], Planner]] = {"separation": _separation}
+def _dcb(method: str, options: StrategicOptions, solve: Solver) -> Planner:
+    """A DCB planner: build the instance, solve it, verify the plan, hand it on."""
+
+    def plan(schedule: Schedule, network: Network) -> DelayPlan:
+        problem = build_problem(schedule, network, options)
+        release, info = solve(problem)
+        verify_plan(problem, release, method)
+        info = {**info, "separation_s": problem.separation_s}
+        return DelayPlan(np.asarray(release, dtype=float), method, info)
+
+    return plan
+
+
+def _milp(options: StrategicOptions) -> Planner:
+    return _dcb("milp", options, lambda problem: solve_milp(problem, options))
+
+
+def _heuristic(options: StrategicOptions) -> Planner:
+    return _dcb("heuristic", options, solve_heuristic)
+
+
+PLANNERS: dict[str, Callable[[StrategicOptions], Planner]] = {
+    "separation": _separation,
+    "milp": _milp,
+    "heuristic": _heuristic,
+}
 """Planner factories by method name."""
 
 

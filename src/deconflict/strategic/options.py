@@ -1,0 +1,76 @@
+"""Options shared by the strategic planners (SPEC §4)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from deconflict.errors import InputError
+
+NO_DCB_SEPARATION_S = 20.0
+"""Departure separation Δ at a vertiport without DCB [s] (SPEC §4)."""
+
+ETA_MODES = ("geometry", "paper")
+"""How the time from departure to each resource is estimated (see :mod:`.problem`)."""
+
+
+@dataclass(frozen=True)
+class StrategicOptions:
+    """Options shared by the strategic planners (SPEC §4)."""
+
+    capacity: int | None = None
+    """Flights per window at every resource without its own capacity; None = no DCB limit."""
+    window_s: float = 200.0
+    """DCB window length W [s]."""
+    separation_s: float | None = None
+    """Departure separation Δ [s]; None = max(⌊W / C⌋, 20) with DCB, 20 without."""
+    eta_mode: str = "geometry"
+    """Estimated time to each resource: ``geometry`` (route length / cruise) or ``paper`` preset."""
+    time_limit_s: float | None = None
+    """MILP wall-clock limit [s]; None = solve to proven optimality."""
+    resource_capacity: dict[str, int] | None = None
+    """Capacity per resource by waypoint name, overriding ``capacity`` and the network file's;
+    a waypoint on a route that the network does not list as a resource becomes one."""
+    mip_gap: float = 0.0
+    """Relative optimality gap at which the MILP may stop early; 0 = prove the optimum."""
+    milp_max_binaries: int = 20_000
+    """Largest MILP (binaries) built at once, local or final; when the final (proof) model
+    would be larger, the plan is returned with its gap against the proven lower bound."""
+
+    def __post_init__(self) -> None:
+        if self.capacity is not None and self.capacity < 1:
+            raise InputError(f"capacity must be >= 1 flight per window (got {self.capacity})")
+        if not (math.isfinite(self.window_s) and self.window_s > 0):
+            raise InputError(f"window must be > 0 s (got {self.window_s})")
+        if self.separation_s is not None and not (
+            math.isfinite(self.separation_s) and self.separation_s >= 0
+        ):
+            raise InputError(f"departure separation must be >= 0 s (got {self.separation_s})")
+        if self.time_limit_s is not None and not self.time_limit_s > 0:
+            raise InputError(f"time limit must be > 0 s (got {self.time_limit_s})")
+        if self.eta_mode not in ETA_MODES:
+            raise InputError(
+                f"unknown ETA mode '{self.eta_mode}': use one of {', '.join(ETA_MODES)}"
+            )
+        for name, cap in (self.resource_capacity or {}).items():
+            if isinstance(cap, bool) or not isinstance(cap, int) or cap < 1:
+                raise InputError(
+                    f"capacity of resource '{name}' must be an integer >= 1 (got {cap!r})"
+                )
+        if not (math.isfinite(self.mip_gap) and 0 <= self.mip_gap < 1):
+            raise InputError(f"MILP gap must lie in [0, 1) (got {self.mip_gap})")
+        if self.milp_max_binaries < 1:
+            raise InputError(f"milp_max_binaries must be >= 1 (got {self.milp_max_binaries})")
+
+    @property
+    def resolved_separation_s(self) -> float:
+        """Δ actually used: the explicit value, else the authors' rule for ``capacity``."""
+        return self.separation_for(self.capacity)
+
+    def separation_for(self, capacity: int | None) -> float:
+        """Δ for a DCB capacity C: the explicit value, else max(⌊W / C⌋, 20) (20 without C) [s]."""
+        if self.separation_s is not None:
+            return self.separation_s
+        if capacity is None:
+            return NO_DCB_SEPARATION_S
+        return max(float(self.window_s // capacity), NO_DCB_SEPARATION_S)
