@@ -53,9 +53,9 @@ def interval(level: str | None, interval_s: float | None) -> float:
 
 def print_json(data: Any) -> None:
     """One JSON object on stdout (NaN -> null), nothing else."""
-    from deconflict.experiments.rundir import _clean
+    from deconflict.experiments.rundir import to_jsonable
 
-    typer.echo(json.dumps(_clean(data)))
+    typer.echo(json.dumps(to_jsonable(data)))
 
 
 def limit_threads() -> None:

@@ -60,7 +60,8 @@ def manifest(seed: int | None, argv: list[str] | None = None) -> dict[str, Any]:
 
 def write_json(path: Path, data: Any) -> None:
     """Write ``data`` as indented JSON (NaN written as null)."""
-    path.write_text(json.dumps(_clean(data), indent=2, sort_keys=False) + "\n", encoding="utf-8")
+    text = json.dumps(to_jsonable(data), indent=2, sort_keys=False)
+    path.write_text(text + "\n", encoding="utf-8")
 
 
 def append_csv(path: Path, table: pd.DataFrame) -> None:
@@ -68,11 +69,12 @@ def append_csv(path: Path, table: pd.DataFrame) -> None:
     table.to_csv(path, mode="a", header=not path.exists(), index=False)
 
 
-def _clean(value: Any) -> Any:
+def to_jsonable(value: Any) -> Any:
+    """Plain JSON types from numpy scalars, paths and tuples; NaN and inf become None."""
     if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
+        return {str(k): to_jsonable(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [_clean(v) for v in value]
+        return [to_jsonable(v) for v in value]
     if isinstance(value, float | np.floating):
         return None if not np.isfinite(value) else float(value)
     if isinstance(value, np.integer):

@@ -11,6 +11,14 @@ from deconflict.sim.simulator import SimResult
 from deconflict.units import KT_TO_MPS
 
 
+def flight_ids(result: SimResult) -> np.ndarray:
+    """Flight id of every slot, (batch, n_max) [object]; padding slots hold ``None``."""
+    ids = np.full(result.state.shape, None, dtype=object)
+    for b, ep in enumerate(result.episodes):  # one row per episode, not per flight
+        ids[b, : len(ep.schedule)] = ep.schedule.flight_id
+    return ids
+
+
 def flight_table(result: SimResult, network: Network, episode_offset: int = 0) -> pd.DataFrame:
     """One row per flight: times [s], delays [s], alerts.
 
@@ -24,9 +32,7 @@ def flight_table(result: SimResult, network: Network, episode_offset: int = 0) -
     end = np.where(np.isnan(arrive), result.end_s, arrive)
     airborne = np.where(np.isnan(depart), 0.0, end - depart)
     nominal = result.route_length_m[b, n] / st.cruise_mps[b, n]
-    ids = np.empty(b.size, dtype=object)
-    for k, (bb, nn) in enumerate(zip(b, n, strict=True)):
-        ids[k] = result.episodes[bb].schedule.flight_id[nn]
+    ids = flight_ids(result)[b, n]
     return pd.DataFrame(
         {
             "episode": b + episode_offset,
@@ -57,14 +63,8 @@ def event_table(result: SimResult, episode_offset: int = 0) -> pd.DataFrame:
     dt = result.config.dt_s
     names = np.asarray(LEVELS, dtype=object)
     b = ev["episode"]
-    ids_a = np.array(
-        [result.episodes[e].schedule.flight_id[i] for e, i in zip(b, ev["flight_a"], strict=True)],
-        dtype=object,
-    )
-    ids_b = np.array(
-        [result.episodes[e].schedule.flight_id[i] for e, i in zip(b, ev["flight_b"], strict=True)],
-        dtype=object,
-    )
+    ids = flight_ids(result)
+    ids_a, ids_b = ids[b, ev["flight_a"]], ids[b, ev["flight_b"]]
     thresholds = np.asarray(result.config.thresholds_m)
     table = pd.DataFrame(
         {

@@ -151,7 +151,7 @@ def advance_kernel(
     p_kink: np.ndarray,
     flown: np.ndarray,
     stays: np.ndarray,
-) -> int:
+) -> tuple[int, int]:
     """Move every flight through [t, t + dt]; update state in place and fill the step paths.
 
     Flights whose release falls in the step depart at that instant, at cruise
@@ -159,11 +159,12 @@ def advance_kernel(
     target (exactly, see :func:`accelerate`) and moves along its route at its
     step-average speed; a passed waypoint becomes the path's kink, the
     destination ends it (the flight is then removed). ``xy`` holds the
-    position at the path's end afterwards. Returns the number of flights
-    airborne during the step.
+    position at the path's end afterwards. Returns (flights airborne during the
+    step, flights not yet arrived after it).
     """
     batch, n_max = status.shape
     n_active = 0
+    n_remaining = 0
     for b in range(batch):
         for n in range(n_max):
             st = status[b, n]
@@ -180,6 +181,7 @@ def advance_kernel(
                 xy[b, n, 1] = vertices[r, 0, 1]
             elif st != AIRBORNE:
                 active[b, n] = False
+                n_remaining += st == WAITING
                 continue
             n_active += 1
             r = route[b, n]
@@ -227,7 +229,9 @@ def advance_kernel(
             if arrived:
                 status[b, n] = ARRIVED
                 arrive[b, n] = t + te
-    return n_active
+            else:
+                n_remaining += 1
+    return n_active, n_remaining
 
 
 @_jit

@@ -193,8 +193,11 @@ class Simulator:
             upd = (state.status == WAITING) & ~np.isnan(new_rel)
             state.release_s = np.where(upd, new_rel, state.release_s)
 
-    def _advance(self, t: float, state: TrafficState, paths: StepPaths) -> int:
-        """Move every flight through [t, t + dt], filling ``paths``; returns flights airborne."""
+    def _advance(self, t: float, state: TrafficState, paths: StepPaths) -> tuple[int, int]:
+        """Move every flight through [t, t + dt], filling ``paths``.
+
+        Returns (flights airborne during the step, flights not yet arrived after it).
+        """
         routes = self.routes
         return advance_kernel(
             t,
@@ -270,10 +273,10 @@ class RunningBatch:
         if self.simulator.config.record_trajectories:
             self._record.append(_snapshot(self.state))
         t = self.t_s
-        self.airborne_steps += self.simulator._advance(t, self.state, self._paths)
+        flying, self._remaining = self.simulator._advance(t, self.state, self._paths)
+        self.airborne_steps += flying
         self.monitor.update(self.steps, t, self._paths)
         self.steps += 1
-        self._remaining = int(np.count_nonzero(self.state.exists & (self.state.status != ARRIVED)))
 
     def step_to_next_decision(self) -> None:
         """Advance until the next decision instant (or the end)."""
