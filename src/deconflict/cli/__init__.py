@@ -23,7 +23,17 @@ _err = Console(stderr=True)
 
 def _register() -> None:
     # Command modules register themselves on import; imported here to keep start-up in one place.
-    from deconflict.cli import demand, plan, plot, replay, scenario, simulate, train  # noqa: F401
+    from deconflict.cli import (  # noqa: F401
+        demand,
+        experiment,
+        plan,
+        plot,
+        replay,
+        reproduce,
+        scenario,
+        simulate,
+        train,
+    )
 
 
 def main() -> None:

@@ -172,20 +172,9 @@ def _print(summary: dict[str, Any], note: str, capacity_note: str) -> None:
 
 
 def _plot(table: Any, capacities: dict[str, int | None], window_s: float, path: Path) -> None:
-    import matplotlib
+    from deconflict.plots.dcb import dcb_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from deconflict.plots.dcb import plot_dcb_demand
-
-    names = [r for r in capacities if table[f"eta_{r}_s"].notna().any()]
-    fig, axes = plt.subplots(len(names), 1, figsize=(9, 3.6 * len(names)), squeeze=False)
-    for ax, rid in zip(axes[:, 0], names, strict=True):
-        plot_dcb_demand(table, ax, resource=rid, window_s=window_s, capacity=capacities[rid])
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    dcb_figure(table, capacities, window_s).savefig(path, dpi=130)
 
 
 @app.command("plan")

@@ -6,14 +6,12 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 from deconflict.cli import app
 from deconflict.cli.common import console, output_path
 from deconflict.errors import InputError
 from deconflict.plots.recorded import load_recorded_episode
-from deconflict.plots.speed import choose_flights, plot_speed_curves, speed_curves
+from deconflict.plots.speed import speed_figure
 
 plot_app = typer.Typer(help="Figures rebuilt from saved runs.", no_args_is_help=True)
 app.add_typer(plot_app, name="plot")
@@ -42,23 +40,7 @@ def speed_curves_cmd(
     output_path(out, "the figure")
     records = [load_recorded_episode(r, episode) for r in runs]
     wanted = [f.strip() for f in flights.split(",") if f.strip()] if flights else None
-    ids = choose_flights(records[0], aircraft, wanted)
-    colors = {fid: f"C{k % 10}" for k, fid in enumerate(ids)}
-    fig = Figure(figsize=(9, 2.8 * len(records) + 0.6), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(len(records), 1, sharex=True, sharey=True, squeeze=False)[:, 0]
-    for record, ax in zip(records, axes, strict=True):
-        present = [f for f in ids if f in record.flight_ids]
-        if not present:
-            raise InputError(
-                f"none of the flights {', '.join(ids)} is in episode {episode} of "
-                f"'{record.run_dir}': compare runs of the same demand"
-            )
-        plot_speed_curves(speed_curves(record, present), ax, colors)
-    for ax in axes[:-1]:
-        ax.set_xlabel("")
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside right upper", fontsize=8, title="flight")
+    fig, ids = speed_figure(records, aircraft, wanted)
     try:
         fig.savefig(out, dpi=120)
     except ValueError as exc:  # unknown image format
@@ -76,7 +58,7 @@ def learning_curves_cmd(
     (the paper's Figures 6 and 7)."""
     import pandas as pd
 
-    from deconflict.plots.learning import plot_learning_comparison, plot_learning_curve
+    from deconflict.plots.learning import learning_figure
 
     output_path(out, "the figure")
     logs = {}
@@ -88,17 +70,6 @@ def learning_curves_cmd(
                 source=str(run),
             )
         logs[run.name] = pd.read_csv(path)
-    n = len(logs) + (1 if len(logs) > 1 else 0)
-    cols = min(n, 2)
-    rows = -(-n // cols)
-    fig = Figure(figsize=(6.5 * cols, 4.0 * rows), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(rows, cols, squeeze=False).ravel()
-    for ax, (name, log) in zip(axes, logs.items(), strict=False):
-        plot_learning_curve(log, ax, title=name, window=window)
-    if len(logs) > 1:
-        plot_learning_comparison(logs, axes[len(logs)], window=window)
-    for ax in axes[n:]:
-        ax.set_visible(False)
+    fig = learning_figure(logs, window)
     fig.savefig(out, dpi=130)
     console.print(f"learning curves written to {out}")

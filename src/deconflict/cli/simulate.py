@@ -34,7 +34,7 @@ from deconflict.experiments.montecarlo import (
     MonteCarloSpec,
     run_monte_carlo,
 )
-from deconflict.experiments.rundir import append_csv, manifest, new_run_dir, write_json
+from deconflict.experiments.rundir import manifest, new_run_dir, save_batch, write_json
 from deconflict.metrics import PAPER_P_MAC_GIVEN_NMAC, MacModel, summarize
 from deconflict.metrics.summary import ACAS_X_RISK_RATIO
 from deconflict.sim import SimConfig
@@ -201,20 +201,6 @@ def simulate(
     write_json(run_dir / "config.json", config)
     write_json(run_dir / "manifest.json", manifest(seed))
 
-    def save(batch: BatchOutput) -> None:
-        append_csv(run_dir / "flights.csv", batch.flights)
-        append_csv(run_dir / "events.csv", batch.events)
-        append_csv(run_dir / "episodes.csv", batch.episodes)
-        if batch.result.trajectories is not None:
-            tr = batch.result.trajectories
-            np.savez_compressed(
-                run_dir / f"trajectories_{batch.first_episode:06d}.npz",
-                t_s=tr.t_s,
-                xy_m=tr.xy_m,
-                speed_mps=tr.speed_mps,
-                first_episode=batch.first_episode,
-            )
-
     t0 = time.perf_counter()
     with Progress(
         TextColumn("simulating"),
@@ -228,7 +214,7 @@ def simulate(
         task = progress.add_task("episodes", total=runs)
 
         def on_batch(batch: BatchOutput) -> None:
-            save(batch)
+            save_batch(run_dir, batch)
             progress.advance(task, len(batch.episodes))
 
         result = run_monte_carlo(spec, on_batch)

@@ -61,12 +61,17 @@ class MonteCarloSpec:
     """Episodes."""
     seed: int = 0
     """Root seed; episode k uses child k of ``SeedSequence(seed)``."""
+    first_run: int = 0
+    """Number of the first episode: a study split into chunks runs episodes
+    ``first_run .. first_run + runs - 1``, each with its own child seed."""
     batch_size: int = 256
     """Episodes simulated together (memory/speed trade-off; results do not depend on it)."""
 
     def __post_init__(self) -> None:
         if self.runs < 1:
             raise InputError(f"runs must be >= 1 (got {self.runs})")
+        if self.first_run < 0:
+            raise InputError(f"first run must be >= 0 (got {self.first_run})")
         if self.batch_size < 1:
             raise InputError(f"batch size must be >= 1 (got {self.batch_size})")
 
@@ -98,9 +103,14 @@ class BatchOutput:
     episodes: pd.DataFrame
 
 
-def episode_seeds(seed: int, runs: int) -> list[np.random.SeedSequence]:
-    """The child seed of every run."""
-    return np.random.SeedSequence(seed).spawn(runs)
+def episode_seeds(seed: int, runs: int, first: int = 0) -> list[np.random.SeedSequence]:
+    """The child seeds of runs ``first .. first + runs - 1``.
+
+    Child k is ``SeedSequence(seed, spawn_key=(k,))``, the same as
+    ``SeedSequence(seed).spawn(n)[k]`` for any n > k, so a run's seed does not
+    depend on how a study is split into chunks.
+    """
+    return [np.random.SeedSequence(seed, spawn_key=(k,)) for k in range(first, first + runs)]
 
 
 def build_episode(spec: MonteCarloSpec, seq: np.random.SeedSequence) -> Episode:
@@ -113,11 +123,12 @@ def build_episode(spec: MonteCarloSpec, seq: np.random.SeedSequence) -> Episode:
 
 def iter_batches(spec: MonteCarloSpec) -> Iterator[BatchOutput]:
     """Simulate the study batch by batch, yielding each batch's tables as it finishes."""
-    seeds = episode_seeds(spec.seed, spec.runs)
+    seeds = episode_seeds(spec.seed, spec.runs, spec.first_run)
     simulator = Simulator(spec.network, spec.sim)
     spd = spec.sim.steps_per_decision
-    for start in range(0, spec.runs, spec.batch_size):
-        batch_seeds = seeds[start : start + spec.batch_size]
+    for offset in range(0, spec.runs, spec.batch_size):
+        batch_seeds = seeds[offset : offset + spec.batch_size]
+        start = spec.first_run + offset
         episodes = [build_episode(spec, s) for s in batch_seeds]
         hooks = spec.hooks(episodes, batch_seeds) if spec.hooks else ()
         result = simulator.run(episodes, hooks)

@@ -14,13 +14,19 @@ import numpy as np
 import pandas as pd
 
 import deconflict
+from deconflict.experiments.montecarlo import BatchOutput
 
 
 def git_sha() -> str | None:
-    """The current git commit of the working directory's repository, if any."""
+    """The git commit of the checkout the package runs from (None if not a git checkout)."""
     try:
         out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5, check=False
+            ["git", "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=False,
+            cwd=Path(deconflict.__file__).resolve().parent,
         )
     except (OSError, subprocess.SubprocessError):
         return None
@@ -67,6 +73,22 @@ def write_json(path: Path, data: Any) -> None:
 def append_csv(path: Path, table: pd.DataFrame) -> None:
     """Append rows to a CSV, writing the header only when the file is new."""
     table.to_csv(path, mode="a", header=not path.exists(), index=False)
+
+
+def save_batch(run_dir: Path, batch: BatchOutput) -> None:
+    """Append a batch's flights, events and episodes; write its trajectories if recorded."""
+    append_csv(run_dir / "flights.csv", batch.flights)
+    append_csv(run_dir / "events.csv", batch.events)
+    append_csv(run_dir / "episodes.csv", batch.episodes)
+    if batch.result.trajectories is not None:
+        tr = batch.result.trajectories
+        np.savez_compressed(
+            run_dir / f"trajectories_{batch.first_episode:06d}.npz",
+            t_s=tr.t_s,
+            xy_m=tr.xy_m,
+            speed_mps=tr.speed_mps,
+            first_episode=batch.first_episode,
+        )
 
 
 def to_jsonable(value: Any) -> Any:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
 from deconflict.strategic.problem import window_index
 
@@ -79,3 +81,16 @@ def plot_dcb_demand(
     ax.grid(True, axis="y", alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
     return ax
+
+
+def dcb_figure(
+    plan: pd.DataFrame, capacities: dict[str, int | None], window_s: float
+) -> Figure:
+    """One :func:`plot_dcb_demand` panel per resource that some flight of ``plan`` passes."""
+    names = [r for r in capacities if plan[f"eta_{r}_s"].notna().any()]
+    fig = Figure(figsize=(9, 3.6 * len(names)), layout="tight")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(len(names), 1, squeeze=False)[:, 0]
+    for ax, rid in zip(axes, names, strict=True):
+        plot_dcb_demand(plan, ax, resource=rid, window_s=window_s, capacity=capacities[rid])
+    return fig

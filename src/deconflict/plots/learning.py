@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
 from deconflict.rl.rewards import REWARD_TERMS
 
@@ -63,3 +65,20 @@ def plot_learning_comparison(logs: dict[str, pd.DataFrame], ax: Axes, window: in
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
     return ax
+
+
+def learning_figure(logs: dict[str, pd.DataFrame], window: int = 10) -> Figure:
+    """One :func:`plot_learning_curve` panel per training log, plus all totals together."""
+    n = len(logs) + (1 if len(logs) > 1 else 0)
+    cols = min(n, 2)
+    rows = -(-n // cols)
+    fig = Figure(figsize=(6.5 * cols, 4.0 * rows), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, cols, squeeze=False).ravel()
+    for ax, (name, log) in zip(axes, logs.items(), strict=False):
+        plot_learning_curve(log, ax, title=name, window=window)
+    if len(logs) > 1:
+        plot_learning_comparison(logs, axes[len(logs)], window=window)
+    for ax in axes[n:]:
+        ax.set_visible(False)
+    return fig

@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
 from deconflict.errors import InputError
 from deconflict.plots.recorded import RecordedEpisode
@@ -83,3 +85,31 @@ def plot_speed_curves(curves: SpeedCurves, ax: Axes,
     ax.set_ylabel("speed [kt]")
     ax.grid(True, alpha=0.3)
     return ax
+
+
+def speed_figure(
+    records: Sequence[RecordedEpisode], aircraft: int = 8, flight_ids: Sequence[str] | None = None
+) -> tuple[Figure, list[str]]:
+    """One panel per recorded run, the same aircraft (and colours) in each, shared axes.
+
+    Raises:
+        InputError: a run holds none of the chosen flights (runs of different demand).
+    """
+    ids = choose_flights(records[0], aircraft, flight_ids)
+    colors = {fid: f"C{k % 10}" for k, fid in enumerate(ids)}
+    fig = Figure(figsize=(9, 2.8 * len(records) + 0.6), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(len(records), 1, sharex=True, sharey=True, squeeze=False)[:, 0]
+    for record, ax in zip(records, axes, strict=True):
+        present = [f for f in ids if f in record.flight_ids]
+        if not present:
+            raise InputError(
+                f"none of the flights {', '.join(ids)} is in episode {record.episode} of "
+                f"'{record.run_dir}': compare runs of the same demand"
+            )
+        plot_speed_curves(speed_curves(record, present), ax, colors)
+    for ax in axes[:-1]:
+        ax.set_xlabel("")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside right upper", fontsize=8, title="flight")
+    return fig, ids

@@ -1,0 +1,477 @@
+"""``deconflict experiment``: the paper's studies on the parallel, resumable grid runner."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import pandas as pd
+import typer
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
+from rich.table import Table
+
+from deconflict.cli import app
+from deconflict.cli.common import console, limit_threads
+from deconflict.errors import InputError
+from deconflict.experiments.paper import LEVELS
+from deconflict.experiments.rundir import manifest, write_json
+from deconflict.experiments.runner import BACKENDS, EpisodeStore, TaskResult, make_backend
+from deconflict.experiments.studies import (
+    StudyContext,
+    comparison_table,
+    parse_capacities,
+    parse_names,
+    run_comparison,
+    run_pmac,
+    run_speed_curves,
+    run_sweep,
+    sweep_table,
+    tls_capacities,
+)
+from deconflict.metrics.summary import PAPER_P_MAC_GIVEN_NMAC, TLS_MAC_PER_100K_FH, MacModel
+from deconflict.tactical.registry import TACTICAL_METHODS
+
+experiment_app = typer.Typer(
+    help="The paper's studies: P(MAC|NMAC), capacity sweep, comparison, speed curves.",
+    no_args_is_help=True,
+)
+app.add_typer(experiment_app, name="experiment")
+
+RunsOpt = Annotated[int, typer.Option(help="Monte Carlo runs per configuration.")]
+SeedOpt = Annotated[
+    int,
+    typer.Option(
+        help="Root seed: run k of every configuration uses child "
+        "k of it (the same demand across methods)."
+    ),
+]
+WorkersOpt = Annotated[int | None, typer.Option(help="Parallel workers (default: CPU cores).")]
+BackendOpt = Annotated[str, typer.Option(help="Where tasks run: local (process pool) or ray.")]
+AddressOpt = Annotated[
+    str | None,
+    typer.Option(help="Ray cluster to join (host:port or auto); default: start a local one."),
+]
+ChunkOpt = Annotated[
+    int, typer.Option(help="Runs simulated together per task (the unit of resume).")
+]
+PMacOpt = Annotated[
+    str,
+    typer.Option(
+        "--p-mac",
+        help="P(MAC|NMAC) for estimated MACs: paper (5.038e-3), estimate (from unmitigated "
+        "runs of this study folder), or a number.",
+    ),
+]
+PMacRunsOpt = Annotated[int, typer.Option(help="Unmitigated runs for --p-mac estimate.")]
+ModelOpt = Annotated[
+    Path | None, typer.Option(help="Learned policy for MARL (default: the shipped one).")
+]
+DetectionOpt = Annotated[str, typer.Option(help="Intruder detection: forward or all.")]
+
+
+def out_dir(out: Path | None, study: str) -> Path:
+    """The study folder: ``--out`` or ``runs/<study>`` (fixed, so re-running resumes)."""
+    path = out if out is not None else Path("runs") / study
+    if path.exists() and not path.is_dir():
+        raise InputError(f"--out '{path}' is a file, not a folder")
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def default_workers(workers: int | None) -> int:
+    """``--workers``, or the number of CPU cores."""
+    n = workers if workers is not None else (os.cpu_count() or 1)
+    if n < 1:
+        raise InputError(f"--workers must be >= 1 (got {n})")
+    return n
+
+
+@contextlib.contextmanager
+def study_context(
+    folder: Path,
+    seed: int,
+    workers: int | None,
+    backend: str,
+    address: str | None,
+    chunk: int,
+    quiet: bool = False,
+) -> Iterator[StudyContext]:
+    """A context over ``folder/episodes.csv`` with a progress bar (call :func:`report_failures`
+    once the results are saved)."""
+    limit_threads()
+    if chunk < 1:
+        raise InputError(f"--chunk must be >= 1 (got {chunk})")
+    if backend not in BACKENDS:
+        raise InputError(f"unknown backend '{backend}': use one of {', '.join(BACKENDS)}")
+    runner = make_backend(backend, default_workers(workers), address)
+    progress = Progress(
+        TextColumn("{task.description:<22}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("runs"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=console,
+        transient=False,
+        disable=quiet,
+    )
+
+    def hook(what: str, runs: int) -> Callable[[TaskResult], None]:
+        task = progress.add_task(what, total=runs)
+
+        def on_result(result: TaskResult) -> None:
+            progress.advance(task, result.task.runs)
+            if result.error is not None:
+                first = result.error.strip().splitlines()[0]
+                progress.console.print(f"[red]failed:[/] {result.task.name}: {first}")
+
+        return on_result
+
+    ctx = StudyContext(EpisodeStore(folder / "episodes.csv"), runner, seed, chunk, hook)
+    try:
+        with progress:
+            yield ctx
+    finally:
+        runner.close()
+
+
+def report_failures(ctx: StudyContext, folder: Path) -> None:
+    """Write ``failures.json``; exit 1 naming every failed configuration and seed."""
+    path = folder / "failures.json"
+    if not ctx.failures:
+        path.unlink(missing_ok=True)
+        return
+    write_json(
+        path,
+        [
+            {
+                "task": f.task.name,
+                "config": f.task.config.key,
+                "root_seed": f.task.seed,
+                "first_run": f.task.first_run,
+                "runs": f.task.runs,
+                "error": f.error,
+            }
+            for f in ctx.failures
+        ],
+    )
+    console.print(
+        f"[bold red]{len(ctx.failures)} task(s) failed[/] (details in {path}); "
+        "every other result is kept — run the same command again to retry them:"
+    )
+    for f in ctx.failures:
+        first = (f.error or "").strip().splitlines()[0] if f.error else "?"
+        console.print(f"  {f.task.name}: {first}")
+    raise typer.Exit(1)
+
+
+def resolve_p_mac(value: str, ctx: StudyContext, runs: int) -> tuple[MacModel, dict[str, Any]]:
+    """The MAC model of ``--p-mac`` and where its P(MAC|NMAC) came from."""
+    if value == "paper":
+        return MacModel(PAPER_P_MAC_GIVEN_NMAC), {
+            "source": "paper",
+            "p_mac_given_nmac": PAPER_P_MAC_GIVEN_NMAC,
+        }
+    if value == "estimate":
+        est = run_pmac(ctx, runs)
+        return MacModel(est["p_mac_given_nmac"]), {"source": "estimate", **est}
+    try:
+        p = float(value)
+    except ValueError:
+        raise InputError(f"--p-mac '{value}' is not 'paper', 'estimate' or a probability") from None
+    return MacModel(p), {"source": "option", "p_mac_given_nmac": p}
+
+
+def check_runs(runs: int, what: str = "--runs") -> int:
+    """Runs per configuration must be positive."""
+    if runs < 1:
+        raise InputError(f"{what} must be >= 1 (got {runs})")
+    return runs
+
+
+def model_arg(model: Path | None, detection: str | None = None) -> str | None:
+    """A model file read and checked here (readable, our features, ``detection`` if given),
+    so a bad file fails before any work starts rather than in every MARL task."""
+    if model is None:
+        return None
+    if not model.is_file():
+        raise InputError(f"model file '{model}' does not exist")
+    from deconflict.rl.model import load_model
+
+    _, spec, _ = load_model(model)
+    if detection is not None and spec.detection != detection:
+        raise InputError(
+            f"model was trained with --detection {spec.detection}, the study asks for "
+            f"--detection {detection}: pass --detection {spec.detection}",
+            source=str(model),
+        )
+    return str(model.resolve())
+
+
+def save_meta(folder: Path, study: str, params: dict[str, Any], seed: int) -> None:
+    """``<study>.config.json`` and ``manifest.json`` of a study folder."""
+    write_json(folder / f"{study}.config.json", params)
+    write_json(folder / "manifest.json", manifest(seed))
+
+
+def _fmt(value: Any, ci: Any = None, digits: int = 2) -> str:
+    if value is None or (isinstance(value, float) and np.isnan(value)):
+        return "–"
+    text = f"{value:.{digits}f}"
+    if ci is not None and not (isinstance(ci, float) and np.isnan(ci)):
+        text += f" ± {ci:.{digits}f}"
+    return text
+
+
+# --------------------------------------------------------------------------- commands
+
+
+@experiment_app.command("pmac")
+def pmac_cmd(
+    runs: RunsOpt = 200,
+    level: Annotated[str, typer.Option(help="Demand level of the unmitigated runs.")] = "high",
+    seed: SeedOpt = 0,
+    workers: WorkersOpt = None,
+    backend: BackendOpt = "local",
+    address: AddressOpt = None,
+    chunk: ChunkOpt = 50,
+    out: Annotated[Path | None, typer.Option(help="Study folder (default runs/pmac).")] = None,
+) -> None:
+    """Estimate P(MAC|NMAC) from unmitigated traffic (MAC encounters ÷ NMAC pair-steps)."""
+    check_runs(runs)
+    folder = out_dir(out, "pmac")
+    save_meta(folder, "pmac", {"runs": runs, "level": level, "seed": seed}, seed)
+    with study_context(folder, seed, workers, backend, address, chunk) as ctx:
+        est = run_pmac(ctx, runs, level)
+        write_json(folder / "pmac.json", est)
+    console.print(
+        f"P(MAC|NMAC) = {est['p_mac_given_nmac']:.4g} (95 % CI {est['ci95_low']:.4g}–"
+        f"{est['ci95_high']:.4g}) from {est['mac_encounters']:.0f} MAC encounters / "
+        f"{est['nmac_pair_steps']:.0f} NMAC pair-steps in {runs} runs; the paper's: "
+        f"{PAPER_P_MAC_GIVEN_NMAC:.4g} ({est['ratio_to_paper']:.2f}×)"
+    )
+    console.print(f"results: {folder / 'pmac.json'}")
+    report_failures(ctx, folder)
+
+
+@experiment_app.command("capacity-sweep")
+def sweep_cmd(
+    capacities: Annotated[str, typer.Option(help="Capacities: a range 1-11, a list, or both.")] = (
+        "1-11"
+    ),
+    tactical: Annotated[str, typer.Option(help="Tactical methods, comma-separated.")] = (
+        "none,rule,marl"
+    ),
+    runs: RunsOpt = 30,
+    level: Annotated[str, typer.Option(help="Demand level.")] = "high",
+    seed: SeedOpt = 0,
+    workers: WorkersOpt = None,
+    backend: BackendOpt = "local",
+    address: AddressOpt = None,
+    chunk: ChunkOpt = 10,
+    p_mac: PMacOpt = "paper",
+    pmac_runs: PMacRunsOpt = 200,
+    detection: DetectionOpt = "forward",
+    model: ModelOpt = None,
+    out: Annotated[
+        Path | None, typer.Option(help="Study folder (default runs/capacity-sweep).")
+    ] = None,
+) -> None:
+    """Estimated MACs against DCB capacity per tactical method, the TLS, the best capacity."""
+    caps = parse_capacities(capacities)
+    methods = parse_names(tactical, sorted(TACTICAL_METHODS), "tactical method")
+    check_runs(runs)
+    model_path = model_arg(model, detection)
+    folder = out_dir(out, "capacity-sweep")
+    save_meta(
+        folder,
+        "capacity-sweep",
+        {
+            "capacities": caps,
+            "tactical": methods,
+            "runs": runs,
+            "level": level,
+            "seed": seed,
+            "p_mac": p_mac,
+            "detection": detection,
+            "model": model_path,
+        },
+        seed,
+    )
+    with study_context(folder, seed, workers, backend, address, chunk) as ctx:
+        mac, source = resolve_p_mac(p_mac, ctx, pmac_runs)
+        summary = run_sweep(ctx, caps, methods, runs, level, mac, detection, model_path)
+    if summary.empty:
+        report_failures(ctx, folder)
+        return
+    table = sweep_table(summary)
+    tls = tls_capacities(summary)
+    table.to_csv(folder / "capacity_sweep.csv", index=False)
+    tls.to_csv(folder / "tls.csv", index=False)
+    write_json(folder / "p_mac.json", source)
+    from deconflict.plots.studies import capacity_sweep_figure
+
+    capacity_sweep_figure(
+        table,
+        TLS_MAC_PER_100K_FH,
+        f"{level} demand, {runs} runs, P(MAC|NMAC) = {mac.p_mac_given_nmac:.4g}",
+    ).savefig(folder / "capacity_sweep.png", dpi=130)
+    _print_sweep(table, tls)
+    console.print(f"results: {folder}/capacity_sweep.csv, tls.csv, capacity_sweep.png")
+    report_failures(ctx, folder)
+
+
+def _print_sweep(table: pd.DataFrame, tls: pd.DataFrame) -> None:
+    view = Table(title="estimated MACs / 100,000 fh (mean ± 95 % CI; paper)")
+    view.add_column("C", justify="right")
+    methods = list(dict.fromkeys(table["tactical"]))
+    for m in methods:
+        view.add_column(m, justify="right")
+    for cap, rows in table.groupby("capacity"):
+        cells = []
+        for m in methods:
+            row = rows[rows["tactical"] == m]
+            if row.empty:
+                cells.append("")
+                continue
+            r = row.iloc[0]
+            paper = r["paper_mac_est_per_100k_fh"]
+            cells.append(
+                _fmt(r["mac_est_per_100k_fh"], r["mac_est_per_100k_fh_ci95"])
+                + ("" if paper is None or pd.isna(paper) else f" ({paper:g})")
+            )
+        view.add_row(str(cap), *cells)
+    console.print(view)
+    for _, r in tls.iterrows():
+        largest = r["largest_capacity_meeting_tls"]
+        paper = r["paper_largest_capacity"]
+        console.print(
+            f"{r['tactical']}: largest C meeting the TLS "
+            f"{'none' if largest is None or pd.isna(largest) else int(largest)}"
+            f" (paper: {'none' if paper is None or pd.isna(paper) else int(paper)})"
+        )
+
+
+@experiment_app.command("comparison")
+def comparison_cmd(
+    runs: RunsOpt = 30,
+    levels: Annotated[str, typer.Option(help="Demand levels, comma-separated.")] = (
+        "high,medium,low"
+    ),
+    seed: SeedOpt = 0,
+    workers: WorkersOpt = None,
+    backend: BackendOpt = "local",
+    address: AddressOpt = None,
+    chunk: ChunkOpt = 10,
+    p_mac: PMacOpt = "paper",
+    pmac_runs: PMacRunsOpt = 200,
+    detection: DetectionOpt = "forward",
+    model: ModelOpt = None,
+    out: Annotated[Path | None, typer.Option(help="Study folder (default runs/comparison).")] = (
+        None
+    ),
+) -> None:
+    """The paper's six-method table (no intervention, rule, MARL, DCB C=1, rule+DCB C=4,
+    MARL+DCB C=7) at each demand level, every metric with its 95 % CI beside the paper's."""
+    lv = parse_names(levels, LEVELS, "demand level")
+    check_runs(runs)
+    model_path = model_arg(model, detection)
+    folder = out_dir(out, "comparison")
+    save_meta(
+        folder,
+        "comparison",
+        {
+            "levels": lv,
+            "runs": runs,
+            "seed": seed,
+            "p_mac": p_mac,
+            "detection": detection,
+            "model": model_path,
+        },
+        seed,
+    )
+    with study_context(folder, seed, workers, backend, address, chunk) as ctx:
+        mac, source = resolve_p_mac(p_mac, ctx, pmac_runs)
+        summary = run_comparison(ctx, runs, lv, mac, detection, model_path)
+    if summary.empty:
+        report_failures(ctx, folder)
+        return
+    summary.to_csv(folder / "comparison_summary.csv", index=False)
+    table = comparison_table(summary)
+    table.to_csv(folder / "comparison.csv", index=False)
+    write_json(folder / "p_mac.json", source)
+    from deconflict.experiments.studies import COMPARISON_ROWS
+    from deconflict.plots.studies import comparison_figure
+
+    comparison_figure(summary, [m for m, _ in COMPARISON_ROWS], lv).savefig(
+        folder / "comparison.png", dpi=130
+    )
+    _print_comparison(table, lv)
+    console.print(f"results: {folder}/comparison.csv, comparison_summary.csv, comparison.png")
+    report_failures(ctx, folder)
+
+
+def _print_comparison(table: pd.DataFrame, levels: list[str]) -> None:
+    metrics = [
+        ("lowc_per_fh", "LoWC/fh", 1),
+        ("mac_est_per_100k_fh", "est. MAC", 2),
+        ("alerts_per_flight", "alerts", 1),
+        ("airborne_delay_s", "air delay s", 1),
+        ("ground_delay_s", "ground delay s", 1),
+    ]
+    for level in levels:
+        view = Table(title=f"{level} demand: ours ± 95 % CI (paper)")
+        view.add_column("method")
+        for _, label, _ in metrics:
+            view.add_column(label, justify="right")
+        rows = table[table["level"] == level]
+        for method in dict.fromkeys(rows["method"]):
+            cells = []
+            for metric, _, digits in metrics:
+                r = rows[(rows["method"] == method) & (rows["metric"] == metric)].iloc[0]
+                paper = r["paper"]
+                cells.append(
+                    _fmt(r["ours"], r["ci95"], digits)
+                    + ("" if paper is None or pd.isna(paper) else f" ({paper:g})")
+                )
+            view.add_row(str(method), *cells)
+        console.print(view)
+
+
+@experiment_app.command("speed-curves")
+def speed_cmd(
+    run: Annotated[int, typer.Option(help="Which run (episode) of the root seed to record.")] = 0,
+    seed: SeedOpt = 0,
+    level: Annotated[str, typer.Option(help="Demand level.")] = "high",
+    aircraft: Annotated[int, typer.Option(help="Aircraft drawn, spread over the 30.")] = 8,
+    detection: DetectionOpt = "forward",
+    model: ModelOpt = None,
+    out: Annotated[
+        Path | None, typer.Option(help="Study folder (default runs/speed-curves).")
+    ] = None,
+) -> None:
+    """Speed against time of 8 aircraft, rule-based (ours and the authors' preset) vs MARL."""
+    limit_threads()
+    if run < 0:
+        raise InputError(f"--run must be >= 0 (got {run})")
+    folder = out_dir(out, "speed-curves")
+    t0 = time.perf_counter()
+    path = run_speed_curves(
+        folder, seed, run, level, aircraft, detection, model_arg(model, detection)
+    )
+    console.print(
+        f"speed curves written to {path} ({time.perf_counter() - t0:.1f} s); "
+        f"recordings in {folder}/rule, rule-paper, marl (replayable)"
+    )

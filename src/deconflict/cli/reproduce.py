@@ -1,0 +1,85 @@
+"""``deconflict reproduce``: every study of the paper, then ``report.md`` with its figures."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from deconflict.cli import app
+from deconflict.cli.common import console
+from deconflict.cli.experiment import (
+    AddressOpt,
+    BackendOpt,
+    ChunkOpt,
+    DetectionOpt,
+    ModelOpt,
+    SeedOpt,
+    WorkersOpt,
+    check_runs,
+    model_arg,
+    out_dir,
+    report_failures,
+    save_meta,
+    study_context,
+)
+from deconflict.errors import InputError
+from deconflict.experiments.report import build_report
+from deconflict.experiments.reproduce import ReproduceSpec, run_reproduction
+
+
+@app.command("reproduce")
+def reproduce(
+    out: Annotated[Path, typer.Option(help="Report folder (re-running it resumes).")] = Path(
+        "report"
+    ),
+    quick: Annotated[
+        bool, typer.Option(help="Same pipeline with 4 runs per configuration (< 2 min).")
+    ] = False,
+    runs: Annotated[
+        int | None, typer.Option(help="Runs per configuration (default 30, or 4 with --quick).")
+    ] = None,
+    seed: SeedOpt = 0,
+    workers: WorkersOpt = None,
+    backend: BackendOpt = "local",
+    address: AddressOpt = None,
+    chunk: ChunkOpt = 10,
+    detection: DetectionOpt = "forward",
+    model: ModelOpt = None,
+    training_runs: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--training-run",
+            help="Training run folder whose learning curve to add (repeat for several).",
+        ),
+    ] = None,
+    report_only: Annotated[
+        bool, typer.Option(help="Rebuild report.md from the saved results without simulating.")
+    ] = False,
+) -> None:
+    """P(MAC|NMAC), the capacity sweep, the six-method comparison, an ETA sensitivity study,
+    speed curves, DCB and learning-curve figures, and report.md comparing all with the paper."""
+    folder = out_dir(out, "report")
+    if report_only:
+        console.print(f"report written to {build_report(folder)}")
+        return
+    logs = {}
+    for run in training_runs or []:
+        if not (run / "log.csv").is_file():
+            raise InputError("not a training run (no log.csv)", source=str(run))
+        logs[run.name] = run / "log.csv"
+    spec = ReproduceSpec.quick_spec() if quick else ReproduceSpec()
+    if runs is not None:
+        check_runs(runs)
+        spec = ReproduceSpec(**{**spec.__dict__, "runs": runs})
+    checked = model_arg(model, detection)
+    spec = ReproduceSpec(**{**spec.__dict__, "detection": detection, "model": checked})
+    save_meta(folder, "reproduce", spec.__dict__, seed)
+    t0 = time.perf_counter()
+    with study_context(folder, seed, workers, backend, address, chunk) as ctx:
+        run_reproduction(ctx, spec, folder, logs)
+    path = build_report(folder)
+    console.print(f"report written to {path} ({time.perf_counter() - t0:.0f} s)")
+    report_failures(ctx, folder)

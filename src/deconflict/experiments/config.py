@@ -1,0 +1,143 @@
+"""One configuration of a study: demand, strategic method, tactical method — plain and picklable.
+
+A :class:`RunConfig` travels to worker processes (local pool or Ray) and is
+rebuilt there into a :class:`~deconflict.experiments.montecarlo.MonteCarloSpec`.
+Its :attr:`~RunConfig.key` names it in result tables, so two studies that
+need the same configuration (the comparison's "rule+DCB C=4" is a point of
+the capacity sweep) share its episodes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from deconflict.demand.schedule import DEMAND_LEVELS_S
+from deconflict.errors import InputError
+from deconflict.experiments.montecarlo import DemandSpec, MonteCarloSpec
+from deconflict.sim.simulator import SimConfig
+from deconflict.strategic.registry import PLANNERS, StrategicOptions, make_planner
+from deconflict.tactical.registry import TACTICAL_METHODS, TacticalOptions, make_hook_factory
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything that decides the episodes of one configuration, except the seed."""
+
+    level: str = "high"
+    """Demand level (``high``, ``medium``, ``low``)."""
+    strategic: str = "separation"
+    """Strategic method: ``separation`` (Δ only), ``milp`` or ``heuristic``."""
+    capacity: int | None = None
+    """DCB capacity C (flights per window per resource); None without DCB."""
+    tactical: str = "none"
+    """Tactical method: ``none``, ``rule`` or ``marl``."""
+    detection: str = "forward"
+    """Intruder detection of the tactical method."""
+    scenario: str = "icm-paper-v1"
+    """Built-in scenario name or network file."""
+    generator: str = "beta"
+    """Departure-time generator."""
+    flights_per_route: int = 10
+    """Flights per route and episode."""
+    eta_mode: str = "geometry"
+    """DCB time-to-resource estimate."""
+    model: str | None = None
+    """Learned policy file for ``marl``; None = the shipped one."""
+    rule_preset: str | None = None
+    """Rule-based preset (``default``, ``paper``); None = the default."""
+    record_trajectories: bool = False
+    """Record positions and speeds (speed curves); not part of the key."""
+
+    def __post_init__(self) -> None:
+        if self.level not in DEMAND_LEVELS_S:
+            raise InputError(
+                f"unknown demand level '{self.level}': use one of {', '.join(DEMAND_LEVELS_S)}"
+            )
+        if self.strategic not in PLANNERS:
+            raise InputError(
+                f"unknown strategic method '{self.strategic}': "
+                f"use one of {', '.join(sorted(PLANNERS))}"
+            )
+        if self.tactical not in TACTICAL_METHODS:
+            raise InputError(
+                f"unknown tactical method '{self.tactical}': "
+                f"use one of {', '.join(sorted(TACTICAL_METHODS))}"
+            )
+        if self.strategic == "separation" and self.capacity is not None:
+            raise InputError(f"capacity {self.capacity} needs a DCB method (milp or heuristic)")
+        if self.capacity is not None and self.capacity < 1:
+            raise InputError(f"capacity must be >= 1 flight per window (got {self.capacity})")
+        # Validate the remaining options where they are defined, so the error is the same.
+        TacticalOptions(detection=self.detection)
+        StrategicOptions(capacity=self.capacity, eta_mode=self.eta_mode)
+
+    @property
+    def dcb(self) -> bool:
+        """Whether a capacity-constrained DCB plans the releases."""
+        return self.capacity is not None
+
+    @property
+    def label(self) -> str:
+        """Method name as the paper writes it, e.g. ``rule+DCB C=4``, ``DCB C=1``, ``MARL``."""
+        tactical = {"none": "", "rule": "rule", "marl": "MARL"}.get(self.tactical, self.tactical)
+        if self.rule_preset not in (None, "default") and self.tactical == "rule":
+            tactical = f"rule ({self.rule_preset})"
+        if not self.dcb:
+            return tactical or "no intervention"
+        dcb = "DCB" if self.strategic == "milp" else f"DCB-{self.strategic}"
+        return f"{tactical}+{dcb} C={self.capacity}" if tactical else f"{dcb} C={self.capacity}"
+
+    @property
+    def key(self) -> str:
+        """Stable text naming the configuration in tables (every field but trajectories)."""
+        parts = [
+            f"{f.name}={getattr(self, f.name)}"
+            for f in dataclasses.fields(self)
+            if f.name != "record_trajectories"
+        ]
+        return ";".join(parts)
+
+    def columns(self) -> dict[str, Any]:
+        """The fields that go into every episode row, plus ``config`` (the key) and ``method``."""
+        out: dict[str, Any] = {"config": self.key, "method": self.label}
+        for f in dataclasses.fields(self):
+            if f.name != "record_trajectories":
+                out[f.name] = getattr(self, f.name)
+        return out
+
+    def spec(
+        self, runs: int, seed: int, first_run: int = 0, batch_size: int | None = None
+    ) -> MonteCarloSpec:
+        """Runs ``first_run ..`` of this configuration (builds planner and policy here)."""
+        from deconflict.airspace import load_scenario
+
+        network = load_scenario(self.scenario)
+        sim = SimConfig(record_trajectories=self.record_trajectories)
+        planner = make_planner(
+            self.strategic, StrategicOptions(capacity=self.capacity, eta_mode=self.eta_mode)
+        )
+        options = TacticalOptions(
+            detection=self.detection,
+            model=Path(self.model) if self.model else None,
+            preset=self.rule_preset,
+        )
+        hooks = make_hook_factory(self.tactical, options, network, sim)
+        demand = DemandSpec(
+            generator=self.generator,
+            interval_s=DEMAND_LEVELS_S[self.level],
+            flights_per_route=self.flights_per_route,
+        )
+        return MonteCarloSpec(
+            network=network,
+            demand=demand,
+            sim=sim,
+            planner=planner,
+            hooks=hooks,
+            runs=runs,
+            seed=seed,
+            first_run=first_run,
+            batch_size=batch_size or max(runs, 1),
+        )

@@ -1,0 +1,206 @@
+"""``deconflict reproduce``: every study of SPEC §6 into one folder, then ``report.md``.
+
+All studies share one :class:`EpisodeStore` (``<out>/episodes.csv``), so a
+configuration that two studies need is simulated once, and running the same
+command again after an interruption resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from deconflict.experiments.config import RunConfig
+from deconflict.experiments.paper import LEVELS
+from deconflict.experiments.rundir import write_json
+from deconflict.experiments.studies import (
+    COMPARISON_ROWS,
+    StudyContext,
+    comparison_table,
+    config_summary,
+    run_comparison,
+    run_pmac,
+    run_speed_curves,
+    sweep_configs,
+    sweep_table,
+    tls_capacities,
+)
+from deconflict.metrics.summary import PAPER_P_MAC_GIVEN_NMAC, TLS_MAC_PER_100K_FH, MacModel
+
+
+@dataclass(frozen=True)
+class ReproduceSpec:
+    """Sizes of a reproduction (the full one by default; :meth:`quick` for a fast check)."""
+
+    runs: int = 30
+    """Runs per configuration of the sweep, the comparison and the sensitivity study."""
+    pmac_runs: int = 200
+    """Unmitigated runs for P(MAC|NMAC)."""
+    capacities: tuple[int, ...] = tuple(range(1, 12))
+    """Capacities of the sweep."""
+    tacticals: tuple[str, ...] = ("none", "rule", "marl")
+    """Tactical methods of the sweep."""
+    levels: tuple[str, ...] = LEVELS
+    """Demand levels of the comparison."""
+    sensitivity_capacities: tuple[int, ...] = (2, 4, 7)
+    """Capacities of the ETA sensitivity study (geometry vs the authors' fixed ETAs)."""
+    detection: str = "forward"
+    model: str | None = None
+    """Learned policy (None = the shipped one)."""
+    quick: bool = False
+
+    @classmethod
+    def quick_spec(cls, **kw: Any) -> ReproduceSpec:
+        """The same pipeline with 4 runs per configuration and 40 for P(MAC|NMAC)."""
+        return cls(runs=4, pmac_runs=40, quick=True, **kw)
+
+
+def sensitivity_configs(spec: ReproduceSpec) -> list[RunConfig]:
+    """No tactical method under MILP DCB with geometric ETAs and with the authors' fixed ETAs,
+    plus the two DCB+tactical rows of the comparison with the authors' ETAs."""
+    configs = []
+    for eta in ("geometry", "paper"):
+        for c in spec.sensitivity_capacities:
+            configs.append(RunConfig(strategic="milp", capacity=c, eta_mode=eta))
+        configs.append(RunConfig(strategic="milp", capacity=4, tactical="rule", eta_mode=eta))
+        configs.append(
+            RunConfig(
+                strategic="milp",
+                capacity=7,
+                tactical="marl",
+                eta_mode=eta,
+                detection=spec.detection,
+                model=spec.model,
+            )
+        )
+    return configs
+
+
+def file_sha256(path: Path) -> str:
+    """SHA-256 of a file (the policy evaluated, for the record)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def run_reproduction(
+    ctx: StudyContext, spec: ReproduceSpec, out: Path, training_logs: dict[str, Path] | None = None
+) -> dict[str, Any]:
+    """Run every study into ``out``; return (and save as ``reproduce.json``) what was done."""
+    from deconflict.plots.studies import capacity_sweep_figure, comparison_figure
+
+    figures = out / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    timings: dict[str, float] = {}
+    mac = MacModel(PAPER_P_MAC_GIVEN_NMAC)
+
+    t = time.perf_counter()
+    pmac = run_pmac(ctx, spec.pmac_runs)
+    write_json(out / "pmac.json", pmac)
+    timings["pmac"] = time.perf_counter() - t
+    own = MacModel(min(pmac["p_mac_given_nmac"], 1.0))
+
+    t = time.perf_counter()
+    configs = sweep_configs(
+        spec.capacities, spec.tacticals, "high", detection=spec.detection, model=spec.model
+    )
+    episodes = ctx.episodes(configs, spec.runs, "capacity sweep")
+    sweep = config_summary(episodes, configs, mac)
+    sweep_own = config_summary(episodes, configs, own)
+    timings["capacity_sweep"] = time.perf_counter() - t
+    table = sweep_table(sweep)
+    table["mac_est_per_100k_fh_own_p"] = sweep_own["mac_est_per_100k_fh"].to_numpy()
+    table["mac_est_per_100k_fh_own_p_ci95"] = sweep_own["mac_est_per_100k_fh_ci95"].to_numpy()
+    table.to_csv(out / "capacity_sweep.csv", index=False)
+    tls = tls_capacities(sweep).merge(
+        tls_capacities(sweep_own)[["tactical", "largest_capacity_meeting_tls"]].rename(
+            columns={"largest_capacity_meeting_tls": "largest_capacity_meeting_tls_own_p"}
+        ),
+        on="tactical",
+    )
+    tls.to_csv(out / "tls.csv", index=False)
+    capacity_sweep_figure(
+        table,
+        TLS_MAC_PER_100K_FH,
+        f"high demand, {spec.runs} runs per point, P(MAC|NMAC) = "
+        f"{mac.p_mac_given_nmac:.4g} (the paper's)",
+    ).savefig(figures / "capacity_sweep.png", dpi=130)
+
+    t = time.perf_counter()
+    comparison = run_comparison(ctx, spec.runs, spec.levels, mac, spec.detection, spec.model)
+    timings["comparison"] = time.perf_counter() - t
+    comparison.to_csv(out / "comparison_summary.csv", index=False)
+    comparison_table(comparison).to_csv(out / "comparison.csv", index=False)
+    comparison_figure(comparison, [m for m, _ in COMPARISON_ROWS], spec.levels).savefig(
+        figures / "comparison.png", dpi=130
+    )
+
+    t = time.perf_counter()
+    configs = sensitivity_configs(spec)
+    episodes = ctx.episodes(configs, spec.runs, "ETA sensitivity")
+    config_summary(episodes, configs, mac).to_csv(out / "sensitivity.csv", index=False)
+    timings["sensitivity"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    speed = run_speed_curves(out / "speed", ctx.seed, 0, "high", 8, spec.detection, spec.model)
+    speed.replace(figures / "speed_curves.png")
+    dcb_figures(figures, ctx.seed)
+    learning_figures(figures, training_logs)
+    timings["figures"] = time.perf_counter() - t
+
+    from deconflict.rl.inference import shipped_model_path
+
+    model = Path(spec.model) if spec.model else shipped_model_path()
+    meta = {
+        "spec": asdict(spec),
+        "seed": ctx.seed,
+        "chunk": ctx.chunk,
+        "backend": type(ctx.backend).__name__,
+        "workers": ctx.backend.workers,
+        "model": str(model) if spec.model else f"shipped ({model.name})",
+        "model_sha256": file_sha256(model),
+        "timings_s": timings,
+        "computed_runs": ctx.computed_runs,
+        "reused_runs": ctx.reused_runs,
+        "failed_tasks": len(ctx.failures),
+    }
+    write_json(out / "reproduce.json", meta)
+    return meta
+
+
+def dcb_figures(figures: Path, seed: int) -> None:
+    """The paper's Figure 4: demand per window before and after MILP DCB (run 0, high, C=4)."""
+    import numpy as np
+
+    from deconflict.airspace import load_scenario
+    from deconflict.demand.schedule import DEMAND_LEVELS_S
+    from deconflict.experiments.montecarlo import DemandSpec, episode_seeds
+    from deconflict.plots.dcb import dcb_figure
+    from deconflict.strategic import StrategicOptions, make_planner
+    from deconflict.strategic.table import plan_table, resource_capacities
+
+    network = load_scenario("icm-paper-v1")
+    rng = np.random.default_rng(episode_seeds(seed, 1)[0])
+    schedule = DemandSpec(interval_s=DEMAND_LEVELS_S["high"]).draw(network, rng)
+    options = StrategicOptions(capacity=4)
+    plan = make_planner("milp", options)(schedule, network)
+    table = plan_table(schedule, network, plan, options)
+    fig = dcb_figure(table, resource_capacities(network, options), options.window_s)
+    fig.savefig(figures / "dcb_demand.png", dpi=120)
+
+
+def learning_figures(figures: Path, training_logs: dict[str, Path] | None) -> None:
+    """Learning curves of the shipped policy's training (and of any training runs given)."""
+    from importlib import resources
+
+    from deconflict.plots.learning import learning_figure
+
+    shipped = resources.files("deconflict.rl") / "models" / "marl-c10.log.csv"
+    with resources.as_file(shipped) as path:
+        logs = {"shipped marl-c10": pd.read_csv(path)}
+    for name, path in (training_logs or {}).items():
+        logs[name] = pd.read_csv(path)
+    learning_figure(logs).savefig(figures / "learning_curves.png", dpi=120)

@@ -1,0 +1,412 @@
+"""The paper's studies (SPEC §6) on the grid runner: P(MAC|NMAC), capacity sweep, comparison.
+
+Each study is a list of :class:`RunConfig` run through :func:`run_grid`
+into one shared :class:`EpisodeStore`, then summarised: one row per
+configuration with the mean and 95 % CI of every metric. Studies that need
+the same configuration share its episodes (``reproduce`` runs the comparison's
+"rule+DCB C=4" once, as a point of the sweep).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from deconflict.errors import InputError
+from deconflict.experiments.config import RunConfig
+from deconflict.experiments.paper import (
+    LEVELS,
+    PAPER_COMPARISON,
+    paper_sweep,
+    paper_tls_capacity,
+)
+from deconflict.experiments.runner import Backend, EpisodeStore, TaskResult, run_grid
+from deconflict.metrics.summary import (
+    PAPER_P_MAC_GIVEN_NMAC,
+    TLS_MAC_PER_100K_FH,
+    MacModel,
+    estimate_p_mac_given_nmac,
+    risk_ratio,
+    summarize,
+)
+
+STUDIES = ("pmac", "capacity-sweep", "comparison", "speed-curves")
+"""Study names of ``deconflict experiment``."""
+
+ProgressHook = Callable[[str, int], Callable[[TaskResult], None]]
+"""Given a description and the number of runs to compute, a callback for each finished task."""
+
+
+@dataclass
+class StudyContext:
+    """Where a study's episodes go and how they are computed."""
+
+    store: EpisodeStore
+    backend: Backend
+    seed: int = 0
+    chunk: int = 10
+    progress: ProgressHook | None = None
+    failures: list[TaskResult] = field(default_factory=list)
+    """Tasks that failed in any study run with this context (reported at the end)."""
+    computed_runs: int = 0
+    reused_runs: int = 0
+
+    def episodes(self, configs: Sequence[RunConfig], runs: int, what: str) -> pd.DataFrame:
+        """Episode rows of ``configs`` (runs 0 .. runs−1), computing the missing ones."""
+        done = self.store.done(self.seed)
+        todo = sum(1 for c in configs for k in range(runs) if (c.key, k) not in done)
+        hook = self.progress(what, todo) if self.progress is not None and todo else None
+        result = run_grid(configs, runs, self.seed, self.store, self.backend, self.chunk, hook)
+        self.failures.extend(result.failures)
+        self.computed_runs += result.computed_runs
+        self.reused_runs += result.reused_runs
+        return result.episodes
+
+
+def parse_capacities(text: str) -> list[int]:
+    """``1-11``, ``2,4,7`` or a mix (``1-3,7``) → sorted capacities, each >= 1."""
+    values: set[int] = set()
+    for part in (p.strip() for p in text.split(",")):
+        if not part:
+            continue
+        lo, sep, hi = part.partition("-")
+        try:
+            a = int(lo)
+            b = int(hi) if sep else a
+        except ValueError:
+            raise InputError(
+                f"capacity range '{text}': '{part}' is not a number or a range like 1-11"
+            ) from None
+        if b < a:
+            raise InputError(f"capacity range '{part}' is empty: write it low-high, e.g. {b}-{a}")
+        if a < 1:
+            raise InputError(f"capacity range '{part}': capacities must be >= 1")
+        values.update(range(a, b + 1))
+    if not values:
+        raise InputError(f"capacity range '{text}' names no capacity")
+    return sorted(values)
+
+
+def parse_names(text: str, known: Sequence[str], what: str) -> list[str]:
+    """Comma-separated names, each one of ``known``, in the given order, without repeats."""
+    names = list(dict.fromkeys(p.strip() for p in text.split(",") if p.strip()))
+    if not names:
+        raise InputError(f"no {what} given")
+    for name in names:
+        if name not in known:
+            raise InputError(f"unknown {what} '{name}': use one of {', '.join(known)}")
+    return names
+
+
+def config_summary(
+    episodes: pd.DataFrame, configs: Sequence[RunConfig], mac: MacModel
+) -> pd.DataFrame:
+    """One row per configuration that has episodes: its fields, runs, mean and CI of metrics."""
+    rows = []
+    for config in configs:
+        group = episodes[episodes["config"] == config.key] if not episodes.empty else episodes
+        if group.empty:
+            continue
+        stats = summarize(group, mac)
+        rows.append({**config.columns(), **stats})
+    return pd.DataFrame(rows)
+
+
+# --------------------------------------------------------------------------- P(MAC|NMAC)
+
+
+def pmac_configs(level: str = "high") -> list[RunConfig]:
+    """Unmitigated traffic: departure separation only, no tactical method."""
+    return [RunConfig(level=level)]
+
+
+def pmac_estimate(episodes: pd.DataFrame, seed: int = 0, resamples: int = 2000) -> dict[str, float]:
+    """P(MAC|NMAC) = MAC encounters ÷ NMAC pair-steps, pooled; bootstrap 95 % CI over runs."""
+    value = estimate_p_mac_given_nmac(episodes)
+    mac = episodes["mac_encounters"].to_numpy(dtype=float)
+    nmac = episodes["nmac_pair_steps"].to_numpy(dtype=float)
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(2**31,)))
+    idx = rng.integers(0, len(mac), size=(resamples, len(mac)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        boot = mac[idx].sum(axis=1) / nmac[idx].sum(axis=1)
+    lo, hi = np.nanpercentile(boot, [2.5, 97.5])
+    return {
+        "p_mac_given_nmac": value,
+        "ci95_low": float(lo),
+        "ci95_high": float(hi),
+        "runs": float(len(episodes)),
+        "mac_encounters": float(mac.sum()),
+        "nmac_pair_steps": float(nmac.sum()),
+        "paper_p_mac_given_nmac": PAPER_P_MAC_GIVEN_NMAC,
+        "ratio_to_paper": value / PAPER_P_MAC_GIVEN_NMAC,
+    }
+
+
+def run_pmac(ctx: StudyContext, runs: int = 200, level: str = "high") -> dict[str, float]:
+    """Estimate P(MAC|NMAC) from ``runs`` unmitigated episodes."""
+    episodes = ctx.episodes(pmac_configs(level), runs, "P(MAC|NMAC)")
+    if episodes.empty:
+        raise InputError("the P(MAC|NMAC) runs all failed: nothing to estimate from")
+    return {**pmac_estimate(episodes, ctx.seed), "level": level}  # type: ignore[dict-item]
+
+
+# --------------------------------------------------------------------------- capacity sweep
+
+
+def sweep_configs(
+    capacities: Sequence[int],
+    tacticals: Sequence[str],
+    level: str = "high",
+    strategic: str = "milp",
+    detection: str = "forward",
+    model: str | None = None,
+) -> list[RunConfig]:
+    """Every (capacity, tactical method), smallest capacity first (slowest plans start first)."""
+    return [
+        RunConfig(
+            level=level,
+            strategic=strategic,
+            capacity=c,
+            tactical=t,
+            detection=detection,
+            model=model if t == "marl" else None,
+        )
+        for c in capacities
+        for t in tacticals
+    ]
+
+
+def tls_capacities(
+    summary: pd.DataFrame, tls: float = TLS_MAC_PER_100K_FH, column: str = "mac_est_per_100k_fh"
+) -> pd.DataFrame:
+    """Per tactical method: largest C meeting the TLS, and whether every smaller C meets it too."""
+    rows = []
+    for tactical, group in summary.groupby("tactical", sort=False):
+        group = group.sort_values("capacity")
+        meets = group[column] <= tls
+        caps = group["capacity"].astype(int).to_numpy()
+        largest = int(caps[meets.to_numpy()].max()) if meets.any() else None
+        below = caps[caps <= largest] if largest is not None else caps[:0]
+        all_below = bool(meets[group["capacity"].isin(below)].all()) if largest else False
+        rows.append(
+            {
+                "tactical": tactical,
+                "largest_capacity_meeting_tls": largest,
+                "all_smaller_meet_tls": all_below,
+                "ground_delay_s_at_that_capacity": (
+                    float(group.loc[group["capacity"] == largest, "ground_delay_s"].iloc[0])
+                    if largest is not None
+                    else None
+                ),
+                "paper_largest_capacity": paper_tls_capacity(str(tactical), tls),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def sweep_table(summary: pd.DataFrame) -> pd.DataFrame:
+    """The sweep as a tidy table with the paper's value beside ours."""
+    cols = [
+        "tactical",
+        "capacity",
+        "runs",
+        "mac_est_per_100k_fh",
+        "mac_est_per_100k_fh_ci95",
+        "mac_est_encounters_per_100k_fh",
+        "mac_est_encounters_per_100k_fh_ci95",
+        "lowc_per_fh",
+        "nmac_per_fh",
+        "ground_delay_s",
+        "airborne_delay_s",
+        "alerts_per_flight",
+    ]
+    table = summary[cols].copy()
+    table["capacity"] = table["capacity"].astype(int)
+    table["paper_mac_est_per_100k_fh"] = [
+        paper_sweep(str(t), int(c))
+        for t, c in zip(table["tactical"], table["capacity"], strict=True)
+    ]
+    return table
+
+
+def run_sweep(
+    ctx: StudyContext,
+    capacities: Sequence[int],
+    tacticals: Sequence[str],
+    runs: int = 30,
+    level: str = "high",
+    mac: MacModel | None = None,
+    detection: str = "forward",
+    model: str | None = None,
+) -> pd.DataFrame:
+    """Summary of the capacity sweep, one row per (capacity, tactical)."""
+    configs = sweep_configs(capacities, tacticals, level, detection=detection, model=model)
+    episodes = ctx.episodes(configs, runs, "capacity sweep")
+    return config_summary(episodes, configs, mac or MacModel())
+
+
+# --------------------------------------------------------------------------- comparison
+
+
+COMPARISON_ROWS: tuple[tuple[str, dict[str, object]], ...] = (
+    ("no intervention", {}),
+    ("rule", {"tactical": "rule"}),
+    ("MARL", {"tactical": "marl"}),
+    ("DCB C=1", {"strategic": "milp", "capacity": 1}),
+    ("rule+DCB C=4", {"tactical": "rule", "strategic": "milp", "capacity": 4}),
+    ("MARL+DCB C=7", {"tactical": "marl", "strategic": "milp", "capacity": 7}),
+)
+"""The six methods of the paper's comparison table: label, RunConfig fields."""
+
+
+def comparison_configs(
+    levels: Sequence[str] = LEVELS, detection: str = "forward", model: str | None = None
+) -> list[RunConfig]:
+    """The six methods at every demand level, level by level."""
+    configs = []
+    for level in levels:
+        for _, fields in COMPARISON_ROWS:
+            marl = fields.get("tactical") == "marl"
+            configs.append(
+                RunConfig(level=level, detection=detection, model=model if marl else None, **fields)
+            )  # type: ignore[arg-type]
+    return configs
+
+
+def add_risk_ratio(summary: pd.DataFrame) -> pd.DataFrame:
+    """Risk ratio of each row: its est. MAC ÷ that of no intervention at the same level."""
+    out = summary.copy()
+    base = out[out["method"] == "no intervention"].set_index("level")["mac_est_per_100k_fh"]
+    out["risk_ratio"] = [
+        risk_ratio(m, float(base[lvl])) if lvl in base.index else float("nan")
+        for m, lvl in zip(out["mac_est_per_100k_fh"], out["level"], strict=True)
+    ]
+    return out
+
+
+def run_comparison(
+    ctx: StudyContext,
+    runs: int = 30,
+    levels: Sequence[str] = LEVELS,
+    mac: MacModel | None = None,
+    detection: str = "forward",
+    model: str | None = None,
+) -> pd.DataFrame:
+    """Summary of the comparison: one row per (level, method), with the risk ratio."""
+    configs = comparison_configs(levels, detection, model)
+    episodes = ctx.episodes(configs, runs, "comparison")
+    return add_risk_ratio(config_summary(episodes, configs, mac or MacModel()))
+
+
+def comparison_table(summary: pd.DataFrame) -> pd.DataFrame:
+    """Tidy rows (method, level, metric): ours, its CI, the paper's, difference and ratio."""
+    rows = []
+    for _, row in summary.iterrows():
+        paper = PAPER_COMPARISON.get(str(row["method"]), {})
+        for metric in (
+            "lowc_per_fh",
+            "mac_est_per_100k_fh",
+            "alerts_per_flight",
+            "airborne_delay_s",
+            "ground_delay_s",
+            "lowc_encounters_per_fh",
+            "mac_est_encounters_per_100k_fh",
+            "risk_ratio",
+        ):
+            ours = float(row[metric])
+            ci = float(row.get(f"{metric}_ci95", float("nan")))
+            ref = paper.get(metric)
+            level_ref = ref[LEVELS.index(row["level"])] if ref and row["level"] in LEVELS else None
+            rows.append(
+                {
+                    "method": row["method"],
+                    "level": row["level"],
+                    "metric": metric,
+                    "ours": ours,
+                    "ci95": ci,
+                    "paper": level_ref,
+                    "difference": ours - level_ref if level_ref is not None else None,
+                    "ratio": ours / level_ref if level_ref else None,
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+# --------------------------------------------------------------------------- speed curves
+
+
+SPEED_METHODS: tuple[tuple[str, dict[str, object]], ...] = (
+    ("rule", {"tactical": "rule"}),
+    ("rule-paper", {"tactical": "rule", "rule_preset": "paper"}),
+    ("marl", {"tactical": "marl"}),
+)
+"""Runs of the speed-curve figure: rule-based (our hold band), the authors' single-boundary
+rule (it oscillates, as the paper shows) and MARL — same demand, no DCB."""
+
+
+def run_speed_curves(
+    out_dir: Path,
+    seed: int = 0,
+    run: int = 0,
+    level: str = "high",
+    aircraft: int = 8,
+    detection: str = "forward",
+    model: str | None = None,
+) -> Path:
+    """Record run ``run`` once per method of :data:`SPEED_METHODS` and draw the speed curves.
+
+    Each recording is a run directory like ``deconflict simulate --trajectories``
+    writes (``out_dir/<method>/``), so ``deconflict replay`` and ``plot
+    speed-curves`` work on it too. Returns the figure's path.
+    """
+    from deconflict.experiments.montecarlo import iter_batches
+    from deconflict.experiments.rundir import save_batch, write_json
+    from deconflict.plots.recorded import load_recorded_episode
+    from deconflict.plots.speed import speed_figure
+
+    records = []
+    for name, fields in SPEED_METHODS:
+        marl = fields.get("tactical") == "marl"
+        config = RunConfig(
+            level=level,
+            detection=detection,
+            record_trajectories=True,
+            model=model if marl else None,
+            **fields,
+        )  # type: ignore[arg-type]
+        run_dir = Path(out_dir) / name
+        if run_dir.exists():
+            for old in run_dir.glob("*.csv"):
+                old.unlink()
+        run_dir.mkdir(parents=True, exist_ok=True)
+        spec = config.spec(1, seed, first_run=run)
+        write_json(
+            run_dir / "config.json",
+            {
+                "scenario": spec.network.name,
+                "scenario_source": config.scenario,
+                "tactical": {
+                    "method": config.tactical,
+                    "preset": config.rule_preset,
+                    "detection": config.detection,
+                    "model": config.model,
+                },
+                "strategic": {"method": config.strategic, "capacity": config.capacity},
+                "sim": dataclasses.asdict(spec.sim),
+                "level": level,
+                "runs": run + 1,
+                "seed": seed,
+            },
+        )
+        for batch in iter_batches(spec):
+            save_batch(run_dir, batch)
+        records.append(load_recorded_episode(run_dir, run))
+    fig, _ = speed_figure(records, aircraft)
+    path = Path(out_dir) / "speed_curves.png"
+    fig.savefig(path, dpi=120)
+    return path

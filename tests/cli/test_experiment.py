@@ -1,0 +1,252 @@
+"""``deconflict experiment`` and ``deconflict reproduce`` through the real entry point."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from tests.cli_helpers import run_cli
+
+
+def flat(text: str) -> str:
+    """Output with rich's line wrapping undone."""
+    return " ".join(text.split())
+
+
+def lines(path: Path) -> int:
+    return len(path.read_text(encoding="utf-8").splitlines())
+
+
+SWEEP = [
+    "experiment",
+    "capacity-sweep",
+    "--capacities",
+    "1,2",
+    "--tactical",
+    "none,rule",
+    "--runs",
+    "2",
+    "--workers",
+    "1",
+]
+
+
+def test_capacity_sweep_end_to_end_and_rerun_computes_nothing(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    res = run_cli([*SWEEP, "--out", str(out)], capsys)
+    assert res.code == 0, res.err + res.out
+    for name in (
+        "capacity_sweep.csv",
+        "tls.csv",
+        "capacity_sweep.png",
+        "episodes.csv",
+        "p_mac.json",
+        "capacity-sweep.config.json",
+        "manifest.json",
+    ):
+        assert (out / name).is_file(), name
+    assert not (out / "failures.json").exists()
+    episodes = pd.read_csv(out / "episodes.csv")
+    assert len(episodes) == 2 * 2 * 2
+    assert sorted(set(episodes["method"])) == ["DCB C=1", "DCB C=2", "rule+DCB C=1", "rule+DCB C=2"]
+    table = pd.read_csv(out / "capacity_sweep.csv")
+    assert len(table) == 4 and set(table["runs"]) == {2}
+    assert set(pd.read_csv(out / "tls.csv")["tactical"]) == {"none", "rule"}
+    assert "largest C meeting the TLS" in flat(res.out)
+
+    before = (out / "episodes.csv").read_bytes()
+    sweep = (out / "capacity_sweep.csv").read_bytes()
+    again = run_cli([*SWEEP, "--out", str(out)], capsys)
+    assert again.code == 0, again.err + again.out
+    assert (out / "episodes.csv").read_bytes() == before
+    assert (out / "capacity_sweep.csv").read_bytes() == sweep
+
+    # More runs: only the new run of each configuration is simulated.
+    more = run_cli([*SWEEP[:-4], "--runs", "3", "--workers", "1", "--out", str(out)], capsys)
+    assert more.code == 0, more.err + more.out
+    assert lines(out / "episodes.csv") == 1 + 2 * 2 * 3
+    assert (out / "episodes.csv").read_bytes().startswith(before)
+
+
+def test_failed_task_is_named_and_the_rest_kept(tmp_path, capsys, monkeypatch):
+    from deconflict.experiments import runner
+
+    real = runner.simulate_task
+
+    def crash_rule(task):
+        if task.config.tactical == "rule":
+            raise RuntimeError("simulated worker crash")
+        return real(task)
+
+    monkeypatch.setattr(runner, "simulate_task", crash_rule)
+    out = tmp_path / "sweep"
+    args = [
+        "experiment",
+        "capacity-sweep",
+        "--capacities",
+        "2",
+        "--tactical",
+        "none,rule",
+        "--runs",
+        "2",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+    ]
+    res = run_cli(args, capsys)
+    assert res.code == 1, res.err + res.out
+    text = flat(res.out)
+    name = "rule+DCB C=2, high demand, runs 0-1 (root seed 0)"
+    assert "1 task(s) failed" in text and f"failed: {name}" in text
+    assert "simulated worker crash" in text
+    failures = json.loads((out / "failures.json").read_text())
+    assert [(f["task"], f["root_seed"], f["first_run"], f["runs"]) for f in failures] == [
+        (name, 0, 0, 2)
+    ]
+    assert "tactical=rule" in failures[0]["config"]
+    # The other configuration's results are kept and summarised.
+    assert set(pd.read_csv(out / "episodes.csv")["method"]) == {"DCB C=2"}
+    assert list(pd.read_csv(out / "capacity_sweep.csv")["tactical"]) == ["none"]
+
+    # Once the cause is gone, the same command retries only the failed task.
+    monkeypatch.setattr(runner, "simulate_task", real)
+    again = run_cli(args, capsys)
+    assert again.code == 0, again.err + again.out
+    assert not (out / "failures.json").exists()
+    episodes = pd.read_csv(out / "episodes.csv")
+    assert len(episodes) == 4 and set(episodes["method"]) == {"DCB C=2", "rule+DCB C=2"}
+
+
+def test_corrupt_model_fails_before_any_simulation(tmp_path, capsys):
+    model = tmp_path / "policy.pt"
+    model.write_bytes(b"not a model")
+    out = tmp_path / "sweep"
+    res = run_cli(
+        [
+            "experiment",
+            "capacity-sweep",
+            "--capacities",
+            "2",
+            "--tactical",
+            "marl",
+            "--runs",
+            "2",
+            "--workers",
+            "1",
+            "--model",
+            str(model),
+            "--out",
+            str(out),
+        ],
+        capsys,
+    )
+    assert res.code == 2, res.err + res.out
+    assert "policy.pt" in flat(res.err)
+    assert not (out / "episodes.csv").exists()
+
+
+def test_pmac(tmp_path, capsys):
+    out = tmp_path / "pmac"
+    res = run_cli(
+        ["experiment", "pmac", "--runs", "20", "--workers", "1", "--out", str(out)], capsys
+    )
+    assert res.code == 0, res.err + res.out
+    assert "P(MAC|NMAC) =" in flat(res.out)
+    est = json.loads((out / "pmac.json").read_text())
+    assert est["runs"] == 20
+    assert est["nmac_pair_steps"] > 0
+    assert est["p_mac_given_nmac"] == pytest.approx(est["mac_encounters"] / est["nmac_pair_steps"])
+    assert est["ci95_low"] <= est["p_mac_given_nmac"] <= est["ci95_high"]
+    assert f"{est['p_mac_given_nmac']:.4g}" in res.out
+    assert len(pd.read_csv(out / "episodes.csv")) == 20
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["experiment", "capacity-sweep", "--capacities", "5-2"], "capacity range '5-2' is empty"),
+        (["experiment", "capacity-sweep", "--capacities", "abc"], "'abc' is not a number"),
+        (["experiment", "capacity-sweep", "--capacities", "0-3"], "capacities must be >= 1"),
+        (["experiment", "capacity-sweep", "--runs", "0"], "--runs must be >= 1 (got 0)"),
+        (
+            ["experiment", "capacity-sweep", "--tactical", "none,nope"],
+            "unknown tactical method 'nope'",
+        ),
+        (
+            ["experiment", "capacity-sweep", "--model", "no/such/policy.pt"],
+            "model file 'no/such/policy.pt' does not exist",
+        ),
+        (["experiment", "capacity-sweep", "--chunk", "0"], "--chunk must be >= 1 (got 0)"),
+        (["experiment", "capacity-sweep", "--p-mac", "lots"], "--p-mac 'lots' is not"),
+        (
+            ["experiment", "comparison", "--levels", "high,extreme"],
+            "unknown demand level 'extreme'",
+        ),
+        (["experiment", "comparison", "--backend", "spark"], "unknown backend 'spark'"),
+        (["experiment", "comparison", "--workers", "0"], "--workers must be >= 1 (got 0)"),
+        (
+            ["experiment", "comparison", "--address", "127.0.0.1:6379"],
+            "--address is for --backend ray",
+        ),
+        (["experiment", "pmac", "--runs", "0"], "--runs must be >= 1 (got 0)"),
+        (
+            ["experiment", "pmac", "--backend", "ray", "--address", "somewhere"],
+            "Ray address 'somewhere' is not host:port",
+        ),
+        (["reproduce", "--runs", "0"], "--runs must be >= 1 (got 0)"),
+    ],
+)
+def test_bad_options_exit_2(tmp_path, capsys, args, message):
+    res = run_cli([*args, "--out", str(tmp_path / "x")], capsys)
+    assert res.code == 2, res.err + res.out
+    assert message in flat(res.err)
+
+
+def test_unreachable_ray_cluster_fails_fast(tmp_path, capsys):
+    t0 = time.perf_counter()
+    res = run_cli(
+        [
+            "experiment",
+            "capacity-sweep",
+            "--capacities",
+            "2",
+            "--runs",
+            "2",
+            "--backend",
+            "ray",
+            "--address",
+            "127.0.0.1:1",
+            "--out",
+            str(tmp_path / "x"),
+        ],
+        capsys,
+    )
+    assert res.code == 2, res.err + res.out
+    assert "cannot reach a Ray cluster at '127.0.0.1:1'" in flat(res.err)
+    assert "ray start --head" in flat(res.err)
+    assert time.perf_counter() - t0 < 15
+    assert not (tmp_path / "x" / "episodes.csv").exists()
+
+
+def test_report_only_needs_results(tmp_path, capsys):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    res = run_cli(["reproduce", "--report-only", "--out", str(empty)], capsys)
+    assert res.code == 2, res.err + res.out
+    text = flat(res.err)
+    assert "not a finished reproduction: missing reproduce.json" in text
+    assert "run `deconflict reproduce --out` on it again" in text
+    assert not (empty / "report.md").exists()
+
+
+def test_reproduce_rejects_a_folder_that_is_not_a_training_run(tmp_path, capsys):
+    res = run_cli(
+        ["reproduce", "--training-run", str(tmp_path), "--out", str(tmp_path / "r")], capsys
+    )
+    assert res.code == 2
+    assert "not a training run (no log.csv)" in flat(res.err)

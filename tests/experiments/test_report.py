@@ -1,0 +1,98 @@
+"""A tiny reproduction end to end: every study, its files, and report.md built from them."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+
+import pandas as pd
+import pytest
+
+from deconflict.errors import InputError
+from deconflict.experiments.report import REQUIRED, build_report
+from deconflict.experiments.reproduce import ReproduceSpec, run_reproduction
+from deconflict.experiments.runner import EpisodeStore, SerialBackend
+from deconflict.experiments.studies import StudyContext
+
+SPEC = ReproduceSpec(
+    runs=2,
+    pmac_runs=10,
+    capacities=(1, 4, 7),
+    tacticals=("none", "rule", "marl"),
+    sensitivity_capacities=(4,),
+    quick=True,
+)
+
+HEADINGS = (
+    "Findings at a glance",
+    "P(MAC | NMAC)",
+    "Method comparison",
+    "Capacity sweep",
+    "encounter convention",
+    "Where and why",
+)
+
+
+@pytest.fixture(scope="module")
+def reproduction(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("report")
+    ctx = StudyContext(EpisodeStore(folder / "episodes.csv"), SerialBackend(), seed=0, chunk=2)
+    meta = run_reproduction(ctx, SPEC, folder)
+    return folder, ctx, meta
+
+
+def test_reproduction_writes_every_result(reproduction):
+    folder, ctx, meta = reproduction
+    assert ctx.failures == [] and meta["failed_tasks"] == 0
+    for name in REQUIRED:
+        assert (folder / name).is_file(), name
+    # Studies share configurations, simulated once: at high demand the comparison's
+    # "no intervention" is P(MAC|NMAC)'s, its DCB C=1, rule+DCB C=4 and MARL+DCB C=7 are
+    # points of the sweep, and so are the sensitivity study's three geometric-ETA rows.
+    episodes = pd.read_csv(folder / "episodes.csv")
+    assert not episodes.duplicated(["config", "run", "root_seed"]).any()
+    assert meta["reused_runs"] == (1 + 3 + 3) * SPEC.runs
+    assert meta["computed_runs"] == len(episodes)
+    sweep = pd.read_csv(folder / "capacity_sweep.csv")
+    assert len(sweep) == len(SPEC.capacities) * len(SPEC.tacticals)
+    assert set(sweep["runs"]) == {SPEC.runs}
+    comparison = pd.read_csv(folder / "comparison_summary.csv")
+    assert len(comparison) == 6 * len(SPEC.levels)
+    assert json.loads((folder / "reproduce.json").read_text())["spec"]["runs"] == SPEC.runs
+
+
+def test_report_builds_with_every_section_and_figure(reproduction):
+    folder, _, _ = reproduction
+    path = build_report(folder)
+    assert path == folder / "report.md"
+    text = path.read_text(encoding="utf-8")
+    for heading in HEADINGS:
+        assert re.search(rf"^## .*{re.escape(heading)}", text, re.MULTILINE), heading
+    figures = re.findall(r"\]\((figures/[^)]+\.png)\)", text)
+    assert len(figures) >= 5
+    for figure in figures:
+        assert (folder / figure).is_file(), figure
+    assert not re.search(r"\bnan\b", text, re.IGNORECASE)
+    assert "Quick run" in text
+
+
+def test_report_needs_a_finished_reproduction(tmp_path):
+    with pytest.raises(InputError, match="not a finished reproduction: missing reproduce.json"):
+        build_report(tmp_path)
+
+
+def test_report_of_a_reproduction_with_failed_tasks_has_no_nan(reproduction, tmp_path):
+    # A failed task leaves its configuration out of the summaries (here: MARL+DCB C=7, as a
+    # corrupt --model or a dead worker does); the report must still say '–', not 'nan'.
+    folder, _, _ = reproduction
+    copy = tmp_path / "partial"
+    shutil.copytree(folder, copy)
+    summary = pd.read_csv(copy / "comparison_summary.csv")
+    summary[summary["method"] != "MARL+DCB C=7"].to_csv(
+        copy / "comparison_summary.csv", index=False
+    )
+    text = build_report(copy).read_text(encoding="utf-8")
+    assert not re.search(r"\bnan\b", text, re.IGNORECASE)
+    assert "no result: its runs failed" in text
+    assert "no result: its runs failed" in text

@@ -1,0 +1,140 @@
+"""Parsing of study options, the P(MAC|NMAC) estimate and the TLS verdicts, on small tables."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from deconflict.errors import InputError
+from deconflict.experiments.config import RunConfig
+from deconflict.experiments.paper import LEVELS
+from deconflict.experiments.studies import (
+    COMPARISON_ROWS,
+    comparison_configs,
+    parse_capacities,
+    parse_names,
+    pmac_estimate,
+    sweep_configs,
+    tls_capacities,
+)
+from deconflict.metrics.summary import PAPER_P_MAC_GIVEN_NMAC, TLS_MAC_PER_100K_FH
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("1-11", list(range(1, 12))),
+        ("2,4,7", [2, 4, 7]),
+        ("1-3,7", [1, 2, 3, 7]),
+        (" 7 , 1-3 ,2, ", [1, 2, 3, 7]),
+        ("4", [4]),
+        ("3-3", [3]),
+    ],
+)
+def test_parse_capacities(text, expected):
+    assert parse_capacities(text) == expected
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("5-2", "capacity range '5-2' is empty: write it low-high, e.g. 2-5"),
+        ("0-3", "capacity range '0-3': capacities must be >= 1"),
+        ("", "capacity range '' names no capacity"),
+        (" , ", "names no capacity"),
+        ("x", "'x' is not a number or a range like 1-11"),
+        ("1-3,abc", "'abc' is not a number"),
+        ("1-2-3", "'1-2-3' is not a number"),
+    ],
+)
+def test_parse_capacities_errors(text, message):
+    with pytest.raises(InputError) as err:
+        parse_capacities(text)
+    assert message in str(err.value)
+
+
+def test_parse_names():
+    known = ("none", "rule", "marl")
+    assert parse_names("rule, none,rule", known, "tactical method") == ["rule", "none"]
+    with pytest.raises(InputError, match="unknown tactical method 'nope': use one of none"):
+        parse_names("none,nope", known, "tactical method")
+    with pytest.raises(InputError, match="no demand level given"):
+        parse_names(" , ", LEVELS, "demand level")
+
+
+def test_run_config_labels_and_keys():
+    assert RunConfig().label == "no intervention"
+    assert RunConfig(strategic="milp", capacity=1).label == "DCB C=1"
+    assert RunConfig(strategic="milp", capacity=4, tactical="rule").label == "rule+DCB C=4"
+    assert RunConfig(strategic="heuristic", capacity=3, tactical="marl").label == (
+        "MARL+DCB-heuristic C=3"
+    )
+    assert RunConfig(tactical="rule", rule_preset="paper").label == "rule (paper)"
+    # Trajectory recording does not change the episodes, so not the key either.
+    assert RunConfig(record_trajectories=True).key == RunConfig().key
+    assert RunConfig(level="low").key != RunConfig().key
+    assert RunConfig().columns()["config"] == RunConfig().key
+
+
+@pytest.mark.parametrize(
+    "fields, message",
+    [
+        ({"level": "extreme"}, "unknown demand level 'extreme'"),
+        ({"strategic": "oracle"}, "unknown strategic method 'oracle'"),
+        ({"tactical": "nope"}, "unknown tactical method 'nope'"),
+        ({"capacity": 3}, "capacity 3 needs a DCB method"),
+        ({"strategic": "milp", "capacity": 0}, "capacity must be >= 1"),
+        ({"detection": "psychic"}, "unknown detection mode 'psychic'"),
+    ],
+)
+def test_run_config_rejects_bad_fields(fields, message):
+    with pytest.raises(InputError, match=message):
+        RunConfig(**fields)
+
+
+def test_studies_share_configurations():
+    sweep = {c.key for c in sweep_configs([1, 4, 7], ["none", "rule", "marl"])}
+    comparison = comparison_configs(("high",))
+    assert [c.label for c in comparison] == [m for m, _ in COMPARISON_ROWS]
+    shared = [c.label for c in comparison if c.key in sweep]
+    assert shared == ["DCB C=1", "rule+DCB C=4", "MARL+DCB C=7"]
+    assert len(comparison_configs()) == 6 * len(LEVELS)
+
+
+def test_pmac_estimate_pools_runs_and_brackets_the_value():
+    episodes = pd.DataFrame(
+        {"mac_encounters": [1, 0, 3, 2, 0, 1], "nmac_pair_steps": [100, 50, 400, 200, 0, 150]}
+    )
+    est = pmac_estimate(episodes, seed=0, resamples=500)
+    assert est["p_mac_given_nmac"] == pytest.approx(7 / 900)
+    assert est["mac_encounters"] == 7 and est["nmac_pair_steps"] == 900 and est["runs"] == 6
+    assert est["ci95_low"] <= est["p_mac_given_nmac"] <= est["ci95_high"]
+    assert est["ratio_to_paper"] == pytest.approx(7 / 900 / PAPER_P_MAC_GIVEN_NMAC)
+    assert pmac_estimate(episodes, seed=0, resamples=500) == est  # seeded bootstrap
+    with pytest.raises(InputError, match="no NMAC"):
+        pmac_estimate(episodes.assign(nmac_pair_steps=0))
+
+
+def test_tls_capacities():
+    tls = TLS_MAC_PER_100K_FH
+    summary = pd.DataFrame(
+        {
+            "tactical": ["rule"] * 3 + ["marl"] * 3 + ["none"] * 2,
+            "capacity": [3, 1, 2, 1, 2, 3, 1, 2],
+            "mac_est_per_100k_fh": [0.5, 0.1, 5.0, 0.0, 0.2, 2.0, 3.0, 4.0],
+            "ground_delay_s": [30.0, 100.0, 50.0, 100.0, 50.0, 30.0, 100.0, 50.0],
+        }
+    )
+    out = tls_capacities(summary, tls).set_index("tactical")
+    assert out.loc["rule", "largest_capacity_meeting_tls"] == 3
+    assert not out.loc["rule", "all_smaller_meet_tls"]  # C=2 does not
+    assert out.loc["rule", "ground_delay_s_at_that_capacity"] == 30.0
+    assert out.loc["marl", "largest_capacity_meeting_tls"] == 2
+    assert out.loc["marl", "all_smaller_meet_tls"]
+    assert out.loc["marl", "ground_delay_s_at_that_capacity"] == 50.0
+    assert out.loc["marl", "paper_largest_capacity"] == 7
+    assert out.loc["rule", "paper_largest_capacity"] == 4
+    none = out.loc["none"]
+    assert pd.isna(none["largest_capacity_meeting_tls"])
+    assert not none["all_smaller_meet_tls"]
+    assert pd.isna(none["ground_delay_s_at_that_capacity"])
