@@ -32,10 +32,13 @@ def train(capsys, *args: str) -> None:
     assert res.code == 0, res.err
 
 
-def test_train_save_resume_is_exact(tmp_path, capsys):
+@pytest.mark.parametrize("pipeline", ["--pipeline", "--no-pipeline"])
+def test_train_save_resume_is_exact(tmp_path, capsys, pipeline):
+    # Pipelined: the checkpoint holds the in-flight rollout request (tables, seed, weights),
+    # so the resumed run re-flies it and matches the uninterrupted one bit for bit.
     straight, split = tmp_path / "straight", tmp_path / "split"
-    train(capsys, *TINY, "--episodes", "12", "--out", str(straight))
-    train(capsys, *TINY, "--episodes", "8", "--out", str(split))
+    train(capsys, *TINY, pipeline, "--episodes", "12", "--out", str(straight))
+    train(capsys, *TINY, pipeline, "--episodes", "8", "--out", str(split))
     train(capsys, "--resume", str(split), "--episodes", "12")
     a, _, _ = load_model(straight / "last.pt")
     b, _, _ = load_model(split / "last.pt")
@@ -60,6 +63,7 @@ def test_train_save_resume_is_exact(tmp_path, capsys):
     assert (straight / "best.pt").exists()
     config = json.loads((straight / "config.json").read_text())
     assert config["train"]["capacity"] is None
+    assert config["train"]["pipeline"] is (pipeline == "--pipeline")
 
 
 def test_trained_model_evaluates_through_simulate(tmp_path, capsys):

@@ -16,7 +16,7 @@ from deconflict.errors import InputError
 from deconflict.experiments.rundir import manifest, write_json
 
 
-def _capacity(text: str) -> int | None:
+def _one_capacity(text: str) -> int | None:
     if text.lower() == "none":
         return None
     try:
@@ -28,11 +28,24 @@ def _capacity(text: str) -> int | None:
     return value
 
 
+def _capacity(text: str) -> int | None | tuple[int | None, ...]:
+    """``10``, ``none``, or a mix like ``5,7,9,none`` (the pool is split evenly among them)."""
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    if not parts:
+        raise InputError("--capacity is empty: give an integer, 'none', or a list like 5,7,none")
+    values = tuple(_one_capacity(p) for p in parts)
+    return values[0] if len(values) == 1 else values
+
+
 @app.command("train")
 def train(
     scenario: Annotated[str, typer.Option(help="Scenario name or network file.")] = "icm-paper-v1",
     capacity: Annotated[
-        str, typer.Option(help="DCB capacity of the training tables, or 'none' for Δ only.")
+        str,
+        typer.Option(
+            help="DCB capacity of the training tables, 'none' for Δ only, or a mix "
+            "(e.g. 5,7,9,none: the pool and the evaluation set split evenly among them)."
+        ),
     ] = "10",
     dcb_method: Annotated[
         str, typer.Option(help="Planner for the training tables: heuristic or milp.")
@@ -55,6 +68,16 @@ def train(
     eval_episodes: Annotated[int, typer.Option(help="Tables in the fixed evaluation set.")] = 32,
     seed: Annotated[int, typer.Option(help="Root seed.")] = 0,
     threads: Annotated[int, typer.Option(help="torch threads for the PPO update.")] = 1,
+    anneal_lr: Annotated[
+        bool, typer.Option(help="Decay the learning rate linearly to 0 over the run.")
+    ] = False,
+    pipeline: Annotated[
+        bool,
+        typer.Option(
+            help="Fly the next update's episodes in a second process while this one learns "
+            "(one update of policy lag; uses two cores)."
+        ),
+    ] = True,
     out: Annotated[
         Path | None, typer.Option(help="Run directory (config, log.csv, checkpoints, best.pt).")
     ] = None,
@@ -67,6 +90,7 @@ def train(
     limit_threads()
     import torch
 
+    from deconflict.rl.ppo import PPOConfig
     from deconflict.rl.train import TrainConfig, Trainer
 
     torch.set_num_threads(max(1, threads))
@@ -97,6 +121,8 @@ def train(
             pool_size=pool_size,
             eval_every=eval_every,
             eval_episodes=eval_episodes,
+            pipeline=pipeline,
+            ppo=PPOConfig(anneal_lr=anneal_lr),
         )
         run_dir = out
         run_dir.mkdir(parents=True, exist_ok=True)

@@ -62,11 +62,11 @@ class AttentionActorCritic(nn.Module):
         e_own = torch.relu(self.own_embed(own))  # (m, w)
         e_int = torch.relu(self.intruder_embed(intruders))  # (m, k, w)
         query = self.query(e_own)  # (m, w)
-        scores = (e_int * query[:, None, :]).sum(-1) / math.sqrt(e_own.shape[-1])
+        scores = torch.bmm(e_int, query.unsqueeze(-1)).squeeze(-1) / math.sqrt(e_own.shape[-1])
         scores = scores.masked_fill(~mask, float("-inf"))
         weights = torch.softmax(scores, dim=-1)
         # A row with no intruder is all -inf -> NaN weights; its context is zero.
         weights = torch.where(mask, weights, torch.zeros_like(weights))
-        context = (weights[..., None] * e_int).sum(dim=1)  # (m, w)
+        context = torch.bmm(weights.unsqueeze(1), e_int).squeeze(1)  # (m, w)
         hidden = self.trunk(torch.cat([context, e_own], dim=-1))
         return self.policy_head(hidden), self.value_head(hidden).squeeze(-1)

@@ -27,6 +27,9 @@ class PPOConfig:
 
     learning_rate: float = 1e-4
     """Adam step size."""
+    anneal_lr: bool = False
+    """Decay the step size linearly to 0 over the run (CleanRL's default), so a good policy
+    found late is refined rather than drifted away from."""
     gamma: float = 0.95
     """Discount per decision step."""
     gae_lambda: float = 0.95
@@ -119,9 +122,11 @@ def ppo_update(
         for start in range(0, n, cfg.minibatch_size):
             mb = order[start : start + cfg.minibatch_size]
             logits, value = net(batch.own[mb], batch.intruders[mb], batch.mask[mb])
-            dist = torch.distributions.Categorical(logits=logits)
-            new_logp = dist.log_prob(batch.actions[mb])
-            entropy = dist.entropy().mean()
+            # Categorical log-probabilities and entropy, without the distribution object's
+            # argument checks (a tenth of the step's time at this network size).
+            logp_all = torch.log_softmax(logits, dim=-1)
+            new_logp = logp_all.gather(1, batch.actions[mb].long()[:, None]).squeeze(1)
+            entropy = -(logp_all.exp() * logp_all).sum(-1).mean()
             log_ratio = new_logp - batch.logprobs[mb]
             ratio = log_ratio.exp()
             with torch.no_grad():

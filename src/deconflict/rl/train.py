@@ -12,9 +12,12 @@ greedy policy flies a fixed evaluation set; the best one is kept as ``best.pt``.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import logging
+import multiprocessing as mp
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -52,8 +55,9 @@ class TrainConfig:
 
     scenario: str = "icm-paper-v1"
     """Scenario name or network file."""
-    capacity: int | None = 10
-    """DCB capacity of the training tables; None = no DCB (Δ = 20 s only)."""
+    capacity: int | None | tuple[int | None, ...] = 10
+    """DCB capacity of the training tables; None = no DCB (Δ = 20 s only); a tuple mixes
+    capacities: table k of the pool (and of the evaluation set) uses entry k mod its length."""
     dcb_method: str = "heuristic"
     """Planner that conditions the tables (``milp`` or ``heuristic``)."""
     level: str = "high"
@@ -78,6 +82,11 @@ class TrainConfig:
     """Updates between greedy evaluations for best-model selection."""
     eval_episodes: int = 32
     """Tables in the fixed evaluation set."""
+    pipeline: bool = True
+    """Fly the next update's episodes in a second process while this update learns (both
+    cores busy). The episodes of update u are then flown with the weights before update
+    u − 1 (one update of policy lag; PPO's ratio is taken against the policy that flew
+    them). False: fly, then learn, in one process."""
     ppo: PPOConfig = field(default_factory=PPOConfig)
     """PPO hyper-parameters."""
     reward: RewardWeights = field(default_factory=RewardWeights)
@@ -102,19 +111,101 @@ class TrainConfig:
         data = dict(data)
         data["ppo"] = PPOConfig(**data["ppo"])
         data["reward"] = RewardWeights(**data["reward"])
+        data.setdefault("pipeline", False)  # runs saved before the option learnt sequentially
+        if isinstance(data.get("capacity"), list):
+            data["capacity"] = tuple(data["capacity"])
         return cls(**data)
+
+    @property
+    def capacities(self) -> tuple[int | None, ...]:
+        """The training capacities as a tuple (one entry unless mixed)."""
+        return self.capacity if isinstance(self.capacity, tuple) else (self.capacity,)
 
 
 def build_pool(network: Network, cfg: TrainConfig, seed: int, size: int) -> list[Episode]:
     """Schedule tables with cruise speeds, released by the DCB planner (or Δ only)."""
     lam = resolve_interval_s(cfg.level, None)
-    method = "separation" if cfg.capacity is None else cfg.dcb_method
-    planner = make_planner(method, StrategicOptions(capacity=cfg.capacity))
+    planners = [
+        make_planner("separation" if c is None else cfg.dcb_method, StrategicOptions(capacity=c))
+        for c in cfg.capacities
+    ]
     pool = []
-    for seq in np.random.SeedSequence(seed).spawn(size):
+    for k, seq in enumerate(np.random.SeedSequence(seed).spawn(size)):
         sched = generate_schedule(network, np.random.default_rng(seq), interval_s=lam)
+        planner = planners[k % len(planners)]
         pool.append(Episode(sched, planner(sched, network).release_s))
     return pool
+
+
+def policy_spec(network: Network, cfg: TrainConfig, sim: SimConfig) -> PolicySpec:
+    """Observation settings and network sizes of a run (stored in every model file)."""
+    longest = float(max(r.length_m for r in network.routes))
+    return PolicySpec(
+        detection=cfg.detection,
+        range_m=cfg.range_m,
+        k_max=cfg.k_max,
+        scales=Scales.of(longest, cfg.range_m, sim.nmac_m, network.aircraft),
+        network=NetworkConfig(len(OWN_FEATURES), len(INTRUDER_FEATURES), cfg.width),
+    )
+
+
+class RolloutRunner:
+    """Flies episodes with the sampling policy: the simulator, detector and a network."""
+
+    def __init__(self, cfg: TrainConfig) -> None:
+        self.cfg = cfg
+        self.network = load_scenario(cfg.scenario)
+        self.sim_config = SimConfig()
+        self.simulator = Simulator(self.network, self.sim_config)
+        self.detector = IntruderDetector(self.network, cfg.detection, cfg.range_m, cfg.k_max)
+        self.spec = policy_spec(self.network, cfg, self.sim_config)
+
+    def run(
+        self, net: AttentionActorCritic, episodes: list[Episode], generator: torch.Generator
+    ) -> tuple[Any, dict[str, float]]:
+        """(rollout, separation counts) of ``episodes`` flown with ``net`` sampling actions."""
+        batch = self.simulator.start(episodes)
+        st = batch.state
+        nominal = self.simulator.routes.length_m[st.route] / st.cruise_mps
+        hook = TrainingHook(
+            net,
+            self.detector,
+            self.spec.scales,
+            self.network.aircraft,
+            self.cfg.reward,
+            nominal,
+            generator,
+        )
+        while not batch.done:
+            if batch.at_decision:
+                batch.apply(hook(batch.t_s, batch.state))
+            batch.step()
+        roll = hook.finish(batch.state)
+        return roll, _separation_counts(batch.finish(), self.network, self.sim_config)
+
+
+def rollout_seed(seed: int, update: int) -> int:
+    """Seed of the action-sampling generator of update ``update`` (pipelined runs)."""
+    return int(np.random.SeedSequence([seed, update, 7]).generate_state(1, np.uint64)[0] >> 1)
+
+
+def _rollout_worker(conn: Any, cfg_json: dict[str, Any], pool: list[Episode]) -> None:
+    """Second process of a pipelined run: fly each request, send back the rollout."""
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    torch.set_num_threads(1)
+    cfg = TrainConfig.from_json(cfg_json)
+    runner = RolloutRunner(cfg)
+    net = AttentionActorCritic(runner.spec.network)
+    while True:
+        request = conn.recv()
+        if request is None:
+            break
+        t0 = time.perf_counter()
+        net.load_state_dict(request["weights"])
+        generator = torch.Generator().manual_seed(request["seed"])
+        roll, counts = runner.run(net, [pool[k] for k in request["picks"]], generator)
+        conn.send((roll, counts, time.perf_counter() - t0))
 
 
 class Trainer:
@@ -122,18 +213,12 @@ class Trainer:
 
     def __init__(self, cfg: TrainConfig, out: Path) -> None:
         self.cfg, self.out = cfg, out
-        self.network = load_scenario(cfg.scenario)
-        self.sim_config = SimConfig()
-        self.simulator = Simulator(self.network, self.sim_config)
-        self.detector = IntruderDetector(self.network, cfg.detection, cfg.range_m, cfg.k_max)
-        longest = float(max(r.length_m for r in self.network.routes))
-        self.spec = PolicySpec(
-            detection=cfg.detection,
-            range_m=cfg.range_m,
-            k_max=cfg.k_max,
-            scales=Scales.of(longest, cfg.range_m, self.sim_config.nmac_m, self.network.aircraft),
-            network=NetworkConfig(len(OWN_FEATURES), len(INTRUDER_FEATURES), cfg.width),
-        )
+        self.runner = RolloutRunner(cfg)
+        self.network = self.runner.network
+        self.sim_config = self.runner.sim_config
+        self.simulator = self.runner.simulator
+        self.detector = self.runner.detector
+        self.spec = self.runner.spec
         torch.manual_seed(cfg.seed)
         self.net = AttentionActorCritic(self.spec.network)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.ppo.learning_rate, eps=1e-5)
@@ -143,6 +228,12 @@ class Trainer:
         self.eval_set = build_pool(self.network, cfg, cfg.seed + 10_000, cfg.eval_episodes)
         self.update = 0
         self.best_score = float("inf")
+        self.pending: dict[str, Any] | None = None
+        """Pipelined runs: the rollout request of update ``self.update`` (picks, weights, seed),
+        sent to the worker or to be sent; saved in the checkpoint so a resume re-flies it."""
+        self._worker: Any = None
+        self._conn: Any = None
+        self._inflight = False
 
     # ---- checkpoints -------------------------------------------------------------------------
     def save_checkpoint(self) -> None:
@@ -155,6 +246,10 @@ class Trainer:
             "rng": json.dumps(self.rng.bit_generator.state),
             "torch_gen": self.torch_gen.get_state(),
         }
+        if self.pending is not None:
+            data["pending_picks"] = torch.from_numpy(np.asarray(self.pending["picks"]))
+            data["pending_seed"] = int(self.pending["seed"])
+            data["pending_weights"] = self.pending["weights"]
         tmp = self.out / "checkpoint.pt.tmp"
         torch.save(data, tmp)
         tmp.replace(self.out / "checkpoint.pt")
@@ -172,6 +267,12 @@ class Trainer:
         self.optimizer.load_state_dict(data["optimizer"])
         self.rng.bit_generator.state = json.loads(data["rng"])
         self.torch_gen.set_state(data["torch_gen"])
+        if "pending_picks" in data:
+            self.pending = {
+                "picks": data["pending_picks"].numpy(),
+                "seed": int(data["pending_seed"]),
+                "weights": data["pending_weights"],
+            }
         log_path = self.out / "log.csv"
         if log_path.exists():  # drop rows of an update that did not reach its checkpoint
             rows = pd.read_csv(log_path)
@@ -181,32 +282,80 @@ class Trainer:
         return {"train_config": json.dumps(self.cfg.to_json()), "update": self.update}
 
     # ---- one update --------------------------------------------------------------------------
-    def rollout(self, episodes: list[Episode]) -> tuple[Any, Any]:
-        """Fly ``episodes`` with the sampling policy; return (rollout, sim result)."""
-        batch = self.simulator.start(episodes)
-        st = batch.state
-        nominal = self.simulator.routes.length_m[st.route] / st.cruise_mps
-        hook = TrainingHook(
-            self.net,
-            self.detector,
-            self.spec.scales,
-            self.network.aircraft,
-            self.cfg.reward,
-            nominal,
-            self.torch_gen,
-        )
-        while not batch.done:
-            if batch.at_decision:
-                batch.apply(hook(batch.t_s, batch.state))
-            batch.step()
-        return hook.finish(batch.state), batch.finish()
+    def rollout(self, episodes: list[Episode]) -> tuple[Any, dict[str, float]]:
+        """Fly ``episodes`` with the sampling policy here; return (rollout, separation counts)."""
+        return self.runner.run(self.net, episodes, self.torch_gen)
+
+    # ---- pipelined rollouts ------------------------------------------------------------------
+    def _request(self, update: int) -> dict[str, Any]:
+        """Rollout request of ``update``: its tables, sampling seed, and the current weights."""
+        return {
+            "picks": self.rng.integers(0, len(self.pool), self.cfg.episodes_per_update),
+            "seed": rollout_seed(self.cfg.seed, update),
+            "weights": {k: v.detach().clone() for k, v in self.net.state_dict().items()},
+        }
+
+    def _send(self, request: dict[str, Any]) -> None:
+        if self._worker is None:
+            ctx = mp.get_context("spawn")
+            self._conn, child = ctx.Pipe()
+            self._worker = ctx.Process(
+                target=_rollout_worker,
+                args=(child, self.cfg.to_json(), self.pool),
+                daemon=True,
+                name="deconflict-rollout",
+            )
+            self._worker.start()
+            child.close()
+        self._conn.send(request)
+        self._inflight = True
+
+    def _receive(self) -> tuple[Any, dict[str, float], float]:
+        try:
+            out = self._conn.recv()
+        except EOFError as exc:
+            raise RuntimeError("the rollout worker process died") from exc
+        self._inflight = False
+        return out  # type: ignore[no-any-return]
+
+    def close(self) -> None:
+        """Stop the rollout worker of a pipelined run (if any)."""
+        if self._worker is not None:
+            with contextlib.suppress(OSError, BrokenPipeError):
+                if self._inflight:
+                    self._conn.recv()
+                self._conn.send(None)
+            self._worker.join(timeout=10)
+            if self._worker.is_alive():
+                self._worker.terminate()
+            self._worker = None
+            self._conn = None
+            self._inflight = False
+
+    def _pipelined_rollout(self) -> tuple[Any, dict[str, float], float, int]:
+        """Rollout of this update (flown meanwhile by the worker); sends the next request."""
+        if self.pending is None:
+            self.pending = self._request(self.update)
+        if not self._inflight:
+            self._send(self.pending)
+        roll, counts, t_roll = self._receive()
+        n_ep = len(self.pending["picks"])
+        # The next update's episodes fly with the weights before this update (lag one).
+        self.pending = self._request(self.update + 1)
+        if self.update + 1 < self.cfg.updates:
+            self._send(self.pending)
+        return roll, counts, t_roll, n_ep
 
     def step(self) -> dict[str, float]:
         """One PPO update; returns its log row."""
         t0 = time.perf_counter()
-        picks = self.rng.integers(0, len(self.pool), self.cfg.episodes_per_update)
-        roll, result = self.rollout([self.pool[k] for k in picks])
-        t_roll = time.perf_counter() - t0
+        if self.cfg.pipeline:
+            roll, counts, t_roll, n_ep = self._pipelined_rollout()
+        else:
+            picks = self.rng.integers(0, len(self.pool), self.cfg.episodes_per_update)
+            roll, counts = self.rollout([self.pool[k] for k in picks])
+            t_roll = time.perf_counter() - t0
+            n_ep = len(picks)
         ppo = self.cfg.ppo
         adv, ret = compute_gae(
             roll.rewards,
@@ -227,10 +376,12 @@ class Trainer:
             returns=torch.from_numpy(ret[v]).float(),
             values=torch.from_numpy(roll.values[v]).float(),
         )
+        if ppo.anneal_lr:  # a function of the update number only, so resume stays exact
+            lr = ppo.learning_rate * (1.0 - self.update / self.cfg.updates)
+            for group in self.optimizer.param_groups:
+                group["lr"] = lr
         stats = ppo_update(self.net, self.optimizer, batch, ppo, self.torch_gen)
         wall = time.perf_counter() - t0
-        counts = _separation_counts(result, self.network, self.sim_config)
-        n_ep = len(picks)
         row = {
             "update": self.update,
             "episodes": (self.update + 1) * self.cfg.episodes_per_update,
@@ -271,6 +422,12 @@ class Trainer:
 
     def train(self, on_update: Callable[[dict[str, float]], None] | None = None) -> None:
         """Run (or continue) until ``cfg.updates`` updates are done."""
+        try:
+            self._train(on_update)
+        finally:
+            self.close()
+
+    def _train(self, on_update: Callable[[dict[str, float]], None] | None) -> None:
         log_path = self.out / "log.csv"
         while self.update < self.cfg.updates:
             row = self.step()

@@ -1,0 +1,67 @@
+"""Training options: mixed-capacity pools, learning-rate annealing, the rollout pipeline."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from deconflict.airspace import load_scenario
+from deconflict.cli.train import _capacity
+from deconflict.errors import InputError
+from deconflict.rl.ppo import PPOConfig
+from deconflict.rl.train import TrainConfig, Trainer, build_pool, rollout_seed
+
+
+def test_capacity_option_parses_one_value_or_a_mix():
+    assert _capacity("10") == 10
+    assert _capacity("none") is None
+    assert _capacity("5,7,none") == (5, 7, None)
+    for bad in ("0", "x", "5,,x", " , "):
+        with pytest.raises(InputError, match="--capacity"):
+            _capacity(bad)
+
+
+def test_mixed_pool_splits_tables_among_capacities():
+    net = load_scenario("icm-paper-v1")
+    cfg = TrainConfig(capacity=(2, None), dcb_method="heuristic")
+    assert cfg.capacities == (2, None)
+    pool = build_pool(net, cfg, seed=0, size=4)
+    for k, ep in enumerate(pool):
+        order = np.argsort(ep.release_s)
+        gaps = np.diff(ep.release_s[order][ep.schedule.route[order] == 0])
+        # C = 2 → Δ = 100 s between departures of a route; no DCB → Δ = 20 s.
+        assert gaps.min() >= (100.0 if k % 2 == 0 else 20.0) - 1e-9
+
+
+def test_config_round_trip_keeps_a_mix_and_old_runs_stay_sequential():
+    cfg = TrainConfig(capacity=(7, 10, None), ppo=PPOConfig(anneal_lr=True))
+    back = TrainConfig.from_json(cfg.to_json())
+    assert back == cfg
+    old = cfg.to_json()
+    del old["pipeline"]
+    assert TrainConfig.from_json(old).pipeline is False
+
+
+def test_annealed_learning_rate_follows_the_update_number(tmp_path):
+    cfg = TrainConfig(
+        capacity=None,
+        episodes=8,
+        episodes_per_update=2,
+        pool_size=2,
+        eval_every=10**9,
+        pipeline=False,
+        ppo=PPOConfig(anneal_lr=True),
+    )
+    trainer = Trainer(cfg, tmp_path)
+    rates = []
+    for _ in range(3):
+        trainer.step()
+        rates.append(trainer.optimizer.param_groups[0]["lr"])
+    assert rates == pytest.approx([1e-4 * (1 - u / 4) for u in range(3)])
+
+
+def test_rollout_seeds_differ_per_update_and_are_stable():
+    seeds = [rollout_seed(0, u) for u in range(50)]
+    assert len(set(seeds)) == 50
+    assert seeds == [rollout_seed(0, u) for u in range(50)]
+    assert all(0 <= s < 2**63 for s in seeds)
