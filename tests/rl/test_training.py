@@ -184,19 +184,30 @@ def test_env_rewards_and_agents_follow_flights():
     assert steps > 10
 
 
-def test_shipped_model_loads_without_warnings_and_acts(tmp_path, capsys):
-    from deconflict.rl.inference import shipped_model_path
+@pytest.mark.parametrize(
+    ("name", "regime"),
+    [
+        ("marl-c7", ["--strategic", "milp", "--capacity", "7"]),  # the default: trained under DCB
+        ("marl-c10", []),  # trained on loose DCB: safer than no intervention without DCB
+    ],
+)
+def test_shipped_models_load_without_warnings_and_act(tmp_path, capsys, name, regime):
+    from deconflict.rl.inference import SHIPPED_MODELS, resolve_model, shipped_model_path
 
-    path = shipped_model_path()
+    assert SHIPPED_MODELS[0] == "marl-c7"
+    path = resolve_model(name)
+    assert path == shipped_model_path(name) and path.is_file()
     assert path.stat().st_size < 2 * 1024 * 1024
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         net, spec, extra = load_model(path)
     assert spec.detection == "forward" and "train_config" in extra
-    res = run_cli(["simulate", "--runs", "3", "--tactical", "marl", "--json",
+    model = [] if name == SHIPPED_MODELS[0] else ["--model", name]  # default, or by name
+    res = run_cli(["simulate", "--runs", "3", *regime, "--tactical", "marl", *model, "--json",
                    "--out", str(tmp_path / "m")], capsys)
     assert res.code == 0, res.err
     summary = json.loads(res.out)
     assert summary["alerts_per_flight"] > 0  # it does give advisories
-    base = run_cli(["simulate", "--runs", "3", "--json", "--out", str(tmp_path / "n")], capsys)
+    base = run_cli(["simulate", "--runs", "3", *regime, "--json", "--out", str(tmp_path / "n")],
+                   capsys)
     assert summary["nmac_per_fh"] < json.loads(base.out)["nmac_per_fh"]

@@ -14,19 +14,33 @@ from deconflict.tactical.detection import IntruderDetector
 from deconflict.tactical.policy import PolicyHookFactory
 from deconflict.tactical.registry import TacticalOptions
 
-SHIPPED_MODEL = "marl-c10.pt"
-"""File name of the policy shipped inside the package (``deconflict/rl/models/``)."""
+SHIPPED_MODELS = ("marl-c7", "marl-c10")
+"""Policies shipped inside the package (``deconflict/rl/models/<name>.pt``), the default first;
+``--model <name>`` picks one of them."""
+SHIPPED_MODEL = f"{SHIPPED_MODELS[0]}.pt"
+"""File name of the default shipped policy."""
 
 
-def shipped_model_path() -> Path:
-    """Path of the shipped policy file."""
-    with resources.as_file(resources.files("deconflict.rl") / "models" / SHIPPED_MODEL) as p:
+def shipped_model_path(name: str | None = None) -> Path:
+    """Path of a shipped policy file (the default one unless ``name``)."""
+    file = f"{name}.pt" if name else SHIPPED_MODEL
+    with resources.as_file(resources.files("deconflict.rl") / "models" / file) as p:
         return Path(p)
 
 
+def resolve_model(model: Path | str | None) -> Path:
+    """The policy file of ``--model``: a path, the name of a shipped policy, or None (default)."""
+    if model is None:
+        return shipped_model_path()
+    path = Path(model)
+    if not path.exists() and str(model) in SHIPPED_MODELS:
+        return shipped_model_path(str(model))
+    return path
+
+
 def build_marl(options: TacticalOptions, network: Network, sim: SimConfig) -> HookFactory | None:
-    """Hook factory of the learned policy (the shipped one unless ``options.model``)."""
-    path = options.model or shipped_model_path()
+    """Hook factory of the learned policy (the default shipped one unless ``options.model``)."""
+    path = resolve_model(options.model)
     net, spec, _ = load_model(path)
     if options.detection != spec.detection:
         raise InputError(
