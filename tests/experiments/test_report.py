@@ -26,6 +26,7 @@ SPEC = ReproduceSpec(
 
 HEADINGS = (
     "Findings at a glance",
+    "shipped policies",
     "P(MAC | NMAC)",
     "Method comparison",
     "Capacity sweep",
@@ -49,10 +50,12 @@ def test_reproduction_writes_every_result(reproduction):
         assert (folder / name).is_file(), name
     # Studies share configurations, simulated once: at high demand the comparison's
     # "no intervention" is P(MAC|NMAC)'s, its DCB C=1, rule+DCB C=4 and MARL+DCB C=7 are
-    # points of the sweep, and so are the sensitivity study's three geometric-ETA rows.
+    # points of the sweep, and so are the sensitivity study's three geometric-ETA rows; the
+    # default policy's rows of the policy study are the comparison's MARL and sweep points
+    # C = 4 and 7 (C = 10 is not in this sweep).
     episodes = pd.read_csv(folder / "episodes.csv")
     assert not episodes.duplicated(["config", "run", "root_seed"]).any()
-    assert meta["reused_runs"] == (1 + 3 + 3) * SPEC.runs
+    assert meta["reused_runs"] == (1 + 3 + 3 + 3) * SPEC.runs
     assert meta["computed_runs"] == len(episodes)
     sweep = pd.read_csv(folder / "capacity_sweep.csv")
     assert len(sweep) == len(SPEC.capacities) * len(SPEC.tacticals)

@@ -76,7 +76,11 @@ PMacOpt = Annotated[
 ]
 PMacRunsOpt = Annotated[int, typer.Option(help="Unmitigated runs for --p-mac estimate.")]
 ModelOpt = Annotated[
-    Path | None, typer.Option(help="Learned policy for MARL (default: the shipped one).")
+    Path | None,
+    typer.Option(
+        help="Learned policy for MARL: a model file or a shipped policy "
+        "(marl-c7, the default, or marl-c10)."
+    ),
 ]
 DetectionOpt = Annotated[str, typer.Option(help="Intruder detection: forward or all.")]
 
@@ -206,10 +210,12 @@ def model_arg(model: Path | None, detection: str | None = None) -> str | None:
     so a bad file fails before any work starts rather than in every MARL task."""
     if model is None:
         return None
-    if not model.is_file():
-        raise InputError(f"model file '{model}' does not exist")
+    from deconflict.rl.inference import resolve_model
     from deconflict.rl.model import load_model
 
+    model = resolve_model(model)
+    if not model.is_file():
+        raise InputError(f"model file '{model}' does not exist")
     _, spec, _ = load_model(model)
     if detection is not None and spec.detection != detection:
         raise InputError(

@@ -110,7 +110,10 @@ def simulate(
     ] = None,
     model: Annotated[
         Path | None,
-        typer.Option(help="Learned policy file for --tactical marl (default: the shipped one)."),
+        typer.Option(
+            help="Learned policy for --tactical marl: a model file or a shipped policy "
+            "(marl-c7, the default, or marl-c10)."
+        ),
     ] = None,
     dt_s: Annotated[float, typer.Option("--dt", help="Integration step (s).")] = 1.0,
     decision_interval_s: Annotated[

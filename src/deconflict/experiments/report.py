@@ -17,6 +17,7 @@ import pandas as pd
 
 import deconflict
 from deconflict.errors import InputError
+from deconflict.experiments.config import RunConfig
 from deconflict.experiments.paper import LEVELS, PAPER_COMPARISON, PAPER_P_MAC_RUNS
 from deconflict.experiments.rundir import git_sha
 from deconflict.experiments.studies import COMPARISON_ROWS
@@ -92,6 +93,10 @@ def load_results(folder: Path) -> dict[str, Any]:
         "tls": pd.read_csv(folder / "tls.csv"),
         "comparison": pd.read_csv(folder / "comparison_summary.csv"),
         "sensitivity": pd.read_csv(folder / "sensitivity.csv"),
+        "policies": pd.read_csv(folder / "policies.csv"),
+        "episodes": (
+            pd.read_csv(folder / "episodes.csv") if (folder / "episodes.csv").is_file() else None
+        ),
     }
 
 
@@ -114,6 +119,19 @@ def _cell(summary: pd.DataFrame, method: str, level: str, metric: str) -> tuple[
 # --------------------------------------------------------------------------- sections
 
 
+def invocations(meta: dict[str, Any]) -> str:
+    """`` Over all N invocations: ...`` when the folder was resumed (empty otherwise)."""
+    runs = meta.get("invocations") or []
+    if len(runs) < 2:
+        return ""
+    first = next((r for r in runs if r.get("computed_runs")), runs[0])
+    total = sum(r["wall_s"] for r in runs)
+    return (
+        f" The folder was built by {len(runs)} invocations, {total:.0f} s in all; the first "
+        f"that simulated took {first['wall_s']:.0f} s for {first['computed_runs']} episodes."
+    )
+
+
 def section_setup(res: dict[str, Any], folder: Path) -> str:
     meta = res["meta"]
     spec = meta["spec"]
@@ -130,9 +148,10 @@ def section_setup(res: dict[str, Any], folder: Path) -> str:
         f"- Backend {meta['backend']} with {meta['workers']} worker(s); {meta['computed_runs']} "
         f"episodes simulated by the last invocation; {meta['reused_runs']} more were shared "
         "between studies or kept from an earlier, interrupted invocation.",
-        f"- Wall time of the studies: **{total:.0f} s** ("
+        f"- Wall time of the studies in the last invocation: **{total:.0f} s** ("
         + ", ".join(f"{k.replace('_', ' ')} {v:.0f} s" for k, v in t.items())
-        + ").",
+        + ")."
+        + invocations(meta),
         "- Estimated MACs use the paper's P(MAC|NMAC) = 5.038e-3 so that they compare with the "
         "paper; the TLS verdicts are also given with our own estimate (§1).",
     ]
@@ -423,9 +442,45 @@ def section_sensitivity(res: dict[str, Any]) -> str:
     )
 
 
+def section_policies(res: dict[str, Any]) -> str:
+    from deconflict.rl.inference import SHIPPED_MODELS
+
+    pol = res["policies"]
+    header = [
+        "policy",
+        "est. MAC, no DCB",
+        "C = 4",
+        "C = 7",
+        "C = 10",
+        "airborne delay (s), no DCB / C = 7",
+    ]
+    rows = []
+    for k, name in enumerate(SHIPPED_MODELS):
+        group = pol[pol["model"].isna()] if k == 0 else pol[pol["model"] == name]
+        cells = [f"`{name}`" + (" (default)" if k == 0 else "")]
+        delays = []
+        for cap in (None, 4, 7, 10):
+            r = group[group["capacity"].isna()] if cap is None else group[group["capacity"] == cap]
+            if r.empty:
+                cells.append("–")
+                continue
+            cells.append(
+                fmt(r["mac_est_per_100k_fh"].iloc[0], r["mac_est_per_100k_fh_ci95"].iloc[0])
+            )
+            if cap in (None, 7):
+                delays.append(fmt(r["airborne_delay_s"].iloc[0], digits=1))
+        cells.append(" / ".join(delays))
+        rows.append(cells)
+    return (
+        "## 6. The shipped policies (high demand)\n\n"
+        "Estimated MACs per 100,000 fh with each policy shipped in the package "
+        "(`--model NAME`); the tables above use the default one.\n\n" + _table(header, rows)
+    )
+
+
 def section_figures() -> str:
     return (
-        "## 6. Figures\n\n"
+        "## 7. Figures\n\n"
         "Speed curves of 8 of the 30 aircraft (run 0, high demand, no DCB): rule-based "
         "with our hold band, rule-based with the authors' single 1000 m boundary, and "
         "MARL. The recordings are in `speed/` and replay with `deconflict replay`.\n\n"
@@ -500,10 +555,10 @@ def section_discussion(res: dict[str, Any]) -> str:
         "With DCB, our estimated MACs are far above the paper's. The cause is the optimal plan "
         "itself: with exact ETAs, minimising total delay packs each window's flights against "
         "its start, so merging flights from two vertiports arrive at the merge point at the "
-        "same instant; most remaining NMACs are such converging pairs at N_1 and N_2."
-        + none4
-        + " Capacity bins alone do not separate flights inside a window, which is why the "
-        "paper names ETA-uncertainty-aware DCB as its next step (SPEC §7)."
+        "same instant (with no tactical method, the NMACs left under DCB are pairs from "
+        "different routes meeting at N_1 and N_2)." + none4 + " Capacity bins alone do not "
+        "separate flights inside a window: that is left to the tactical method, or to a DCB "
+        "that plans with the spread of arrival times (SPEC §7)."
     )
     rule_rr = _cell(comp, "rule", "high", "risk_ratio")[0]
     alerts = ratio("rule", "alerts_per_flight")
@@ -523,19 +578,60 @@ def section_discussion(res: dict[str, Any]) -> str:
         if m7 <= TLS_MAC_PER_100K_FH
         else "above the TLS"
     )
-    items.append(
-        f"**MARL.** Our shipped policy was trained for about 7 minutes on a 2-core CPU "
-        "(7,040 episodes against the paper's 150,000). Without DCB its estimated MACs are "
-        f"{span(marl)} the paper's: it slows aircraft little (small airborne delay) and "
-        "resolves most in-trail conflicts. With DCB at C = 7 it reaches "
-        f"{fmt(m7)} estimated MACs per 100,000 fh at high demand against the paper's 0.66 "
-        f"({verdict}). The likeliest "
-        "reason is the converging pairs that our optimal DCB creates at the merge points: "
-        "with forward detection an aircraft sees the other only once both are within the "
-        "observation range, close to the merge, and the shipped policy was trained on "
-        "heuristic-DCB tables at C = 10, not on the optimal C = 7 plans it is evaluated on."
+    train = res["meta"].get("model_training") or {}
+    cap = train.get("capacity")
+    trained_on = (
+        "tables without DCB"
+        if cap is None
+        else f"{train.get('dcb_method') or '?'}-DCB tables at C = "
+        + (
+            ", ".join("none" if c is None else str(c) for c in cap)
+            if isinstance(cap, list)
+            else str(cap)
+        )
     )
-    return "## 7. Where and why our numbers differ\n\n" + "\n\n".join(f"- {i}" for i in items)
+    kept = train.get("update")
+    d0, _ = _cell(comp, "MARL", "high", "airborne_delay_s")
+    d7, _ = _cell(comp, "MARL+DCB C=7", "high", "airborne_delay_s")
+    rare = ""
+    ep = res.get("episodes")
+    if ep is not None and not ep.empty:
+        spec = res["meta"]["spec"]
+        key = RunConfig(
+            level="high",
+            strategic="milp",
+            capacity=7,
+            tactical="marl",
+            detection=spec["detection"],
+            model=spec["model"],
+        ).key
+        rows = ep[ep["config"] == key]
+        if not rows.empty:
+            hit = int((rows["nmac_encounters"] > 0).sum())
+            rare = (
+                f"That estimate rests on {int(rows['nmac_encounters'].sum())} NMAC "
+                f"encounters, in {hit} of {len(rows)} runs, hence its wide interval. "
+            )
+    episodes = train.get("episodes")
+    per = train.get("episodes_per_update") or 32
+    items.append(
+        f"**MARL.** The policy evaluated here was trained on {trained_on}"
+        + (f" for {episodes:,} episodes" if episodes else "")
+        + (
+            f" (the best greedy evaluation, after {(kept or 0) * per:,} episodes, is kept)"
+            if kept is not None
+            else ""
+        )
+        + " on a 2-core CPU, against the paper's 150,000 episodes on two GPUs. Without DCB its "
+        f"estimated MACs are {span(marl)} the paper's. With DCB at C = 7 it reaches {fmt(m7)} "
+        f"estimated MACs per 100,000 fh at high demand against the paper's 0.66 ({verdict}). "
+        + rare
+        + f"Its airborne delay is {fmt(d0, digits=1)} s per flight without DCB and "
+        f"{fmt(d7, digits=1)} s at C = 7 (paper: 71.4 and 30.8 s): a policy trained on DCB "
+        "plans slows aircraft ahead of the merge points, which is right when DCB has thinned "
+        "the traffic and builds queues when it has not (§6 compares the shipped policies)."
+    )
+    return "## 8. Where and why our numbers differ\n\n" + "\n\n".join(f"- {i}" for i in items)
 
 
 def build_report(folder: Path) -> Path:
@@ -552,6 +648,7 @@ def build_report(folder: Path) -> Path:
         section_sweep(res),
         section_encounters(res),
         section_sensitivity(res),
+        section_policies(res),
         section_figures(),
         section_discussion(res),
     ]

@@ -81,6 +81,67 @@ def sensitivity_configs(spec: ReproduceSpec) -> list[RunConfig]:
     return configs
 
 
+POLICY_ROWS: tuple[tuple[str, int | None], ...] = (
+    ("separation", None),
+    ("milp", 4),
+    ("milp", 7),
+    ("milp", 10),
+)
+"""(strategic method, capacity) at which every shipped policy is compared (high demand)."""
+
+
+def policy_configs(spec: ReproduceSpec) -> list[RunConfig]:
+    """MARL with each shipped policy, without DCB and at C = 4, 7, 10 (the default policy as
+    ``model=None``, so its episodes are shared with the sweep and the comparison)."""
+    from deconflict.rl.inference import SHIPPED_MODELS
+
+    configs = []
+    for k, name in enumerate(SHIPPED_MODELS):
+        for strategic, cap in POLICY_ROWS:
+            configs.append(
+                RunConfig(
+                    strategic=strategic,
+                    capacity=cap,
+                    tactical="marl",
+                    detection=spec.detection,
+                    model=None if k == 0 else name,
+                )
+            )
+    return configs
+
+
+def previous_invocations(path: Path) -> list[dict[str, Any]]:
+    """Invocations recorded in an earlier ``reproduce.json`` of the folder (resumed runs)."""
+    import json
+
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return []
+    runs = data.get("invocations", [])
+    return runs if isinstance(runs, list) else []
+
+
+def model_training(path: Path) -> dict[str, Any]:
+    """How a policy was trained, from its file: capacity, planner, episodes, update kept."""
+    import json
+
+    from deconflict.rl.model import load_model
+
+    _, _, extra = load_model(path)
+    try:
+        cfg = json.loads(extra.get("train_config", "{}"))
+    except (TypeError, ValueError):
+        cfg = {}
+    return {
+        "capacity": cfg.get("capacity"),
+        "dcb_method": cfg.get("dcb_method"),
+        "episodes": cfg.get("episodes"),
+        "episodes_per_update": cfg.get("episodes_per_update"),
+        "update": extra.get("update"),
+    }
+
+
 def file_sha256(path: Path) -> str:
     """SHA-256 of a file (the policy evaluated, for the record)."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
@@ -145,15 +206,22 @@ def run_reproduction(
     timings["sensitivity"] = time.perf_counter() - t
 
     t = time.perf_counter()
+    configs = policy_configs(spec)
+    episodes = ctx.episodes(configs, spec.runs, "shipped policies")
+    config_summary(episodes, configs, mac).to_csv(out / "policies.csv", index=False)
+    timings["policies"] = time.perf_counter() - t
+
+    t = time.perf_counter()
     speed = run_speed_curves(out / "speed", ctx.seed, 0, "high", 8, spec.detection, spec.model)
     speed.replace(figures / "speed_curves.png")
     dcb_figures(figures, ctx.seed)
     learning_figures(figures, training_logs)
     timings["figures"] = time.perf_counter() - t
 
-    from deconflict.rl.inference import shipped_model_path
+    from deconflict.rl.inference import resolve_model
 
-    model = Path(spec.model) if spec.model else shipped_model_path()
+    model = resolve_model(spec.model)
+    train = model_training(model)
     meta = {
         "spec": asdict(spec),
         "seed": ctx.seed,
@@ -162,11 +230,19 @@ def run_reproduction(
         "workers": ctx.backend.workers,
         "model": str(model) if spec.model else f"shipped ({model.name})",
         "model_sha256": file_sha256(model),
+        "model_training": train,
         "timings_s": timings,
         "computed_runs": ctx.computed_runs,
         "reused_runs": ctx.reused_runs,
         "failed_tasks": len(ctx.failures),
     }
+    meta["invocations"] = previous_invocations(out / "reproduce.json") + [
+        {
+            "wall_s": sum(timings.values()),
+            "computed_runs": ctx.computed_runs,
+            "workers": ctx.backend.workers,
+        }
+    ]
     write_json(out / "reproduce.json", meta)
     return meta
 
@@ -193,14 +269,17 @@ def dcb_figures(figures: Path, seed: int) -> None:
 
 
 def learning_figures(figures: Path, training_logs: dict[str, Path] | None) -> None:
-    """Learning curves of the shipped policy's training (and of any training runs given)."""
+    """Learning curves of the shipped policies' training (and of any training runs given)."""
     from importlib import resources
 
     from deconflict.plots.learning import learning_figure
+    from deconflict.rl.inference import SHIPPED_MODELS
 
-    shipped = resources.files("deconflict.rl") / "models" / "marl-c10.log.csv"
-    with resources.as_file(shipped) as path:
-        logs = {"shipped marl-c10": pd.read_csv(path)}
+    logs = {}
+    for name in SHIPPED_MODELS:
+        shipped = resources.files("deconflict.rl") / "models" / f"{name}.log.csv"
+        with resources.as_file(shipped) as path:
+            logs[f"shipped {name}"] = pd.read_csv(path)
     for name, path in (training_logs or {}).items():
         logs[name] = pd.read_csv(path)
     learning_figure(logs).savefig(figures / "learning_curves.png", dpi=120)

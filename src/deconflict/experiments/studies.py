@@ -13,6 +13,7 @@ import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -253,7 +254,7 @@ def run_sweep(
 # --------------------------------------------------------------------------- comparison
 
 
-COMPARISON_ROWS: tuple[tuple[str, dict[str, object]], ...] = (
+COMPARISON_ROWS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("no intervention", {}),
     ("rule", {"tactical": "rule"}),
     ("MARL", {"tactical": "marl"}),
@@ -274,7 +275,7 @@ def comparison_configs(
             marl = fields.get("tactical") == "marl"
             configs.append(
                 RunConfig(level=level, detection=detection, model=model if marl else None, **fields)
-            )  # type: ignore[arg-type]
+            )
     return configs
 
 
@@ -340,7 +341,7 @@ def comparison_table(summary: pd.DataFrame) -> pd.DataFrame:
 # --------------------------------------------------------------------------- speed curves
 
 
-SPEED_METHODS: tuple[tuple[str, dict[str, object]], ...] = (
+SPEED_METHODS: tuple[tuple[str, dict[str, Any]], ...] = (
     ("rule", {"tactical": "rule"}),
     ("rule-paper", {"tactical": "rule", "rule_preset": "paper"}),
     ("marl", {"tactical": "marl"}),
@@ -378,7 +379,7 @@ def run_speed_curves(
             record_trajectories=True,
             model=model if marl else None,
             **fields,
-        )  # type: ignore[arg-type]
+        )
         run_dir = Path(out_dir) / name
         if run_dir.exists():
             for old in run_dir.glob("*.csv"):

@@ -49,8 +49,9 @@ def plot_capacity_sweep(
             ref = np.asarray(PAPER_SWEEP[str(tactical)], dtype=float)
             caps = np.arange(1, ref.size + 1)
             ax.plot(caps, ref, "s--", color=color, alpha=0.6, ms=4, label=f"{label} (paper)")
-    ax.axhline(tls, color="crimson", lw=1.5, label=f"TLS {tls:g}")
+    ax.axhline(tls, color="k", ls="-.", lw=1.5, label=f"TLS {tls:g}")
     ax.set_yscale("symlog", linthresh=0.1)
+    ax.set_ylim(bottom=0.0)
     ax.set_xlabel("DCB capacity C [flights per 200 s window]")
     ax.set_ylabel("estimated MACs per 100,000 fh")
     ax.grid(True, alpha=0.3, which="both")
@@ -119,6 +120,7 @@ def comparison_figure(
         ax.set_title(label, fontsize=10)
         if log:
             ax.set_yscale("symlog", linthresh=1.0)
+            ax.set_ylim(bottom=0.0)
         ax.grid(True, axis="y", alpha=0.3)
     axes[0].legend(fontsize=8)
     for ax in axes[len(COMPARISON_PANELS) :]:
