@@ -65,3 +65,30 @@ def test_rollout_seeds_differ_per_update_and_are_stable():
     assert len(set(seeds)) == 50
     assert seeds == [rollout_seed(0, u) for u in range(50)]
     assert all(0 <= s < 2**63 for s in seeds)
+
+
+def test_a_dead_rollout_worker_is_reported_and_the_run_resumes(tmp_path):
+    from deconflict.rl.train import RolloutWorkerDied
+
+    cfg = TrainConfig(
+        capacity=None,
+        episodes=6,
+        episodes_per_update=2,
+        pool_size=2,
+        eval_every=10**9,
+        pipeline=True,
+    )
+    trainer = Trainer(cfg, tmp_path)
+    trainer.step()
+    trainer.save_checkpoint()
+    trainer._worker.kill()  # as an out-of-memory kill or a stray `kill` would
+    trainer._worker.join()
+    with pytest.raises(RolloutWorkerDied, match="rollout worker process died"):
+        trainer.step()
+    trainer.close()
+    again = Trainer(cfg, tmp_path)
+    again.load_checkpoint()
+    assert again.update == 1
+    again.step()  # re-flies the saved in-flight request in a new worker
+    again.close()
+    assert again.update == 2

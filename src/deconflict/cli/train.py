@@ -91,7 +91,7 @@ def train(
     import torch
 
     from deconflict.rl.ppo import PPOConfig
-    from deconflict.rl.train import TrainConfig, Trainer
+    from deconflict.rl.train import RolloutWorkerDied, TrainConfig, Trainer
 
     torch.set_num_threads(max(1, threads))
     if resume is not None:
@@ -146,7 +146,14 @@ def train(
             )
             progress.update(task, completed=trainer.update, info=info)
 
-        trainer.train(on_update)
+        try:
+            trainer.train(on_update)
+        except RolloutWorkerDied as exc:
+            console.print(
+                f"[bold red]error:[/] {exc}. The run is saved up to update {trainer.update}; "
+                f"continue it exactly with `deconflict train --resume {run_dir}`"
+            )
+            raise typer.Exit(1) from exc
     console.print(
         f"done: {trainer.update} updates; models in {run_dir} (best.pt, last.pt), "
         f"log in {run_dir / 'log.csv'}"

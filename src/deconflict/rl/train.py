@@ -184,6 +184,10 @@ class RolloutRunner:
         return roll, _separation_counts(batch.finish(), self.network, self.sim_config)
 
 
+class RolloutWorkerDied(RuntimeError):
+    """The second process of a pipelined run ended (killed, out of memory)."""
+
+
 def rollout_seed(seed: int, update: int) -> int:
     """Seed of the action-sampling generator of update ``update`` (pipelined runs)."""
     return int(np.random.SeedSequence([seed, update, 7]).generate_state(1, np.uint64)[0] >> 1)
@@ -307,21 +311,27 @@ class Trainer:
             )
             self._worker.start()
             child.close()
-        self._conn.send(request)
+        try:
+            self._conn.send(request)
+        except OSError as exc:  # BrokenPipeError: the worker is gone
+            raise RolloutWorkerDied(f"the rollout worker process died ({exc})") from exc
         self._inflight = True
 
     def _receive(self) -> tuple[Any, dict[str, float], float]:
         try:
             out = self._conn.recv()
-        except EOFError as exc:
-            raise RuntimeError("the rollout worker process died") from exc
+        except (EOFError, OSError) as exc:
+            code = self._worker.exitcode if self._worker is not None else None
+            raise RolloutWorkerDied(
+                f"the rollout worker process died (exit code {code})"
+            ) from exc
         self._inflight = False
         return out  # type: ignore[no-any-return]
 
     def close(self) -> None:
         """Stop the rollout worker of a pipelined run (if any)."""
         if self._worker is not None:
-            with contextlib.suppress(OSError, BrokenPipeError):
+            with contextlib.suppress(OSError, EOFError):
                 if self._inflight:
                     self._conn.recv()
                 self._conn.send(None)
