@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 from typing import Annotated
@@ -73,10 +74,10 @@ def reproduce(
     spec = ReproduceSpec.quick_spec() if quick else ReproduceSpec()
     if runs is not None:
         check_runs(runs)
-        spec = ReproduceSpec(**{**spec.__dict__, "runs": runs})
+        spec = dataclasses.replace(spec, runs=runs)
     checked = model_arg(model, detection)
-    spec = ReproduceSpec(**{**spec.__dict__, "detection": detection, "model": checked})
-    save_meta(folder, "reproduce", spec.__dict__, seed)
+    spec = dataclasses.replace(spec, detection=detection, model=checked)
+    save_meta(folder, "reproduce", dataclasses.asdict(spec), seed)
     t0 = time.perf_counter()
     with study_context(folder, seed, workers, backend, address, chunk) as ctx:
         run_reproduction(ctx, spec, folder, logs)
