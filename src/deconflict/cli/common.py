@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 from rich.console import Console
 
+from deconflict import threads
 from deconflict.airspace import Network, load_scenario
 from deconflict.demand import DEMAND_LEVELS_S, resolve_interval_s
 from deconflict.errors import InputError
@@ -60,8 +60,7 @@ def print_json(data: Any) -> None:
 
 def limit_threads() -> None:
     """Keep numeric libraries to one thread: our parallelism is over episodes, not inside BLAS."""
-    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
+    threads.limit_threads()
 
 
 def output_path(path: Path | None, what: str) -> Path | None:

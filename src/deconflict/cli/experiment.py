@@ -9,7 +9,6 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Annotated, Any
 
-import numpy as np
 import pandas as pd
 import typer
 from rich.progress import (
@@ -26,6 +25,7 @@ from deconflict.cli import app
 from deconflict.cli.common import console, limit_threads
 from deconflict.errors import InputError
 from deconflict.experiments.paper import LEVELS
+from deconflict.experiments.report import fmt
 from deconflict.experiments.rundir import manifest, write_json
 from deconflict.experiments.runner import BACKENDS, EpisodeStore, TaskResult, make_backend
 from deconflict.experiments.studies import (
@@ -232,15 +232,6 @@ def save_meta(folder: Path, study: str, params: dict[str, Any], seed: int) -> No
     write_json(folder / "manifest.json", manifest(seed))
 
 
-def _fmt(value: Any, ci: Any = None, digits: int = 2) -> str:
-    if value is None or (isinstance(value, float) and np.isnan(value)):
-        return "–"
-    text = f"{value:.{digits}f}"
-    if ci is not None and not (isinstance(ci, float) and np.isnan(ci)):
-        text += f" ± {ci:.{digits}f}"
-    return text
-
-
 # --------------------------------------------------------------------------- commands
 
 
@@ -355,7 +346,7 @@ def _print_sweep(table: pd.DataFrame, tls: pd.DataFrame) -> None:
             r = row.iloc[0]
             paper = r["paper_mac_est_per_100k_fh"]
             cells.append(
-                _fmt(r["mac_est_per_100k_fh"], r["mac_est_per_100k_fh_ci95"])
+                fmt(r["mac_est_per_100k_fh"], r["mac_est_per_100k_fh_ci95"])
                 + ("" if paper is None or pd.isna(paper) else f" ({paper:g})")
             )
         view.add_row(str(cap), *cells)
@@ -449,7 +440,7 @@ def _print_comparison(table: pd.DataFrame, levels: list[str]) -> None:
                 r = rows[(rows["method"] == method) & (rows["metric"] == metric)].iloc[0]
                 paper = r["paper"]
                 cells.append(
-                    _fmt(r["ours"], r["ci95"], digits)
+                    fmt(r["ours"], r["ci95"], digits)
                     + ("" if paper is None or pd.isna(paper) else f" ({paper:g})")
                 )
             view.add_row(str(method), *cells)

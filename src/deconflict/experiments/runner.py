@@ -33,9 +33,7 @@ import pandas as pd
 from deconflict.errors import InputError
 from deconflict.experiments.config import RunConfig
 from deconflict.experiments.montecarlo import run_monte_carlo
-
-THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")
-"""Environment variables that cap the threads of numeric libraries in a worker."""
+from deconflict.threads import THREAD_VARS, limit_threads
 
 
 @dataclass(frozen=True)
@@ -67,17 +65,6 @@ class TaskResult:
     wall_s: float
 
 
-def limit_worker_threads() -> None:
-    """One thread per worker for BLAS, numba and torch: the parallelism is over tasks."""
-    for var in THREAD_VARS:
-        os.environ.setdefault(var, "1")
-    try:
-        import torch
-    except ImportError:  # pragma: no cover - torch is a dependency
-        return
-    torch.set_num_threads(1)
-
-
 def simulate_task(task: Task) -> pd.DataFrame:
     """Simulate a task; one row per episode, the configuration's fields first."""
     spec = task.config.spec(task.runs, task.seed, first_run=task.first_run)
@@ -92,7 +79,7 @@ def simulate_task(task: Task) -> pd.DataFrame:
 
 def run_task_safely(task: Task) -> TaskResult:
     """Run a task in a worker; an exception becomes an error report instead of a crash."""
-    limit_worker_threads()
+    limit_threads(torch_too=True)
     t0 = time.perf_counter()
     try:
         table = simulate_task(task)
@@ -135,7 +122,7 @@ class SerialBackend:
 
 
 def _init_worker() -> None:
-    limit_worker_threads()
+    limit_threads(torch_too=True)
 
 
 class ProcessBackend:

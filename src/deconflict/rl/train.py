@@ -17,7 +17,6 @@ import dataclasses
 import json
 import logging
 import multiprocessing as mp
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -42,6 +41,7 @@ from deconflict.sim import Episode, SimConfig, Simulator
 from deconflict.strategic import StrategicOptions, make_planner
 from deconflict.tactical.detection import IntruderDetector
 from deconflict.tactical.policy import PolicyHook
+from deconflict.threads import limit_threads
 
 log = logging.getLogger(__name__)
 
@@ -195,9 +195,7 @@ def rollout_seed(seed: int, update: int) -> int:
 
 def _rollout_worker(conn: Any, cfg_json: dict[str, Any], pool: list[Episode]) -> None:
     """Second process of a pipelined run: fly each request, send back the rollout."""
-    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
-    torch.set_num_threads(1)
+    limit_threads(torch_too=True)
     cfg = TrainConfig.from_json(cfg_json)
     runner = RolloutRunner(cfg)
     net = AttentionActorCritic(runner.spec.network)
