@@ -8,7 +8,7 @@ import torch
 
 from deconflict.rl.network import AttentionActorCritic, NetworkConfig
 from deconflict.rl.ppo import compute_gae
-from deconflict.rl.rewards import RewardWeights, reward_terms
+from deconflict.rl.rewards import REWARD_TERMS, RewardWeights, reward_terms, speed_ratio
 
 torch.set_num_threads(1)
 
@@ -63,3 +63,15 @@ def test_reward_terms_on_hand_built_states():
     np.testing.assert_allclose(terms["time_over"], [0] * 5 + [-1])
     np.testing.assert_allclose(terms["action"], [-0.01, 0, 0, -0.01, 0, 0])
     assert w.delta == pytest.approx(0.1 / 500)
+
+
+def test_delay_term_is_paid_while_slower_than_cruise_and_off_for_the_paper_reward():
+    nearest = np.full(4, np.inf)
+    no = np.zeros(4, dtype=bool)
+    ratio = np.array([1.0, 0.5, 1.2, np.nan])  # cruise, half speed, faster, unknown
+    paper = reward_terms(nearest, no, no, RewardWeights(delay_penalty=0.0), ratio)
+    np.testing.assert_array_equal(paper["time_delay"], 0.0)
+    terms = reward_terms(nearest, no, no, RewardWeights(delay_penalty=0.2), ratio)
+    np.testing.assert_allclose(terms["time_delay"], [0.0, -0.1, 0.0, 0.0])
+    assert set(terms) == set(REWARD_TERMS)
+    np.testing.assert_allclose(speed_ratio(np.array([10.0, 5.0]), np.array([20.0, 0.0])), [0.5, 1])

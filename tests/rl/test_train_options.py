@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from deconflict.airspace import load_scenario
-from deconflict.cli.train import _capacity
+from deconflict.cli.train import _capacity, _overrides
 from deconflict.errors import InputError
 from deconflict.rl.ppo import PPOConfig
+from deconflict.rl.rewards import RewardWeights
 from deconflict.rl.train import TrainConfig, Trainer, build_pool, rollout_seed
 
 
@@ -19,6 +20,26 @@ def test_capacity_option_parses_one_value_or_a_mix():
     for bad in ("0", "x", "5,,x", " , "):
         with pytest.raises(InputError, match="--capacity"):
             _capacity(bad)
+
+
+def test_reward_and_ppo_overrides_convert_to_each_field_type():
+    assert _overrides(RewardWeights, ["nmac_penalty=2", "step-penalty = 0.02"], "--reward") == {
+        "nmac_penalty": 2.0,
+        "step_penalty": 0.02,
+    }
+    got = _overrides(PPOConfig, ["update_epochs=8", "norm_adv=false", "target_kl=none"], "--ppo")
+    assert got == {"update_epochs": 8, "norm_adv": False, "target_kl": None}
+    assert isinstance(got["update_epochs"], int)
+    assert _overrides(PPOConfig, ["target_kl=0.05"], "--ppo") == {"target_kl": 0.05}
+    for bad, match in (
+        (["nmac=2"], "NAME one of nmac_penalty"),
+        (["nmac_penalty"], "NAME=VALUE"),
+        (["alpha=high"], "alpha must be a number"),
+    ):
+        with pytest.raises(InputError, match=match):
+            _overrides(RewardWeights, bad, "--reward")
+    with pytest.raises(InputError, match="update_epochs must be an integer"):
+        _overrides(PPOConfig, ["update_epochs=2.5"], "--ppo")
 
 
 def test_mixed_pool_splits_tables_among_capacities():
@@ -39,7 +60,11 @@ def test_config_round_trip_keeps_a_mix_and_old_runs_stay_sequential():
     assert back == cfg
     old = cfg.to_json()
     del old["pipeline"]
-    assert TrainConfig.from_json(old).pipeline is False
+    del old["reward"]["delay_penalty"]
+    restored = TrainConfig.from_json(old)
+    assert restored.pipeline is False
+    assert restored.reward.delay_penalty == 0.0  # runs saved before the term: paper reward
+    assert TrainConfig().reward.delay_penalty == 0.05
 
 
 def test_annealed_learning_rate_follows_the_update_number(tmp_path):
@@ -92,3 +117,33 @@ def test_a_dead_rollout_worker_is_reported_and_the_run_resumes(tmp_path):
     again.step()  # re-flies the saved in-flight request in a new worker
     again.close()
     assert again.update == 2
+
+
+@pytest.mark.parametrize("retire", [True, False])
+def test_overtime_flights_pay_once_and_retire_or_stay_controlled(retire):
+    import dataclasses
+
+    import torch
+
+    from deconflict.rl.network import AttentionActorCritic
+    from deconflict.rl.train import RolloutRunner
+
+    # T = 0.5 × nominal: every flight goes over time half-way along its route.
+    cfg = TrainConfig(
+        capacity=None, pool_size=2, retire_overtime=retire,
+        reward=RewardWeights(max_time_factor=0.5),
+    )
+    runner = RolloutRunner(cfg)
+    pool = build_pool(runner.network, cfg, seed=0, size=2)
+    torch.manual_seed(0)
+    roll, _ = runner.run(AttentionActorCritic(runner.spec.network), pool, torch.Generator())
+    flights = sum(len(ep.release_s) for ep in pool)
+    assert roll.agents == flights
+    assert roll.terms["time_over"] == pytest.approx(-flights)  # paid once per flight
+    assert roll.dones.sum() == flights  # each trajectory ends once
+    kept = dataclasses.replace(cfg, retire_overtime=not retire)
+    other, _ = RolloutRunner(kept).run(
+        AttentionActorCritic(runner.spec.network), pool, torch.Generator()
+    )
+    # Retired flights stop deciding half-way, so they leave fewer samples.
+    assert (roll.valid.sum() < other.valid.sum()) == retire

@@ -37,6 +37,38 @@ def _capacity(text: str) -> int | None | tuple[int | None, ...]:
     return values[0] if len(values) == 1 else values
 
 
+def _overrides(cls: type, items: list[str], option: str) -> dict[str, object]:
+    """``NAME=VALUE`` pairs for fields of the dataclass ``cls``, converted to each field's type."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    defaults = cls()
+    out: dict[str, object] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip().replace("-", "_")
+        if not sep or name not in fields:
+            raise InputError(
+                f"{option} takes NAME=VALUE with NAME one of {', '.join(fields)} (got '{item}')"
+            )
+        default = getattr(defaults, name)
+        text = text.strip()
+        try:
+            if isinstance(default, bool):
+                if text.lower() not in ("true", "false", "1", "0"):
+                    raise ValueError
+                value: object = text.lower() in ("true", "1")
+            elif default is None or text.lower() == "none":
+                value = None if text.lower() == "none" else float(text)
+            else:
+                value = type(default)(text)
+        except ValueError:
+            kind = {bool: "true or false", int: "an integer", float: "a number"}.get(
+                type(default), "a number or none"
+            )
+            raise InputError(f"{option} {name} must be {kind} (got '{text}')") from None
+        out[name] = value
+    return out
+
+
 @app.command("train")
 def train(
     scenario: Annotated[str, typer.Option(help="Scenario name or network file.")] = "icm-paper-v1",
@@ -71,6 +103,31 @@ def train(
     anneal_lr: Annotated[
         bool, typer.Option(help="Decay the learning rate linearly to 0 over the run.")
     ] = False,
+    retire_overtime: Annotated[
+        bool,
+        typer.Option(
+            help="A flight past its maximum flying time pays -1 and leaves the learning "
+            "(paper); --no-retire-overtime: it pays -1 once and stays controlled, as in "
+            "evaluation."
+        ),
+    ] = True,
+    reward: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="Reward weight override NAME=VALUE, repeatable (e.g. --reward nmac_penalty=2; "
+            "names as in RewardWeights: nmac_penalty, alpha, step_penalty, overtime_penalty, "
+            "max_time_factor, action_penalty, nmac_m, lowc_m)."
+        ),
+    ] = None,
+    ppo: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="PPO hyper-parameter override NAME=VALUE, repeatable (e.g. --ppo "
+            "learning_rate=5e-5; names as in PPOConfig: learning_rate, gamma, gae_lambda, "
+            "clip_coef, ent_coef, vf_coef, update_epochs, minibatch_size, max_grad_norm, "
+            "norm_adv, target_kl)."
+        ),
+    ] = None,
     pipeline: Annotated[
         bool,
         typer.Option(
@@ -91,10 +148,13 @@ def train(
     import torch
 
     from deconflict.rl.ppo import PPOConfig
+    from deconflict.rl.rewards import RewardWeights
     from deconflict.rl.train import RolloutWorkerDied, TrainConfig, Trainer
 
     torch.set_num_threads(max(1, threads))
     if resume is not None:
+        if reward or ppo:
+            raise InputError("--reward and --ppo set up a new run; a resumed run keeps its own")
         cfg_path = resume / "config.json"
         if not cfg_path.exists():
             raise InputError("not a training run directory (no config.json)", source=str(resume))
@@ -122,7 +182,9 @@ def train(
             eval_every=eval_every,
             eval_episodes=eval_episodes,
             pipeline=pipeline,
-            ppo=PPOConfig(anneal_lr=anneal_lr),
+            retire_overtime=retire_overtime,
+            ppo=PPOConfig(**{"anneal_lr": anneal_lr, **_overrides(PPOConfig, ppo or [], "--ppo")}),
+            reward=RewardWeights(**_overrides(RewardWeights, reward or [], "--reward")),
         )
         run_dir = out
         run_dir.mkdir(parents=True, exist_ok=True)

@@ -15,6 +15,7 @@ _TERM_LABELS = {
     "safety_lowc": "LoWC penalty",
     "time_step": "step penalty",
     "time_over": "over-time penalty",
+    "time_delay": "delay penalty",
     "action": "speed-change penalty",
 }
 

@@ -22,7 +22,7 @@ from pettingzoo import ParallelEnv
 from deconflict.airspace import load_scenario
 from deconflict.demand import generate_schedule, resolve_interval_s
 from deconflict.rl.observations import INTRUDER_FEATURES, OWN_FEATURES, Scales, build_features
-from deconflict.rl.rewards import RewardWeights, reward_terms
+from deconflict.rl.rewards import RewardWeights, reward_terms, speed_ratio
 from deconflict.rl.rollout import nearest_airborne_m
 from deconflict.sim import ARRIVED, Episode, SimConfig, Simulator
 from deconflict.sim.state import Controls
@@ -130,7 +130,9 @@ class DeconflictParallelEnv(ParallelEnv):  # type: ignore[misc]
         t_air = self._batch.t_s - self._batch.state.depart_s[0]
         over = t_air > self.weights.max_time_factor * self._nominal
         near = np.where(status == ARRIVED, np.inf, nearest_airborne_m(self._batch.state)[0])
-        terms = reward_terms(near, self._changed, over & (status != ARRIVED), self.weights)
+        st = self._batch.state
+        ratio = np.where(status == ARRIVED, 1.0, speed_ratio(st.speed_mps, st.cruise_mps)[0])
+        terms = reward_terms(near, self._changed, over & (status != ARRIVED), self.weights, ratio)
         total = np.sum(list(terms.values()), axis=0)
         truncate = self._batch.done and bool(np.any(status != ARRIVED))
         now = self._airborne_names()

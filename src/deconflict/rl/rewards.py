@@ -1,4 +1,12 @@
-"""The paper's reward R = R(s) + R(t) + R(a), as named terms with a weights dataclass."""
+"""The paper's reward R = R(s) + R(t) + R(a), as named terms with a weights dataclass.
+
+One term goes beyond the paper: ``time_delay``, the airborne delay
+accrued in the step, −η_d · max(0, 1 − v / v_cruise). Summed over a flight it is
+η_d × (airborne delay / decision interval), like the step penalty's total, but it is paid
+*when* the aircraft slows down: with γ = 0.95 the step penalty's cost of arriving later lies
+far in the discounted future, so holding looks nearly free to the learner, and training
+collapsed into airborne queues. ``delay_penalty=0`` gives the paper's reward.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-REWARD_TERMS = ("safety_nmac", "safety_lowc", "time_step", "time_over", "action")
+REWARD_TERMS = ("safety_nmac", "safety_lowc", "time_step", "time_over", "time_delay", "action")
 """Names of the logged reward terms (R(s) split into its NMAC and LoWC parts)."""
 
 
@@ -26,6 +34,9 @@ class RewardWeights:
     """T as a multiple of the flight's nominal time (route length / cruise speed)."""
     action_penalty: float = 0.005
     """ψ: penalty per speed change."""
+    delay_penalty: float = 0.05
+    """η_d: penalty per decision step flown at speed v, times max(0, 1 − v / v_cruise)
+    (beyond the paper; 0 = the paper's reward)."""
     nmac_m: float = 150.0
     """d_NMAC [m]."""
     lowc_m: float = 500.0
@@ -38,7 +49,11 @@ class RewardWeights:
 
 
 def reward_terms(
-    nearest_m: np.ndarray, changed: np.ndarray, overtime: np.ndarray, w: RewardWeights
+    nearest_m: np.ndarray,
+    changed: np.ndarray,
+    overtime: np.ndarray,
+    w: RewardWeights,
+    speed_ratio: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """Every reward term per agent (arrays of one shape).
 
@@ -47,6 +62,7 @@ def reward_terms(
         changed: the agent's action changed its commanded speed [bool].
         overtime: the agent's flight time passed T at this step [bool].
         w: weights.
+        speed_ratio: v / v_cruise of each agent at this step (None or NaN: no delay term).
     """
     inside = nearest_m < w.nmac_m
     band = ~inside & (nearest_m <= w.lowc_m)
@@ -55,5 +71,18 @@ def reward_terms(
         "safety_lowc": np.where(band, -w.alpha + w.delta * np.where(band, nearest_m, 0.0), 0.0),
         "time_step": np.where(overtime, 0.0, -w.step_penalty),
         "time_over": np.where(overtime, -w.overtime_penalty, 0.0),
+        "time_delay": _delay(speed_ratio, nearest_m.shape, w.delay_penalty),
         "action": np.where(changed, -w.action_penalty, 0.0),
     }
+
+
+def _delay(ratio: np.ndarray | None, shape: tuple[int, ...], weight: float) -> np.ndarray:
+    """−η_d · max(0, 1 − v / v_cruise); 0 where the ratio is unknown (NaN) or not given."""
+    if ratio is None or weight == 0.0:
+        return np.zeros(shape)
+    return -weight * np.clip(1.0 - np.nan_to_num(ratio, nan=1.0), 0.0, None)
+
+
+def speed_ratio(speed_mps: np.ndarray, cruise_mps: np.ndarray) -> np.ndarray:
+    """v / v_cruise, 1 where the cruise speed is not positive (padding slots)."""
+    return np.divide(speed_mps, cruise_mps, out=np.ones_like(speed_mps), where=cruise_mps > 0)

@@ -18,7 +18,7 @@ import torch
 from deconflict.airspace.network import AircraftPerformance
 from deconflict.rl.network import AttentionActorCritic
 from deconflict.rl.observations import Scales, build_features
-from deconflict.rl.rewards import REWARD_TERMS, RewardWeights, reward_terms
+from deconflict.rl.rewards import REWARD_TERMS, RewardWeights, reward_terms, speed_ratio
 from deconflict.sim.state import ARRIVED, Controls, TrafficState
 from deconflict.tactical.detection import IntruderDetector
 from deconflict.tactical.policy import advisory_targets, observe
@@ -80,8 +80,12 @@ class TrainingHook:
         nominal_time_s: np.ndarray,
         generator: torch.Generator,
         ceiling: str = "max",
+        retire_overtime: bool = True,
     ) -> None:
-        """Args: ``nominal_time_s`` is route length / cruise per slot, (batch, n_max) [s]."""
+        """Args: ``nominal_time_s`` is route length / cruise per slot, (batch, n_max) [s];
+        ``retire_overtime``: a flight past T ends its trajectory (−1, then no longer
+        controlled or learned from; it flies on at its last speed), else the −1 is paid
+        once and the flight stays controlled and learned from, as in evaluation."""
         self.net, self.detector, self.scales = net, detector, scales
         self.aircraft, self.weights, self.generator, self.ceiling = (
             aircraft,
@@ -91,7 +95,9 @@ class TrainingHook:
         )
         self.max_time_s = weights.max_time_factor * nominal_time_s.reshape(-1)
         m = nominal_time_s.size
+        self.retire_overtime = retire_overtime
         self.retired = np.zeros(m, dtype=bool)  # overtime: no longer controlled or learned from
+        self.flagged = np.zeros(m, dtype=bool)  # over-time penalty already paid
         self.prev_valid = np.zeros(m, dtype=bool)
         self.prev_changed = np.zeros(m, dtype=bool)
         self._cols: dict[str, list[np.ndarray]] = {
@@ -106,10 +112,12 @@ class TrainingHook:
     def __call__(self, t_s: float, state: TrafficState) -> Controls:
         obs = observe(t_s, state, self.detector.routes, self.detector)
         due = obs.due.reshape(-1) & ~self.retired
-        over = due & (t_s - state.depart_s.reshape(-1) > self.max_time_s)
+        over = due & ~self.flagged & (t_s - state.depart_s.reshape(-1) > self.max_time_s)
         self._close_previous(nearest_airborne_m(state).reshape(-1), state, over)
-        self.retired |= over
-        due &= ~over
+        self.flagged |= over
+        if self.retire_overtime:
+            self.retired |= over
+            due &= ~over
         valid = due
         values = np.zeros(due.size)
         actions_full = np.full(due.size, 1, dtype=np.int64)
@@ -161,14 +169,16 @@ class TrainingHook:
         prev = self.prev_valid
         arrived = state.status.reshape(-1) == ARRIVED
         near = np.where(arrived, np.inf, nearest_m)
-        terms = reward_terms(near, self.prev_changed, over, self.weights)
+        ratio = np.where(arrived, 1.0, speed_ratio(state.speed_mps, state.cruise_mps).reshape(-1))
+        terms = reward_terms(near, self.prev_changed, over, self.weights, ratio)
         total = np.zeros(prev.size)
         for key, val in terms.items():
             val = np.where(prev, val, 0.0)
             self.terms[key] += float(val.sum())
             total += val
         self._cols["rewards"].append(total)
-        self._cols["dones"].append((prev & (arrived | over)).astype(np.float64))
+        ends = arrived | over if self.retire_overtime else arrived
+        self._cols["dones"].append((prev & ends).astype(np.float64))
 
     def finish(self, state: TrafficState) -> Rollout:
         """Close the last decision (every flight has arrived or the time limit hit)."""

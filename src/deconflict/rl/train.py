@@ -87,6 +87,10 @@ class TrainConfig:
     cores busy). The episodes of update u are then flown with the weights before update
     u − 1 (one update of policy lag; PPO's ratio is taken against the policy that flew
     them). False: fly, then learn, in one process."""
+    retire_overtime: bool = True
+    """A training flight past its maximum flying time T pays −1 and is no longer controlled
+    or learned from (the paper removes it); False: it pays −1 once and stays controlled and
+    learned from, as every flight is in evaluation."""
     ppo: PPOConfig = field(default_factory=PPOConfig)
     """PPO hyper-parameters."""
     reward: RewardWeights = field(default_factory=RewardWeights)
@@ -110,7 +114,8 @@ class TrainConfig:
         """Inverse of :meth:`to_json`."""
         data = dict(data)
         data["ppo"] = PPOConfig(**data["ppo"])
-        data["reward"] = RewardWeights(**data["reward"])
+        # Runs saved before the delay term learnt the paper's reward.
+        data["reward"] = RewardWeights(**{"delay_penalty": 0.0, **data["reward"]})
         data.setdefault("pipeline", False)  # runs saved before the option learnt sequentially
         if isinstance(data.get("capacity"), list):
             data["capacity"] = tuple(data["capacity"])
@@ -175,6 +180,7 @@ class RolloutRunner:
             self.cfg.reward,
             nominal,
             generator,
+            retire_overtime=self.cfg.retire_overtime,
         )
         while not batch.done:
             if batch.at_decision:
