@@ -107,3 +107,32 @@ def test_plan_tasks_redoes_only_the_missing_stretches():
 def test_plan_tasks_rejects_bad_sizes(runs, chunk, message):
     with pytest.raises(InputError, match=message):
         plan_tasks(CONFIGS[:1], runs=runs, seed=0, chunk=chunk)
+
+
+def test_marl_rows_of_another_policy_file_are_not_resumed(tmp_path):
+    import shutil
+
+    from deconflict.experiments.config import RunConfig
+    from deconflict.experiments.studies import StudyContext
+    from deconflict.rl.inference import shipped_model_path
+
+    model = tmp_path / "policy.pt"
+    shutil.copy(shipped_model_path("marl-c10"), model)
+    config = RunConfig(tactical="marl", model=str(model), flights_per_route=3)
+    store = EpisodeStore(tmp_path / "episodes.csv")
+    ctx = StudyContext(store, SerialBackend())
+    first = ctx.episodes([config], 1, "marl")
+    assert len(first) == 1 and store.models_path.exists()
+    ctx.episodes([config], 1, "marl")  # same file: resumed
+    assert ctx.computed_runs == 1 and ctx.reused_runs == 1
+
+    shutil.copy(shipped_model_path("marl-c7"), model)  # retrained under the same path
+    with pytest.raises(InputError, match="another policy file") as err:
+        ctx.episodes([config], 1, "marl")
+    assert str(store.path) in str(err.value)
+    # Rows from before the record existed cannot be vouched for either.
+    store.models_path.unlink()
+    with pytest.raises(InputError, match="an unrecorded file"):
+        ctx.episodes([config], 1, "marl")
+    # Studies without MARL do not care.
+    ctx.episodes([GRID[0]], 1, "rule")

@@ -7,7 +7,6 @@ command again after an interruption resumes where it stopped.
 
 from __future__ import annotations
 
-import hashlib
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -17,7 +16,7 @@ import pandas as pd
 
 from deconflict.experiments.config import RunConfig
 from deconflict.experiments.paper import LEVELS
-from deconflict.experiments.rundir import write_json
+from deconflict.experiments.rundir import file_sha256, write_json
 from deconflict.experiments.studies import (
     COMPARISON_ROWS,
     StudyContext,
@@ -139,12 +138,8 @@ def model_training(path: Path) -> dict[str, Any]:
         "episodes": cfg.get("episodes"),
         "episodes_per_update": cfg.get("episodes_per_update"),
         "update": extra.get("update"),
+        "delay_penalty": float((cfg.get("reward") or {}).get("delay_penalty") or 0.0),
     }
-
-
-def file_sha256(path: Path) -> str:
-    """SHA-256 of a file (the policy evaluated, for the record)."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def run_reproduction(

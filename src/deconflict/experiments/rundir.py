@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime as _dt
+import hashlib
 import json
 import platform
 import subprocess
@@ -15,6 +16,11 @@ import pandas as pd
 
 import deconflict
 from deconflict.experiments.montecarlo import BatchOutput
+
+
+def file_sha256(path: Path) -> str:
+    """SHA-256 of a file (a policy evaluated, for the record)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def git_sha() -> str | None:

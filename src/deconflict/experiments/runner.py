@@ -17,6 +17,7 @@ the tasks that were in flight.
 from __future__ import annotations
 
 import io
+import json
 import os
 import socket
 import time
@@ -284,6 +285,45 @@ class EpisodeStore:
                 )
         table = table[table["root_seed"] == seed]
         return set(zip(table["config"].astype(str), table["run"].astype(int), strict=True))
+
+    @property
+    def models_path(self) -> Path:
+        """Side file: SHA-256 of the policy file behind each ``model`` value of the MARL rows."""
+        return self.path.with_name(f"{self.path.stem}.models.json")
+
+    def check_models(self, current: dict[str, str]) -> None:
+        """Refuse to mix MARL rows flown by different policy files, then record ``current``.
+
+        ``current`` maps each ``model`` value (``default`` for the shipped default) to the
+        SHA-256 of the file it names now. Rows are matched by configuration key, which names
+        the model but not its contents: a retrained or updated policy under the same name or
+        path would otherwise be resumed into the old policy's rows without a word.
+        """
+        if not current:
+            return
+        known: dict[str, str] = {}
+        if self.models_path.exists():
+            try:
+                known = dict(json.loads(self.models_path.read_text()))
+            except (ValueError, TypeError) as exc:
+                raise InputError(f"cannot read: {exc}", source=str(self.models_path)) from exc
+        table = self.load()
+        flown: set[str] = set()
+        if not table.empty and {"tactical", "model"} <= set(table.columns):
+            marl = table.loc[table["tactical"] == "marl", "model"]
+            flown = {"default" if pd.isna(m) else str(m) for m in marl}
+        for ref, sha in current.items():
+            if ref in flown and known.get(ref) != sha:
+                then = f"sha256 {known[ref][:12]}…" if ref in known else "an unrecorded file"
+                raise InputError(
+                    f"its MARL rows for model '{ref}' were flown by another policy file "
+                    f"({then}; now sha256 {sha[:12]}…), so they cannot be resumed: write to a "
+                    "new --out folder, or delete the file to recompute everything",
+                    source=str(self.path),
+                )
+        known.update(current)
+        self.models_path.parent.mkdir(parents=True, exist_ok=True)
+        self.models_path.write_text(json.dumps(known, indent=2, sort_keys=True) + "\n")
 
     def append(self, rows: pd.DataFrame) -> None:
         """Append rows in one write, flushed to disk before returning."""

@@ -26,6 +26,7 @@ from deconflict.experiments.paper import (
     paper_sweep,
     paper_tls_capacity,
 )
+from deconflict.experiments.rundir import file_sha256
 from deconflict.experiments.runner import Backend, EpisodeStore, TaskResult, run_grid
 from deconflict.metrics.summary import (
     PAPER_P_MAC_GIVEN_NMAC,
@@ -59,6 +60,7 @@ class StudyContext:
 
     def episodes(self, configs: Sequence[RunConfig], runs: int, what: str) -> pd.DataFrame:
         """Episode rows of ``configs`` (runs 0 .. runs−1), computing the missing ones."""
+        self.store.check_models(policy_fingerprints(configs))
         done = self.store.done(self.seed)
         todo = sum(1 for c in configs for k in range(runs) if (c.key, k) not in done)
         hook = self.progress(what, todo) if self.progress is not None and todo else None
@@ -67,6 +69,22 @@ class StudyContext:
         self.computed_runs += result.computed_runs
         self.reused_runs += result.reused_runs
         return result.episodes
+
+
+def policy_fingerprints(configs: Sequence[RunConfig]) -> dict[str, str]:
+    """SHA-256 of the policy file behind each MARL configuration's ``model`` (``default``
+    for the shipped default), as :meth:`EpisodeStore.check_models` takes them."""
+    refs = {c.model for c in configs if c.tactical == "marl"}
+    if not refs:
+        return {}
+    from deconflict.rl.inference import resolve_model
+
+    out = {}
+    for ref in refs:
+        path = resolve_model(ref)
+        if path.is_file():  # a missing file is reported by the task that needs it
+            out["default" if ref is None else str(ref)] = file_sha256(path)
+    return out
 
 
 def parse_capacities(text: str) -> list[int]:
