@@ -187,7 +187,8 @@ def test_env_rewards_and_agents_follow_flights():
 @pytest.mark.parametrize(
     ("name", "regime"),
     [
-        ("marl-c7", ["--strategic", "milp", "--capacity", "7"]),  # the default: trained under DCB
+        ("marl-c7", []),  # the default (MILP C = 7, delay term): safer than none even without DCB
+        ("marl-c7-paper", ["--strategic", "milp", "--capacity", "7"]),  # paper's reward
         ("marl-c10", []),  # trained on loose DCB: safer than no intervention without DCB
     ],
 )

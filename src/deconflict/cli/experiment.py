@@ -79,7 +79,7 @@ ModelOpt = Annotated[
     Path | None,
     typer.Option(
         help="Learned policy for MARL: a model file or a shipped policy "
-        "(marl-c7, the default, or marl-c10)."
+        "(marl-c7, the default; marl-c7-paper; marl-c10)."
     ),
 ]
 DetectionOpt = Annotated[str, typer.Option(help="Intruder detection: forward or all.")]

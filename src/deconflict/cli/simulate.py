@@ -112,7 +112,7 @@ def simulate(
         Path | None,
         typer.Option(
             help="Learned policy for --tactical marl: a model file or a shipped policy "
-            "(marl-c7, the default, or marl-c10)."
+            "(marl-c7, the default; marl-c7-paper; marl-c10)."
         ),
     ] = None,
     dt_s: Annotated[float, typer.Option("--dt", help="Integration step (s).")] = 1.0,

@@ -448,6 +448,7 @@ def section_policies(res: dict[str, Any]) -> str:
     pol = res["policies"]
     header = [
         "policy",
+        "trained on",
         "est. MAC, no DCB",
         "C = 4",
         "C = 7",
@@ -457,7 +458,7 @@ def section_policies(res: dict[str, Any]) -> str:
     rows = []
     for k, name in enumerate(SHIPPED_MODELS):
         group = pol[pol["model"].isna()] if k == 0 else pol[pol["model"] == name]
-        cells = [f"`{name}`" + (" (default)" if k == 0 else "")]
+        cells = [f"`{name}`" + (" (default)" if k == 0 else ""), _trained_on(name)]
         delays = []
         for cap in (None, 4, 7, 10):
             r = group[group["capacity"].isna()] if cap is None else group[group["capacity"] == cap]
@@ -476,6 +477,22 @@ def section_policies(res: dict[str, Any]) -> str:
         "Estimated MACs per 100,000 fh with each policy shipped in the package "
         "(`--model NAME`); the tables above use the default one.\n\n" + _table(header, rows)
     )
+
+
+def _trained_on(name: str) -> str:
+    """Training tables and reward of a shipped policy, from the config stored in its file."""
+    from deconflict.experiments.reproduce import model_training
+    from deconflict.rl.inference import resolve_model
+
+    try:
+        cfg = model_training(resolve_model(name))
+    except InputError:
+        return "–"
+    cap = cfg["capacity"]
+    tables = "no DCB" if cap is None else f"{cfg['dcb_method'] or '?'} C = {cap}"
+    delay = cfg["delay_penalty"]
+    reward = f"delay term η_d = {delay:g}" if delay else "paper's reward"
+    return f"{tables}, {reward}"
 
 
 def section_figures() -> str:
@@ -591,6 +608,10 @@ def section_discussion(res: dict[str, Any]) -> str:
         )
     )
     kept = train.get("update")
+    delay = float(train.get("delay_penalty") or 0.0)
+    rr = _cell(comp, "MARL", "high", "mac_est_per_100k_fh")[0] / _cell(
+        comp, "no intervention", "high", "mac_est_per_100k_fh"
+    )[0]
     d0, _ = _cell(comp, "MARL", "high", "airborne_delay_s")
     d7, _ = _cell(comp, "MARL+DCB C=7", "high", "airborne_delay_s")
     rare = ""
@@ -608,9 +629,10 @@ def section_discussion(res: dict[str, Any]) -> str:
         rows = ep[ep["config"] == key]
         if not rows.empty:
             hit = int((rows["nmac_encounters"] > 0).sum())
+            n = int(rows["nmac_encounters"].sum())
             rare = (
-                f"That estimate rests on {int(rows['nmac_encounters'].sum())} NMAC "
-                f"encounters, in {hit} of {len(rows)} runs, hence its wide interval. "
+                f"That estimate rests on {n} NMAC encounter{'' if n == 1 else 's'}, in {hit} "
+                f"of {len(rows)} runs, hence its wide interval. "
             )
     episodes = train.get("episodes")
     per = train.get("episodes_per_update") or 32
@@ -627,9 +649,22 @@ def section_discussion(res: dict[str, Any]) -> str:
         f"estimated MACs per 100,000 fh at high demand against the paper's 0.66 ({verdict}). "
         + rare
         + f"Its airborne delay is {fmt(d0, digits=1)} s per flight without DCB and "
-        f"{fmt(d7, digits=1)} s at C = 7 (paper: 71.4 and 30.8 s): a policy trained on DCB "
-        "plans slows aircraft ahead of the merge points, which is right when DCB has thinned "
-        "the traffic and builds queues when it has not (§6 compares the shipped policies)."
+        f"{fmt(d7, digits=1)} s at C = 7 (paper: 71.4 and 30.8 s)"
+        + (
+            f": without DCB it still beats no intervention (risk ratio {fmt(rr, digits=2)}), "
+            "paying for it with the aircraft it holds ahead of the merge points"
+            if rr < 1
+            else ": a policy trained on DCB plans slows aircraft ahead of the merge points, "
+            "which is right when DCB has thinned the traffic and builds queues when it has not"
+        )
+        + " (§6 compares the shipped policies)."
+        + (
+            f" It was trained with the delay term of the reward (η_d = {delay:g}, beyond the "
+            "paper; README), which prices slowing down in the step it happens: with the "
+            "paper's reward alone the same training collapsed into airborne queues."
+            if delay
+            else ""
+        )
     )
     return "## 8. Where and why our numbers differ\n\n" + "\n\n".join(f"- {i}" for i in items)
 
