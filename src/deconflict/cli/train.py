@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
@@ -37,11 +37,11 @@ def _capacity(text: str) -> int | None | tuple[int | None, ...]:
     return values[0] if len(values) == 1 else values
 
 
-def _overrides(cls: type, items: list[str], option: str) -> dict[str, object]:
+def _overrides(cls: type, items: list[str], option: str) -> dict[str, Any]:
     """``NAME=VALUE`` pairs for fields of the dataclass ``cls``, converted to each field's type."""
     fields = {f.name: f for f in dataclasses.fields(cls)}
     defaults = cls()
-    out: dict[str, object] = {}
+    out: dict[str, Any] = {}
     for item in items:
         name, sep, text = item.partition("=")
         name = name.strip().replace("-", "_")
@@ -55,7 +55,7 @@ def _overrides(cls: type, items: list[str], option: str) -> dict[str, object]:
             if isinstance(default, bool):
                 if text.lower() not in ("true", "false", "1", "0"):
                     raise ValueError
-                value: object = text.lower() in ("true", "1")
+                value: Any = text.lower() in ("true", "1")
             elif default is None or text.lower() == "none":
                 value = None if text.lower() == "none" else float(text)
             else:
