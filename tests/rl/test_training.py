@@ -184,6 +184,23 @@ def test_env_rewards_and_agents_follow_flights():
     assert steps > 10
 
 
+def test_env_pays_the_over_time_penalty_once_per_flight():
+    from deconflict.rl.env import DeconflictParallelEnv
+    from deconflict.rl.rewards import RewardWeights
+
+    # T = 0.5 × nominal and everyone slows down: every flight passes T before it arrives.
+    env = DeconflictParallelEnv(flights_per_route=2, reward=RewardWeights(max_time_factor=0.5))
+    env.reset(seed=0)
+    over: dict[str, float] = {}
+    while env.agents:
+        _, _, _, _, info = env.step(dict.fromkeys(env.agents, 0))
+        for name, i in info.items():
+            if "reward_terms" in i:
+                over[name] = over.get(name, 0.0) + i["reward_terms"]["time_over"]
+    assert set(over) == set(env.possible_agents)
+    assert all(v == pytest.approx(-1.0) for v in over.values()), over
+
+
 @pytest.mark.parametrize(
     ("name", "regime"),
     [

@@ -103,6 +103,7 @@ class DeconflictParallelEnv(ParallelEnv):  # type: ignore[misc]
             self.simulator.routes.length_m[self._batch.state.route] / self._batch.state.cruise_mps
         )[0]
         self._changed = np.zeros(len(self.possible_agents), dtype=bool)
+        self._overdue = np.zeros(len(self.possible_agents), dtype=bool)  # −1 already paid
         self._advance_to_traffic()
         obs = self._observe()
         self.agents = self._airborne_names()
@@ -128,11 +129,13 @@ class DeconflictParallelEnv(ParallelEnv):  # type: ignore[misc]
         obs = self._observe()
         status = self._batch.state.status[0]
         t_air = self._batch.t_s - self._batch.state.depart_s[0]
-        over = t_air > self.weights.max_time_factor * self._nominal
+        over = (t_air > self.weights.max_time_factor * self._nominal) & ~self._overdue
+        over &= status != ARRIVED
+        self._overdue |= over  # the over-time penalty is paid once, when T passes
         near = np.where(status == ARRIVED, np.inf, nearest_airborne_m(self._batch.state)[0])
         st = self._batch.state
         ratio = np.where(status == ARRIVED, 1.0, speed_ratio(st.speed_mps, st.cruise_mps)[0])
-        terms = reward_terms(near, self._changed, over & (status != ARRIVED), self.weights, ratio)
+        terms = reward_terms(near, self._changed, over, self.weights, ratio)
         total = np.sum(list(terms.values()), axis=0)
         truncate = self._batch.done and bool(np.any(status != ARRIVED))
         now = self._airborne_names()
