@@ -74,4 +74,13 @@ def test_delay_term_is_paid_while_slower_than_cruise_and_off_for_the_paper_rewar
     terms = reward_terms(nearest, no, no, RewardWeights(delay_penalty=0.2), ratio)
     np.testing.assert_allclose(terms["time_delay"], [0.0, -0.1, 0.0, 0.0])
     assert set(terms) == set(REWARD_TERMS)
-    np.testing.assert_allclose(speed_ratio(np.array([10.0, 5.0]), np.array([20.0, 0.0])), [0.5, 1])
+    from types import SimpleNamespace
+
+    from deconflict.sim.state import AIRBORNE, ARRIVED
+
+    state = SimpleNamespace(  # flying at half cruise, arrived, padding slot
+        speed_mps=np.array([[10.0, 5.0, 0.0]]),
+        cruise_mps=np.array([[20.0, 20.0, 0.0]]),
+        status=np.array([[AIRBORNE, ARRIVED, AIRBORNE]]),
+    )
+    np.testing.assert_allclose(speed_ratio(state), [[0.5, 1.0, 1.0]])

@@ -133,8 +133,7 @@ class DeconflictParallelEnv(ParallelEnv):  # type: ignore[misc]
         over &= status != ARRIVED
         self._overdue |= over  # the over-time penalty is paid once, when T passes
         near = np.where(status == ARRIVED, np.inf, nearest_airborne_m(self._batch.state)[0])
-        st = self._batch.state
-        ratio = np.where(status == ARRIVED, 1.0, speed_ratio(st.speed_mps, st.cruise_mps)[0])
+        ratio = speed_ratio(self._batch.state)[0]
         terms = reward_terms(near, self._changed, over, self.weights, ratio)
         total = np.sum(list(terms.values()), axis=0)
         truncate = self._batch.done and bool(np.any(status != ARRIVED))

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from deconflict.sim.state import ARRIVED, TrafficState
+
 REWARD_TERMS = ("safety_nmac", "safety_lowc", "time_step", "time_over", "time_delay", "action")
 """Names of the logged reward terms (R(s) split into its NMAC and LoWC parts)."""
 
@@ -83,6 +85,10 @@ def _delay(ratio: np.ndarray | None, shape: tuple[int, ...], weight: float) -> n
     return -weight * np.clip(1.0 - np.nan_to_num(ratio, nan=1.0), 0.0, None)
 
 
-def speed_ratio(speed_mps: np.ndarray, cruise_mps: np.ndarray) -> np.ndarray:
-    """v / v_cruise, 1 where the cruise speed is not positive (padding slots)."""
-    return np.divide(speed_mps, cruise_mps, out=np.ones_like(speed_mps), where=cruise_mps > 0)
+def speed_ratio(state: TrafficState) -> np.ndarray:
+    """v / v_cruise of every slot, (batch, n_max); 1 (no delay) for arrived flights and
+    padding slots (cruise speed not positive)."""
+    flying = (state.cruise_mps > 0) & (state.status != ARRIVED)
+    return np.divide(
+        state.speed_mps, state.cruise_mps, out=np.ones_like(state.speed_mps), where=flying
+    )

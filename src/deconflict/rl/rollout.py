@@ -96,8 +96,7 @@ class TrainingHook:
         self.max_time_s = weights.max_time_factor * nominal_time_s.reshape(-1)
         m = nominal_time_s.size
         self.retire_overtime = retire_overtime
-        self.retired = np.zeros(m, dtype=bool)  # overtime: no longer controlled or learned from
-        self.flagged = np.zeros(m, dtype=bool)  # over-time penalty already paid
+        self.flagged = np.zeros(m, dtype=bool)  # past T: −1 paid (and retired if retiring)
         self.prev_valid = np.zeros(m, dtype=bool)
         self.prev_changed = np.zeros(m, dtype=bool)
         self._cols: dict[str, list[np.ndarray]] = {
@@ -111,12 +110,13 @@ class TrainingHook:
 
     def __call__(self, t_s: float, state: TrafficState) -> Controls:
         obs = observe(t_s, state, self.detector.routes, self.detector)
-        due = obs.due.reshape(-1) & ~self.retired
+        due = obs.due.reshape(-1)
+        if self.retire_overtime:  # no longer controlled or learned from
+            due = due & ~self.flagged
         over = due & ~self.flagged & (t_s - state.depart_s.reshape(-1) > self.max_time_s)
         self._close_previous(nearest_airborne_m(state).reshape(-1), state, over)
         self.flagged |= over
         if self.retire_overtime:
-            self.retired |= over
             due &= ~over
         valid = due
         values = np.zeros(due.size)
@@ -169,7 +169,7 @@ class TrainingHook:
         prev = self.prev_valid
         arrived = state.status.reshape(-1) == ARRIVED
         near = np.where(arrived, np.inf, nearest_m)
-        ratio = np.where(arrived, 1.0, speed_ratio(state.speed_mps, state.cruise_mps).reshape(-1))
+        ratio = speed_ratio(state).reshape(-1)
         terms = reward_terms(near, self.prev_changed, over, self.weights, ratio)
         total = np.zeros(prev.size)
         for key, val in terms.items():
