@@ -51,6 +51,7 @@ def test_train_save_resume_is_exact(tmp_path, capsys, pipeline):
     for col in (
         "reward_safety_nmac",
         "reward_time_step",
+        "reward_time_delay",
         "reward_action",
         "nmac_per_episode",
         "lowc_per_episode",
@@ -68,7 +69,12 @@ def test_train_save_resume_is_exact(tmp_path, capsys, pipeline):
 
 def test_trained_model_evaluates_through_simulate(tmp_path, capsys):
     run = tmp_path / "run"
-    train(capsys, *TINY, "--episodes", "4", "--out", str(run))
+    overrides = ["--reward", "delay_penalty=0.1", "--ppo", "update_epochs=1"]
+    overrides.append("--no-retire-overtime")
+    train(capsys, *TINY, "--episodes", "4", *overrides, "--out", str(run))
+    config = json.loads((run / "config.json").read_text())["train"]
+    assert config["reward"]["delay_penalty"] == 0.1 and config["ppo"]["update_epochs"] == 1
+    assert config["retire_overtime"] is False
     res = run_cli(
         [
             "simulate",
@@ -95,6 +101,10 @@ def test_resume_without_run_and_existing_run(tmp_path, capsys):
     train(capsys, *TINY, "--episodes", "4", "--out", str(run))
     res = run_cli(["train", *TINY, "--out", str(run)], capsys)
     assert res.code == 2 and "--resume" in res.err
+    res = run_cli(["train", "--resume", str(run), "--reward", "alpha=0.2"], capsys)
+    assert res.code == 2 and "a resumed run keeps its own" in res.err
+    res = run_cli(["train", *TINY, "--reward", "eta=1", "--out", str(tmp_path / "new")], capsys)
+    assert res.code == 2 and "delay_penalty" in res.err  # the message lists the names
 
 
 def test_bad_model_files(tmp_path, capsys):

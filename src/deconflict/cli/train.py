@@ -114,18 +114,17 @@ def train(
     reward: Annotated[
         list[str] | None,
         typer.Option(
-            help="Reward weight override NAME=VALUE, repeatable (e.g. --reward nmac_penalty=2; "
-            "names as in RewardWeights: nmac_penalty, alpha, step_penalty, overtime_penalty, "
-            "max_time_factor, action_penalty, nmac_m, lowc_m)."
+            help="Reward weight override NAME=VALUE, repeatable, for any field of "
+            "deconflict.rl.rewards.RewardWeights (e.g. --reward delay_penalty=0 for the "
+            "paper's reward; an unknown NAME lists them all)."
         ),
     ] = None,
     ppo: Annotated[
         list[str] | None,
         typer.Option(
-            help="PPO hyper-parameter override NAME=VALUE, repeatable (e.g. --ppo "
-            "learning_rate=5e-5; names as in PPOConfig: learning_rate, gamma, gae_lambda, "
-            "clip_coef, ent_coef, vf_coef, update_epochs, minibatch_size, max_grad_norm, "
-            "norm_adv, target_kl)."
+            help="PPO hyper-parameter override NAME=VALUE, repeatable, for any field of "
+            "deconflict.rl.ppo.PPOConfig (e.g. --ppo learning_rate=5e-5; an unknown NAME "
+            "lists them all)."
         ),
     ] = None,
     pipeline: Annotated[
