@@ -84,10 +84,18 @@ def in_trail_network():
 
 def test_overtaking_without_intervention_is_a_mac():
     net = in_trail_network()
-    result = Simulator(net).run([episode(net, ["R", "R"], [0.0, 10.0], [20.0, 35.0])])
+    ep = episode(net, ["R", "R"], [0.0, 10.0], [20.0, 35.0])
+    result = Simulator(net, SimConfig(on_mac="continue")).run([ep])
     mac = events_at(result, "mac")
     assert len(mac["episode"]) == 1
     assert mac["t_min_s"][0] == pytest.approx(10.0 + 200.0 / 15.0)  # gap 200 m closed at 15 m/s
+    # By default the collision ends both flights in the first step within 10 m: the gap is
+    # 5 m at t = 23 s, the end of that step, its closest approach.
+    ended = Simulator(net).run([ep])
+    mac = events_at(ended, "mac")
+    assert mac["t_min_s"].tolist() == [pytest.approx(23.0)]
+    assert mac["min_distance_m"][0] == pytest.approx(5.0)
+    assert ended.state.collide_s[0].tolist() == [pytest.approx(23.0)] * 2
 
 
 def test_overtaking_prevented_under_acceleration_limit():
@@ -146,7 +154,8 @@ def test_inactive_flights_never_appear_in_events():
     angle=st.floats(20.0, 160.0),
 )
 def test_exact_minimum_matches_fine_sampling(v_a, v_b, lag, angle):
-    """The kernel's minimum distance equals a 1 ms brute-force scan of the analytic paths."""
+    """The kernel's minimum distance equals a 1 ms brute-force scan of the analytic paths
+    (flying on through a MAC, as the scan does)."""
     a = np.radians(angle)
     net = xy_network(
         {
@@ -159,7 +168,8 @@ def test_exact_minimum_matches_fine_sampling(v_a, v_b, lag, angle):
         {"A": ["AW", "X", "AE"], "B": ["B0", "X", "B1"]},
     )
     dep = (max(0.0, -lag), max(0.0, lag))
-    result = Simulator(net).run([episode(net, ["A", "B"], dep, [v_a, v_b])])
+    sim = Simulator(net, SimConfig(on_mac="continue"))
+    result = sim.run([episode(net, ["A", "B"], dep, [v_a, v_b])])
     t = np.arange(0.0, 2 * L / min(v_a, v_b), 1e-3)
     sa = np.clip(v_a * (t - dep[0]), 0, 2 * L)
     sb = np.clip(v_b * (t - dep[1]), 0, 2 * L)

@@ -25,7 +25,8 @@ def traffic(network: Network, routes: Sequence[str], s_m: Sequence[float],
         status=np.where(air, AIRBORNE, WAITING).astype(np.int8), s_m=s,
         speed_mps=np.full((1, n), speed_mps), target_mps=np.full((1, n), speed_mps),
         xy_m=table.position(route, s), depart_s=np.zeros((1, n)), arrive_s=np.full((1, n), np.nan),
-        alerts=np.zeros((1, n), dtype=np.int64),
+        alerts=np.zeros((1, n), dtype=np.int64), commands=np.zeros((1, n), dtype=np.int64),
+        collide_s=np.full((1, n), np.nan), mark_s=np.full((1, n), np.nan),
     )
 
 

@@ -54,7 +54,8 @@ class DeconflictParallelEnv(ParallelEnv):  # type: ignore[misc]
         self.flights_per_route = flights_per_route
         method = "separation" if capacity is None else dcb_method
         self.planner = make_planner(method, StrategicOptions(capacity=capacity))
-        self.simulator = Simulator(self.network, sim or SimConfig())
+        # Flies on through a MAC by default, as training does (see RolloutRunner).
+        self.simulator = Simulator(self.network, sim or SimConfig(on_mac="continue"))
         self.detector = IntruderDetector(self.network, detection, range_m, k_max)
         longest = float(max(r.length_m for r in self.network.routes))
         self.scales = Scales.of(

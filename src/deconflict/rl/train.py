@@ -160,7 +160,10 @@ class RolloutRunner:
     def __init__(self, cfg: TrainConfig) -> None:
         self.cfg = cfg
         self.network = load_scenario(cfg.scenario)
-        self.sim_config = SimConfig()
+        # Training flies on through a MAC, as the shipped policies were trained: removing a
+        # collided aircraft would end its NMAC penalties and make a collision cheaper than a
+        # long near miss.
+        self.sim_config = SimConfig(on_mac="continue")
         self.simulator = Simulator(self.network, self.sim_config)
         self.detector = IntruderDetector(self.network, cfg.detection, cfg.range_m, cfg.k_max)
         self.spec = policy_spec(self.network, cfg, self.sim_config)

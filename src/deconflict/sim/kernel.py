@@ -143,6 +143,8 @@ def advance_kernel(
     cum: np.ndarray,
     length: np.ndarray,
     n_legs: np.ndarray,
+    mark: np.ndarray,
+    mark_t: np.ndarray,
     active: np.ndarray,
     t_start: np.ndarray,
     t_kink: np.ndarray,
@@ -159,8 +161,10 @@ def advance_kernel(
     target (exactly, see :func:`accelerate`) and moves along its route at its
     step-average speed; a passed waypoint becomes the path's kink, the
     destination ends it (the flight is then removed). ``xy`` holds the
-    position at the path's end afterwards. Returns (flights airborne during the
-    step, flights not yet arrived after it).
+    position at the path's end afterwards. ``mark_t`` records, once, the time
+    a flight first reaches arc length ``mark[route]`` (the end of the paper
+    basis' flight hours). Returns (flights airborne during the step, flights
+    not yet arrived after it).
     """
     batch, n_max = status.shape
     n_active = 0
@@ -219,6 +223,8 @@ def advance_kernel(
                 t_kink[b, n] = te
                 p_kink[b, n, 0] = x1
                 p_kink[b, n, 1] = y1
+            if np.isnan(mark_t[b, n]) and s1 >= mark[r]:
+                mark_t[b, n] = t + ts + max(mark[r] - s0, 0.0) / v_mean
             t_end[b, n] = te
             flown[b, n] = s1 - s0
             stays[b, n] = not arrived
@@ -343,13 +349,16 @@ def separation_kernel(
     first_step: np.ndarray,
     min_d: np.ndarray,
     t_min: np.ndarray,
+    instant: np.ndarray,
 ) -> tuple[np.ndarray, int]:
     """Track every pair's encounters through one step; update encounter state in place.
 
     ``inside``, ``first_step``, ``min_d``, ``t_min`` have shape (batch, P, levels)
     with P the pairs (i < j) in ``triu_indices(n_max, 1)`` order. Encounters
     that end in this step are returned as rows (episode, pair, level), with the
-    number of pairs examined exactly.
+    number of pairs examined exactly. ``instant`` (batch, levels) is overwritten
+    with the number of pairs inside each threshold at the step's end instant
+    (both still airborne): the sampled-instant counts of the paper basis.
     """
     batch, n_max = active.shape
     n_levels = thresholds.shape[0]
@@ -358,6 +367,7 @@ def separation_kernel(
     ended = np.empty((64, 3), dtype=np.int64)
     n_ended = 0
     n_exact = 0
+    instant[:] = 0
     for b in range(batch):
         m = 0
         for n in range(n_max):
@@ -386,6 +396,8 @@ def separation_kernel(
                 for lv in range(n_levels):
                     if dist >= thresholds[lv]:
                         break  # thresholds decrease: no deeper level is reached either
+                    if both_stay and d_end < thresholds[lv]:
+                        instant[b, lv] += 1
                     if not inside[b, p, lv]:
                         first_step[b, p, lv] = step
                         min_d[b, p, lv] = np.inf
@@ -404,3 +416,98 @@ def separation_kernel(
                         ended[n_ended, 2] = lv
                         n_ended += 1
     return ended[:n_ended], n_exact
+
+
+@_jit
+def collision_kernel(
+    threshold: float,
+    margin: float,
+    active: np.ndarray,
+    t_start: np.ndarray,
+    t_kink: np.ndarray,
+    t_end: np.ndarray,
+    p_start: np.ndarray,
+    p_kink: np.ndarray,
+    p_end: np.ndarray,
+    flown: np.ndarray,
+) -> np.ndarray:
+    """Every pair that comes within ``threshold`` (the MAC distance) in the step.
+
+    Returns rows (episode, i, j, time of closest approach from the step start
+    [s]) as floats, shape (k, 4). The same broad phase as
+    :func:`separation_kernel`, with the MAC threshold, so it rarely reaches
+    the exact test.
+    """
+    batch, n_max = active.shape
+    idx = np.empty(n_max, dtype=np.int64)
+    hits = np.empty((8, 4))
+    n_hits = 0
+    for b in range(batch):
+        m = 0
+        for n in range(n_max):
+            if active[b, n]:
+                idx[m] = n
+                m += 1
+        for a in range(m):
+            i = idx[a]
+            for c in range(a + 1, m):
+                j = idx[c]
+                dx = p_end[b, i, 0] - p_end[b, j, 0]
+                dy = p_end[b, i, 1] - p_end[b, j, 1]
+                reach = threshold + margin + flown[b, i] + flown[b, j]
+                if dx * dx + dy * dy >= reach * reach:
+                    continue
+                dist, tm, _, overlap = pair_closest(
+                    b, i, j, t_start, t_kink, t_end, p_start, p_kink, p_end
+                )
+                if not overlap or dist >= threshold:
+                    continue
+                if n_hits == hits.shape[0]:
+                    grown = np.empty((2 * n_hits, 4))
+                    grown[:n_hits] = hits
+                    hits = grown
+                hits[n_hits, 0] = b
+                hits[n_hits, 1] = i
+                hits[n_hits, 2] = j
+                hits[n_hits, 3] = tm
+                n_hits += 1
+    return hits[:n_hits]
+
+
+@_jit
+def truncate_paths(
+    rows: np.ndarray,
+    t_cut: np.ndarray,
+    t_start: np.ndarray,
+    t_kink: np.ndarray,
+    t_end: np.ndarray,
+    p_start: np.ndarray,
+    p_kink: np.ndarray,
+    p_end: np.ndarray,
+    stays: np.ndarray,
+) -> None:
+    """End the step paths of flights (episode, slot) ``rows`` at times ``t_cut`` [s], in place."""
+    for k in range(rows.shape[0]):
+        b = rows[k, 0]
+        n = rows[k, 1]
+        tc = min(max(t_cut[k], t_start[b, n]), t_end[b, n])
+        x, y = _path_at(
+            tc,
+            t_start[b, n],
+            t_kink[b, n],
+            t_end[b, n],
+            p_start[b, n, 0],
+            p_start[b, n, 1],
+            p_kink[b, n, 0],
+            p_kink[b, n, 1],
+            p_end[b, n, 0],
+            p_end[b, n, 1],
+        )
+        if t_kink[b, n] > tc:
+            t_kink[b, n] = tc
+            p_kink[b, n, 0] = x
+            p_kink[b, n, 1] = y
+        t_end[b, n] = tc
+        p_end[b, n, 0] = x
+        p_end[b, n, 1] = y
+        stays[b, n] = False

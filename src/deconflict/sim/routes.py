@@ -46,6 +46,20 @@ class RouteTable:
             n_legs=np.array([len(r.waypoint_ids) - 1 for r in network.routes]),
         )
 
+    def paper_hours_end_m(self, margin_m: float) -> np.ndarray:
+        """Arc length at which the paper basis' flight hours end, per route [m] (SPEC §3.1).
+
+        The authors' code (``rule_based_tactical.py`` in ``Shulu-Chen/bluesky``) stores, every
+        second, the time at which an aircraft is within 100 m of its route's second-to-last
+        waypoint (N_2 on every ``icm-paper-v1`` route), overwriting it, so a flight's hours end
+        when it leaves that circle: ``margin_m`` past the waypoint. A route with no waypoint
+        between origin and destination ends at the destination.
+        """
+        last_inner = np.maximum(self.n_legs - 1, 1)
+        rows = np.arange(len(self.n_legs))
+        anchor = np.where(self.n_legs >= 2, self.cumulative_m[rows, last_inner], self.length_m)
+        return np.minimum(anchor + margin_m, self.length_m)
+
     def leg_index(self, route: np.ndarray, s_m: np.ndarray) -> np.ndarray:
         """Index of the leg that contains arc length ``s_m`` (the last leg at the destination)."""
         inner = self.cumulative_m[route, 1:-1] if self.cumulative_m.shape[1] > 2 else None

@@ -87,6 +87,10 @@ class StepPaths:
 class SeparationMonitor:
     """Finds every threshold encounter of every pair, exactly, and logs them.
 
+    It also counts, at sampled instants, the pairs inside each threshold (the
+    paper basis, SPEC §3.1): at every whole second and at every decision
+    instant (the end of each ``steps_per_decision``-th step).
+
     An *encounter* at a level starts when a pair that was outside the threshold
     at the end of the previous step comes inside it during a step, and ends
     with the last step during which the pair is inside (or when one of the two
@@ -94,8 +98,23 @@ class SeparationMonitor:
     step, its minimum distance and the time of that minimum.
     """
 
-    def __init__(self, batch: int, n_max: int, thresholds_m: tuple[float, ...]) -> None:
+    def __init__(
+        self,
+        batch: int,
+        n_max: int,
+        thresholds_m: tuple[float, ...],
+        dt_s: float = 1.0,
+        steps_per_decision: int = 5,
+    ) -> None:
         self.thresholds_m = np.asarray(thresholds_m, dtype=float)  # (levels,) [m], decreasing
+        self.dt_s = dt_s
+        self.steps_per_decision = steps_per_decision
+        levels = len(self.thresholds_m)
+        self._instant = np.zeros((batch, levels), dtype=np.int64)
+        self.samples_1s = np.zeros((batch, levels), dtype=np.int64)
+        """Pairs inside each threshold, summed over the whole-second instants, (batch, levels)."""
+        self.samples_decision = np.zeros((batch, levels), dtype=np.int64)
+        """Pairs inside each threshold, summed over the decision instants, (batch, levels)."""
         self.pair_i, self.pair_j = np.triu_indices(n_max, k=1)  # (P,)
         shape = (batch, len(self.pair_i), len(self.thresholds_m))
         self._inside = np.zeros(shape, dtype=bool)  # inside at the end of the previous step
@@ -126,8 +145,14 @@ class SeparationMonitor:
             self._first_step,
             self._min_d,
             self._t_min,
+            self._instant,
         )
         self.pairs_examined += examined
+        t_end = t0_s + self.dt_s
+        if abs(t_end - round(t_end)) < 1e-9:
+            self.samples_1s += self._instant
+        if (step + 1) % self.steps_per_decision == 0:
+            self.samples_decision += self._instant
         if len(ended):
             self._emit(ended[:, 0], ended[:, 1], ended[:, 2], step)
 

@@ -10,10 +10,16 @@ import numpy as np
 from deconflict.airspace.network import Network
 from deconflict.demand.schedule import Schedule
 from deconflict.errors import InputError
-from deconflict.sim.kernel import advance_kernel
+from deconflict.sim.kernel import advance_kernel, collision_kernel, truncate_paths
 from deconflict.sim.routes import RouteTable
-from deconflict.sim.separation import SeparationMonitor, StepPaths
+from deconflict.sim.separation import _BROAD_PHASE_SLACK_M, SeparationMonitor, StepPaths
 from deconflict.sim.state import ARRIVED, WAITING, Controls, DecisionHook, TrafficState
+from deconflict.units import KT_TO_MPS
+
+ON_MAC_MODES = ("remove-both", "remove-follower", "continue")
+"""What happens at a MAC (d < ``mac_m``): both aircraft leave the simulation at that instant
+(the default: a collision ends both flights), only the follower does (the authors' code), or
+both fly on through each other (the first releases of this package)."""
 
 
 @dataclass(frozen=True)
@@ -34,8 +40,19 @@ class SimConfig:
     """Episodes are cut at this simulated time; flights still airborne are reported as such [s]."""
     record_trajectories: bool = False
     """Keep position and speed of every flight at every step (memory ∝ batch × flights × steps)."""
+    on_mac: str = "remove-both"
+    """One of :data:`ON_MAC_MODES`. The collision instant is the pair's closest approach in the
+    first step in which it comes within ``mac_m`` (at most one step after first contact); the
+    follower is the flight that departed later (the higher slot on a tie)."""
+    paper_hours_margin_m: float = 100.0
+    """The paper basis' flight hours end this far past the last waypoint before the
+    destination (SPEC §3.1; :meth:`RouteTable.paper_hours_end_m`) [m]."""
 
     def __post_init__(self) -> None:
+        if self.on_mac not in ON_MAC_MODES:
+            raise InputError(
+                f"unknown on-MAC mode '{self.on_mac}': use one of {', '.join(ON_MAC_MODES)}"
+            )
         if not self.dt_s > 0:
             raise InputError(f"dt_s must be > 0 (got {self.dt_s})")
         ratio = self.decision_interval_s / self.dt_s
@@ -102,6 +119,10 @@ class SimResult:
     """Aircraft-steps flown (a flight airborne for any part of a step counts once)."""
     trajectories: Trajectories | None = None
     """Recorded states when ``config.record_trajectories``."""
+    samples_1s: np.ndarray | None = None
+    """Pairs inside (LoWC, NMAC, MAC) summed over whole-second instants, (batch, 3)."""
+    samples_decision: np.ndarray | None = None
+    """Pairs inside (LoWC, NMAC, MAC) summed over decision instants, (batch, 3)."""
 
 
 class Simulator:
@@ -111,6 +132,7 @@ class Simulator:
         self.network = network
         self.config = config or SimConfig()
         self.routes = RouteTable.from_network(network)
+        self.paper_hours_end_m = self.routes.paper_hours_end_m(self.config.paper_hours_margin_m)
         reach = network.aircraft.max_speed_mps * self.config.dt_s
         if network.min_leg_length_m <= reach:
             raise InputError(
@@ -178,6 +200,9 @@ class Simulator:
             depart_s=np.full(shape, np.nan),
             arrive_s=np.full(shape, np.nan),
             alerts=np.zeros(shape, dtype=np.int64),
+            commands=np.zeros(shape, dtype=np.int64),
+            collide_s=np.full(shape, np.nan),
+            mark_s=np.full(shape, np.nan),
         )
 
     def _apply(self, controls: Controls, state: TrafficState) -> None:
@@ -185,9 +210,15 @@ class Simulator:
         ac = self.network.aircraft
         if controls.target_speed_mps is not None:
             new = np.clip(controls.target_speed_mps, ac.min_speed_mps, ac.max_speed_mps)
-            change = state.airborne & ~np.isnan(new) & (np.abs(new - state.target_mps) > 1e-9)
+            given = state.airborne & ~np.isnan(new)
+            change = given & (np.abs(new - state.target_mps) > 1e-9)
             state.alerts += change
             state.target_mps = np.where(change, new, state.target_mps)
+            if controls.commands is None:
+                now_kt = np.round(state.speed_mps / KT_TO_MPS)
+                state.commands += given & (np.abs(new / KT_TO_MPS - now_kt) > 1e-6)
+        if controls.commands is not None:
+            state.commands += np.where(state.airborne, controls.commands, 0)
         if controls.release_s is not None:
             new_rel = np.maximum(controls.release_s, state.scheduled_s)
             upd = (state.status == WAITING) & ~np.isnan(new_rel)
@@ -217,6 +248,8 @@ class Simulator:
             routes.cumulative_m,
             routes.length_m,
             routes.n_legs,
+            self.paper_hours_end_m,
+            state.mark_s,
             paths.active,
             paths.t_start,
             paths.t_kink,
@@ -238,7 +271,9 @@ class RunningBatch:
         self.episodes = tuple(episodes)
         self.state = state
         cfg = simulator.config
-        self.monitor = SeparationMonitor(*state.shape, cfg.thresholds_m)
+        self.monitor = SeparationMonitor(
+            *state.shape, cfg.thresholds_m, cfg.dt_s, cfg.steps_per_decision
+        )
         self._paths = StepPaths.empty(*state.shape)
         self._paths.p_end = state.xy_m  # the kernel leaves each flight's path end in state.xy_m
         self._record: list[tuple[np.ndarray, np.ndarray]] = []
@@ -275,8 +310,50 @@ class RunningBatch:
         t = self.t_s
         flying, self._remaining = self.simulator._advance(t, self.state, self._paths)
         self.airborne_steps += flying
+        if self.simulator.config.on_mac != "continue":
+            self._collide(t)
         self.monitor.update(self.steps, t, self._paths)
         self.steps += 1
+
+    def _collide(self, t: float) -> None:
+        """End the flights that collide in the step at the collision instant (``on_mac``).
+
+        Collisions are taken in time order; one involving a flight already removed
+        earlier in the step never happens. Removed flights take the ARRIVED status
+        (they have left the simulation) with ``collide_s`` set and no arrival time.
+        """
+        cfg, paths, st = self.simulator.config, self._paths, self.state
+        hits = collision_kernel(
+            cfg.mac_m, _BROAD_PHASE_SLACK_M, paths.active, paths.t_start, paths.t_kink,
+            paths.t_end, paths.p_start, paths.p_kink, paths.p_end, paths.flown_m,
+        )
+        if not len(hits):
+            return
+        removed: dict[tuple[int, int], float] = {}
+        for b, i, j, tc in hits[np.lexsort((hits[:, 3], hits[:, 0]))]:
+            pair = ((int(b), int(i)), (int(b), int(j)))
+            if any(removed.get(f, np.inf) < tc for f in pair):
+                continue  # one of the two had already collided with another aircraft
+            if cfg.on_mac == "remove-both":
+                victims = pair
+            else:
+                later = (st.depart_s[pair[1]], pair[1][1]) > (st.depart_s[pair[0]], pair[0][1])
+                victims = (pair[1],) if later else (pair[0],)
+            for v in victims:
+                removed[v] = min(removed.get(v, np.inf), float(tc))
+        rows = np.array(list(removed), dtype=np.int64)
+        t_cut = np.array(list(removed.values()))
+        b, n = rows[:, 0], rows[:, 1]
+        self._remaining -= int(np.count_nonzero(paths.stays[b, n]))
+        truncate_paths(
+            rows, t_cut, paths.t_start, paths.t_kink, paths.t_end, paths.p_start,
+            paths.p_kink, paths.p_end, paths.stays,
+        )
+        st.status[b, n] = ARRIVED
+        st.arrive_s[b, n] = np.nan
+        st.collide_s[b, n] = t + paths.t_end[b, n]
+        late_mark = st.mark_s[b, n] > st.collide_s[b, n]
+        st.mark_s[b[late_mark], n[late_mark]] = np.nan
 
     def step_to_next_decision(self) -> None:
         """Advance until the next decision instant (or the end)."""
@@ -307,6 +384,8 @@ class RunningBatch:
             route_length_m=self.simulator.routes.length_m[self.state.route],
             airborne_steps=self.airborne_steps,
             trajectories=trajectories,
+            samples_1s=self.monitor.samples_1s,
+            samples_decision=self.monitor.samples_decision,
         )
 
 

@@ -42,7 +42,8 @@ class TrafficState:
     release_s: np.ndarray
     """Release time R_f (may be changed by a hook until departure), (batch, n_max) [s]."""
     status: np.ndarray
-    """WAITING / AIRBORNE / ARRIVED, (batch, n_max) [int8]."""
+    """WAITING / AIRBORNE / ARRIVED, (batch, n_max) [int8]. ARRIVED means "has left the
+    simulation": at its destination, or removed by a collision (``collide_s`` set)."""
     s_m: np.ndarray
     """Arc length flown along the route, (batch, n_max) [m]."""
     speed_mps: np.ndarray
@@ -56,7 +57,16 @@ class TrafficState:
     arrive_s: np.ndarray
     """Arrival time (NaN before arrival), (batch, n_max) [s]."""
     alerts: np.ndarray
-    """Speed-change advisories received, (batch, n_max) [int]."""
+    """Speed-change advisories received (changes of the commanded speed), (batch, n_max) [int]."""
+    commands: np.ndarray
+    """Speed commands issued whose target differs from the rounded current speed [kt], as the
+    authors' code counts alerts (a policy may issue several in one decision), (batch, n_max)."""
+    collide_s: np.ndarray
+    """Time the flight left the simulation in a collision (NaN if it did not),
+    (batch, n_max) [s]."""
+    mark_s: np.ndarray
+    """Time the flight's paper-basis hours end: it reaches the paper-hours margin past the last
+    waypoint before its destination (NaN before), (batch, n_max) [s]."""
 
     @property
     def airborne(self) -> np.ndarray:
@@ -78,6 +88,10 @@ class Controls:
     clipped to the aircraft envelope; every change counts as one alert."""
     release_s: np.ndarray | None = None
     """New release time per flight, (batch, n_max) [s]; applied to waiting flights only."""
+    commands: np.ndarray | None = None
+    """Speed commands issued per flight at this decision, (batch, n_max) [int], for policies
+    that issue several (the authors' rule); None counts each given target that differs from
+    the rounded current speed as one."""
 
 
 class DecisionHook(Protocol):
