@@ -156,13 +156,16 @@ def test_pmac(tmp_path, capsys):
         ["experiment", "pmac", "--runs", "20", "--workers", "1", "--out", str(out)], capsys
     )
     assert res.code == 0, res.err + res.out
-    assert "P(MAC|NMAC) =" in flat(res.out)
+    assert "encounter (default)" in flat(res.out)
     est = json.loads((out / "pmac.json").read_text())
-    assert est["runs"] == 20
-    assert est["nmac_pair_steps"] > 0
-    assert est["p_mac_given_nmac"] == pytest.approx(est["mac_encounters"] / est["nmac_pair_steps"])
+    assert est["runs"] == 20 and est["scenario"] == "icm-paper-v1"
+    enc = est["bases"]["encounter"]
+    assert enc["nmac"] > 0
+    assert est["p_mac_given_nmac"] == pytest.approx(est["mac_encounters"] / enc["nmac"])
     assert est["ci95_low"] <= est["p_mac_given_nmac"] <= est["ci95_high"]
     assert f"{est['p_mac_given_nmac']:.4g}" in res.out
+    for b in est["bases"].values():
+        assert b["mac"] == est["mac_encounters"]
     assert len(pd.read_csv(out / "episodes.csv")) == 20
 
 
@@ -182,7 +185,7 @@ def test_pmac(tmp_path, capsys):
             "model file 'no/such/policy.pt' does not exist",
         ),
         (["experiment", "capacity-sweep", "--chunk", "0"], "--chunk must be >= 1 (got 0)"),
-        (["experiment", "capacity-sweep", "--p-mac", "lots"], "--p-mac 'lots' is not"),
+        (["experiment", "capacity-sweep", "--p-mac", "lots"], "--p-mac 'lots': give a number"),
         (
             ["experiment", "comparison", "--levels", "high,extreme"],
             "unknown demand level 'extreme'",

@@ -130,3 +130,49 @@ def test_bad_options_exit_2(tmp_path, capsys, args, message):
     res = run_cli(["simulate", *args, "--out", str(tmp_path / "x")], capsys)
     assert res.code == 2
     assert message in res.err
+
+
+def test_json_carries_the_basis_and_the_verdict(tmp_path, capsys):
+    summary, out = simulate(tmp_path, capsys, "v")
+    assert summary["basis"] == "default"
+    assert summary["tls_verdict"] in ("meets", "fails", "undecided")
+    assert summary["p_mac_basis"] == "encounter" == summary["nmac_count_basis"]
+    assert summary["mac_est_upper95_per_100k_fh"] >= summary["mac_est_pooled_per_100k_fh"]
+    # unmitigated traffic: collisions end both flights, and the estimate fails the TLS
+    assert summary["collided_flights"] > 0 and summary["tls_verdict"] == "fails"
+    config = json.loads((out / "config.json").read_text())
+    assert config["sim"]["on_mac"] == "remove-both"
+    assert config["metrics"]["basis"] == "default"
+    assert "encounter" in config["metrics"]["p_mac_given_nmac"]
+    paper, out = simulate(tmp_path, capsys, "p", "--basis", "paper")
+    assert paper["p_mac_given_nmac"] == 5.038e-3 and paper["p_mac_basis"] == "sample_1s"
+    assert paper["nmac_count_basis"] == "sample_decision"
+    assert json.loads((out / "config.json").read_text())["sim"]["on_mac"] == "remove-follower"
+    episodes = pd.read_csv(out / "episodes.csv")
+    assert (episodes["paper_flight_hours"] < episodes["flight_hours"]).all()
+
+
+def test_runs_auto_stops_on_a_decided_verdict(tmp_path, capsys):
+    summary, _ = simulate(
+        tmp_path, capsys, "auto", "--runs", "auto", "--max-runs", "40", "--auto-step", "10"
+    )
+    assert summary["tls_verdict"] == "fails" and summary["runs"] == 10
+    assert summary["runs_auto"]["max_looks"] == 4
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--runs", "auto"], "needs a cap"),
+        (["--runs", "auto", "--max-runs", "5"], "below one batch"),
+        (["--runs", "many"], "'many'"),
+        (["--on-mac", "bounce"], "unknown on-MAC mode"),
+        (["--basis", "sampled"], "unknown basis"),
+        (["--p-mac", "2"], r"\(0, 1\]"),
+        (["--p-mac", "paper"], "'sample_1s' basis"),
+    ],
+)
+def test_bad_basis_options_are_clear_errors(tmp_path, capsys, args, message):
+    res = run_cli(["simulate", "--runs", "2", "--out", str(tmp_path / "x"), *args], capsys)
+    assert res.code == 2
+    assert pytest.importorskip("re").search(message, res.err + res.out)

@@ -7,7 +7,9 @@ import pandas as pd
 import pytest
 
 from deconflict.metrics import (
+    BASES,
     MacModel,
+    PMacValue,
     add_rates,
     episode_table,
     estimate_p_mac_given_nmac,
@@ -32,10 +34,13 @@ def flights(episode_hours: dict[int, list[float]]) -> pd.DataFrame:
                     "episode": ep,
                     "flight_index": k,
                     "airborne_time_s": h * 3600.0,
+                    "paper_airborne_time_s": h * 1800.0,
                     "arrived": True,
+                    "collided": False,
                     "ground_delay_s": 10.0 * k,
                     "airborne_delay_s": 0.0,
                     "alerts": k,
+                    "commands": 2 * k,
                 }
             )
     return pd.DataFrame(rows)
@@ -75,16 +80,23 @@ def test_episode_table_and_rates():
     assert table["mac_encounters"].tolist() == [1, 0]
     assert table["ground_delay_s"].tolist() == [5.0, 5.0]
     assert table["alerts_per_flight"].tolist() == [0.5, 0.5]
-    rates = add_rates(table, MacModel(p_mac_given_nmac=0.01, risk_ratio_beta=0.5))
+    assert table["commands_per_flight"].tolist() == [1.0, 1.0]
+    assert table["paper_flight_hours"].tolist() == [0.5, 1.0]
+    mac = MacModel((PMacValue(0.01, "encounter", "test"),), risk_ratio_beta=0.5)
+    rates = add_rates(table, mac)
     assert rates["lowc_per_fh"].tolist() == [2.0, 0.5]
     assert rates["nmac_per_fh"].tolist() == [1.0, 0.0]
-    # E[N_MAC] = P · β · N_NMAC, per 1e5 flight hours
+    # E[N_MAC] = P · β · N_NMAC (NMAC encounters on the default basis), per 1e5 flight hours
     assert rates["mac_est_per_100k_fh"].tolist() == pytest.approx([0.01 * 0.5 * 1.0 * 1e5, 0.0])
+    # the paper basis: its own hours, sampled counts (none here), the paper's P
+    paper = add_rates(table, mac, BASES["paper"])
+    assert paper["lowc_per_fh"].tolist() == [0.0, 0.0]
+    assert paper["alerts_per_flight"].tolist() == [1.0, 1.0]
 
 
 def test_p_mac_given_nmac_is_mac_encounters_over_nmac_pair_steps():
     table = pd.DataFrame({"nmac_pair_steps": [10, 30], "mac_encounters": [1, 1]})
-    assert estimate_p_mac_given_nmac(table) == pytest.approx(2 / 40)
+    assert estimate_p_mac_given_nmac(table, "interval") == pytest.approx(2 / 40)
 
 
 def test_mean_ci95_student_t():
@@ -105,7 +117,10 @@ def test_summary_refuses_empty_runs():
             columns=[
                 "episode",
                 "airborne_time_s",
+                "paper_airborne_time_s",
                 "arrived",
+                "collided",
+                "commands",
                 "ground_delay_s",
                 "airborne_delay_s",
                 "alerts",
@@ -116,4 +131,4 @@ def test_summary_refuses_empty_runs():
         episodes=0,
     )
     with pytest.raises(ValueError, match="no flights"):
-        summarize(empty, MacModel())
+        summarize(empty, MacModel((PMacValue(0.1, "encounter", "test"),)))

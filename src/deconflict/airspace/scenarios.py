@@ -33,3 +33,17 @@ def load_scenario(name_or_path: str | Path) -> Network:
         f"unknown scenario '{text}': give a built-in name ({', '.join(builtin_scenarios())}) "
         "or the path of a network .toml file"
     )
+
+
+def safety_constants_path(name_or_path: str | Path) -> Path | None:
+    """The measured P(MAC|NMAC) file stored with a scenario, if it has one.
+
+    A built-in scenario ships ``<name>.pmac.json`` beside its ``.toml`` (written by
+    ``deconflict experiment pmac``); a network file may have ``<stem>.pmac.json`` beside it.
+    """
+    text = str(name_or_path)
+    if text in builtin_scenarios():
+        path = Path(str(resources.files(_PACKAGE) / "scenarios" / f"{text}.pmac.json"))
+    else:
+        path = Path(text).with_suffix(".pmac.json")
+    return path if path.is_file() else None

@@ -68,3 +68,47 @@ def output_path(path: Path | None, what: str) -> Path | None:
     if path is not None and not path.parent.exists():
         raise InputError(f"cannot write {what} '{path}': folder '{path.parent}' does not exist")
     return path
+
+
+BasisOpt = Annotated[
+    str,
+    typer.Option(
+        help="Basis of the safety numbers: default (exact, consistent estimator, collisions end "
+        "both flights) or paper (the authors' counting: 5 s instants, hours to N_2 + 100 m, "
+        "follower deleted, P = 5.038e-3)."
+    ),
+]
+OnMacOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--on-mac",
+        help="At a MAC: remove-both, remove-follower or continue (default: the basis' own: "
+        "remove-both on default, remove-follower on paper).",
+    ),
+]
+PMacOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--p-mac",
+        help="P(MAC|NMAC): a number (on the basis' own count; VALUE:BASIS to name it), 'paper', "
+        "or a pmac.json from 'experiment pmac'. Default: the value stored with the scenario "
+        "(paper basis: 5.038e-3).",
+    ),
+]
+
+
+def mac_model(
+    p_mac: str | None, basis_name: str, scenario_source: str, network: Network, beta: float
+) -> Any:
+    """The MAC model of a command: the scenario's stored P values and ``--p-mac`` on top."""
+    from deconflict.airspace.scenarios import safety_constants_path
+    from deconflict.metrics.basis import get_basis, resolve_mac_model
+
+    return resolve_mac_model(
+        p_mac,
+        get_basis(basis_name),
+        network.name,
+        safety_constants_path(scenario_source),
+        fallback=safety_constants_path("icm-paper-v1"),
+        beta=beta,
+    )

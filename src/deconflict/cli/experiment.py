@@ -22,7 +22,7 @@ from rich.progress import (
 from rich.table import Table
 
 from deconflict.cli import app
-from deconflict.cli.common import console, limit_threads
+from deconflict.cli.common import BasisOpt, OnMacOpt, console, limit_threads
 from deconflict.errors import InputError
 from deconflict.experiments.paper import LEVELS
 from deconflict.experiments.report import fmt
@@ -40,7 +40,14 @@ from deconflict.experiments.studies import (
     sweep_table,
     tls_capacities,
 )
-from deconflict.metrics.summary import PAPER_P_MAC_GIVEN_NMAC, TLS_MAC_PER_100K_FH, MacModel
+from deconflict.metrics.basis import (
+    ACAS_X_RISK_RATIO,
+    PAPER_P_MAC_GIVEN_NMAC,
+    TLS_MAC_PER_100K_FH,
+    Basis,
+    MacModel,
+    get_basis,
+)
 from deconflict.tactical.registry import TACTICAL_METHODS
 
 experiment_app = typer.Typer(
@@ -67,11 +74,12 @@ ChunkOpt = Annotated[
     int, typer.Option(help="Runs simulated together per task (the unit of resume).")
 ]
 PMacOpt = Annotated[
-    str,
+    str | None,
     typer.Option(
         "--p-mac",
-        help="P(MAC|NMAC) for estimated MACs: paper (5.038e-3), estimate (from unmitigated "
-        "runs of this study folder), or a number.",
+        help="P(MAC|NMAC): default the value stored with the scenario (paper basis: 5.038e-3); "
+        "'estimate' (measure it from unmitigated runs into this folder), 'paper', a number "
+        "(VALUE or VALUE:BASIS), or a pmac.json.",
     ),
 ]
 PMacRunsOpt = Annotated[int, typer.Option(help="Unmitigated runs for --p-mac estimate.")]
@@ -181,21 +189,19 @@ def report_failures(ctx: StudyContext, folder: Path) -> None:
     raise typer.Exit(1)
 
 
-def resolve_p_mac(value: str, ctx: StudyContext, runs: int) -> tuple[MacModel, dict[str, Any]]:
-    """The MAC model of ``--p-mac`` and where its P(MAC|NMAC) came from."""
-    if value == "paper":
-        return MacModel(PAPER_P_MAC_GIVEN_NMAC), {
-            "source": "paper",
-            "p_mac_given_nmac": PAPER_P_MAC_GIVEN_NMAC,
-        }
+def resolve_p_mac(
+    value: str | None, ctx: StudyContext, runs: int, basis: Basis, folder: Path
+) -> MacModel:
+    """The MAC model of ``--p-mac`` on ``basis`` (``estimate`` runs ``pmac`` into ``folder``)."""
+    from deconflict.airspace import load_scenario
+    from deconflict.cli.common import mac_model
+
     if value == "estimate":
-        est = run_pmac(ctx, runs)
-        return MacModel(est["p_mac_given_nmac"]), {"source": "estimate", **est}
-    try:
-        p = float(value)
-    except ValueError:
-        raise InputError(f"--p-mac '{value}' is not 'paper', 'estimate' or a probability") from None
-    return MacModel(p), {"source": "option", "p_mac_given_nmac": p}
+        est = run_pmac(ctx, runs, on_mac=basis.on_mac)
+        write_json(folder / "pmac.json", est)
+        value = str(folder / "pmac.json")
+    network = load_scenario("icm-paper-v1")
+    return mac_model(value, basis.name, "icm-paper-v1", network, ACAS_X_RISK_RATIO)
 
 
 def check_runs(runs: int, what: str = "--runs") -> int:
@@ -244,23 +250,51 @@ def pmac_cmd(
     backend: BackendOpt = "local",
     address: AddressOpt = None,
     chunk: ChunkOpt = 50,
+    scenario_name: Annotated[
+        str, typer.Option("--scenario", help="Built-in scenario name or network .toml.")
+    ] = "icm-paper-v1",
+    on_mac: Annotated[
+        str, typer.Option("--on-mac", help="At a MAC: remove-both, remove-follower, continue.")
+    ] = "remove-both",
     out: Annotated[Path | None, typer.Option(help="Study folder (default runs/pmac).")] = None,
 ) -> None:
-    """Estimate P(MAC|NMAC) from unmitigated traffic (MAC encounters ÷ NMAC pair-steps)."""
+    """Estimate P(MAC|NMAC) from unmitigated traffic on every basis: MACs ÷ NMAC counts per
+    encounter, per decision interval, per 1 s sample and per decision-instant sample, each
+    with a bootstrap 95 % CI. Pass the pmac.json it writes to --p-mac."""
     check_runs(runs)
     folder = out_dir(out, "pmac")
-    save_meta(folder, "pmac", {"runs": runs, "level": level, "seed": seed}, seed)
+    params = {"runs": runs, "level": level, "seed": seed, "scenario": scenario_name,
+              "on_mac": on_mac}
+    save_meta(folder, "pmac", params, seed)
     with study_context(folder, seed, workers, backend, address, chunk) as ctx:
-        est = run_pmac(ctx, runs, level)
+        est = run_pmac(ctx, runs, level, on_mac, scenario_name)
         write_json(folder / "pmac.json", est)
-    console.print(
-        f"P(MAC|NMAC) = {est['p_mac_given_nmac']:.4g} (95 % CI {est['ci95_low']:.4g}–"
-        f"{est['ci95_high']:.4g}) from {est['mac_encounters']:.0f} MAC encounters / "
-        f"{est['nmac_pair_steps']:.0f} NMAC pair-steps in {runs} runs; the paper's: "
-        f"{PAPER_P_MAC_GIVEN_NMAC:.4g} ({est['ratio_to_paper']:.2f}×)"
-    )
+    _print_pmac(est)
     console.print(f"results: {folder / 'pmac.json'}")
     report_failures(ctx, folder)
+
+
+def _print_pmac(est: dict[str, Any]) -> None:
+    view = Table(
+        title=f"P(MAC|NMAC), {est['scenario']}, {est['runs']:.0f} unmitigated runs, "
+        f"{est['mac_encounters']:.0f} MACs (on-mac {est['on_mac']})"
+    )
+    for col in ("basis of the NMAC count", "NMAC count", "P(MAC|NMAC)", "95 % CI"):
+        view.add_column(col, justify="right" if col != "basis of the NMAC count" else "left")
+    for name, b in est["bases"].items():
+        p = b["p_mac_given_nmac"]
+        view.add_row(
+            name + (" (default)" if name == est["basis"] else ""),
+            f"{b['nmac']:.0f}",
+            "–" if p is None else f"{p:.4g}",
+            "–" if p is None else f"{b['ci95_low']:.4g}–{b['ci95_high']:.4g}",
+        )
+    console.print(view)
+    ratio = est.get("ratio_to_paper")
+    console.print(
+        f"the paper's {PAPER_P_MAC_GIVEN_NMAC:.4g} was measured on 1 s samples: ours on that "
+        f"basis is {'–' if ratio is None else f'{ratio:.2f}×'} the paper's"
+    )
 
 
 @experiment_app.command("capacity-sweep")
@@ -278,15 +312,19 @@ def sweep_cmd(
     backend: BackendOpt = "local",
     address: AddressOpt = None,
     chunk: ChunkOpt = 10,
-    p_mac: PMacOpt = "paper",
+    p_mac: PMacOpt = None,
     pmac_runs: PMacRunsOpt = 200,
     detection: DetectionOpt = "forward",
     model: ModelOpt = None,
+    basis: BasisOpt = "default",
+    on_mac: OnMacOpt = None,
     out: Annotated[
         Path | None, typer.Option(help="Study folder (default runs/capacity-sweep).")
     ] = None,
 ) -> None:
-    """Estimated MACs against DCB capacity per tactical method, the TLS, the best capacity."""
+    """Estimated MACs against DCB capacity per tactical method, TLS verdicts with confidence,
+    the largest capacity that meets the TLS."""
+    chosen = get_basis(basis)
     caps = parse_capacities(capacities)
     methods = parse_names(tactical, sorted(TACTICAL_METHODS), "tactical method")
     check_runs(runs)
@@ -304,12 +342,16 @@ def sweep_cmd(
             "p_mac": p_mac,
             "detection": detection,
             "model": model_path,
+            "basis": basis,
+            "on_mac": on_mac or chosen.on_mac,
         },
         seed,
     )
     with study_context(folder, seed, workers, backend, address, chunk) as ctx:
-        mac, source = resolve_p_mac(p_mac, ctx, pmac_runs)
-        summary = run_sweep(ctx, caps, methods, runs, level, mac, detection, model_path)
+        mac = resolve_p_mac(p_mac, ctx, pmac_runs, chosen, folder)
+        summary = run_sweep(
+            ctx, caps, methods, runs, level, mac, detection, model_path, chosen, on_mac
+        )
     if summary.empty:
         report_failures(ctx, folder)
         return
@@ -317,13 +359,14 @@ def sweep_cmd(
     tls = tls_capacities(summary)
     table.to_csv(folder / "capacity_sweep.csv", index=False)
     tls.to_csv(folder / "tls.csv", index=False)
-    write_json(folder / "p_mac.json", source)
+    write_json(folder / "p_mac.json", mac.config())
     from deconflict.plots.studies import capacity_sweep_figure
 
     capacity_sweep_figure(
         table,
         TLS_MAC_PER_100K_FH,
-        f"{level} demand, {runs} runs, P(MAC|NMAC) = {mac.p_mac_given_nmac:.4g}",
+        f"{level} demand, {runs} runs, {chosen.name} basis, P(MAC|NMAC) = "
+        f"{mac.require(chosen).value:.4g}",
     ).savefig(folder / "capacity_sweep.png", dpi=130)
     _print_sweep(table, tls)
     console.print(f"results: {folder}/capacity_sweep.csv, tls.csv, capacity_sweep.png")
@@ -331,7 +374,7 @@ def sweep_cmd(
 
 
 def _print_sweep(table: pd.DataFrame, tls: pd.DataFrame) -> None:
-    view = Table(title="estimated MACs / 100,000 fh (mean ± 95 % CI; paper)")
+    view = Table(title="estimated MACs / 100,000 fh (mean ± 95 % CI, TLS verdict; paper)")
     view.add_column("C", justify="right")
     methods = list(dict.fromkeys(table["tactical"]))
     for m in methods:
@@ -347,6 +390,7 @@ def _print_sweep(table: pd.DataFrame, tls: pd.DataFrame) -> None:
             paper = r["paper_mac_est_per_100k_fh"]
             cells.append(
                 fmt(r["mac_est_per_100k_fh"], r["mac_est_per_100k_fh_ci95"])
+                + f" {r['tls_verdict']}"
                 + ("" if paper is None or pd.isna(paper) else f" ({paper:g})")
             )
         view.add_row(str(cap), *cells)
@@ -372,16 +416,19 @@ def comparison_cmd(
     backend: BackendOpt = "local",
     address: AddressOpt = None,
     chunk: ChunkOpt = 10,
-    p_mac: PMacOpt = "paper",
+    p_mac: PMacOpt = None,
     pmac_runs: PMacRunsOpt = 200,
     detection: DetectionOpt = "forward",
     model: ModelOpt = None,
+    basis: BasisOpt = "default",
+    on_mac: OnMacOpt = None,
     out: Annotated[Path | None, typer.Option(help="Study folder (default runs/comparison).")] = (
         None
     ),
 ) -> None:
     """The paper's six-method table (no intervention, rule, MARL, DCB C=1, rule+DCB C=4,
     MARL+DCB C=7) at each demand level, every metric with its 95 % CI beside the paper's."""
+    chosen = get_basis(basis)
     lv = parse_names(levels, LEVELS, "demand level")
     check_runs(runs)
     model_path = model_arg(model, detection)
@@ -396,19 +443,23 @@ def comparison_cmd(
             "p_mac": p_mac,
             "detection": detection,
             "model": model_path,
+            "basis": basis,
+            "on_mac": on_mac or chosen.on_mac,
         },
         seed,
     )
     with study_context(folder, seed, workers, backend, address, chunk) as ctx:
-        mac, source = resolve_p_mac(p_mac, ctx, pmac_runs)
-        summary = run_comparison(ctx, runs, lv, mac, detection, model_path)
+        mac = resolve_p_mac(p_mac, ctx, pmac_runs, chosen, folder)
+        summary = run_comparison(
+            ctx, runs, lv, mac, detection, model_path, chosen, on_mac
+        )
     if summary.empty:
         report_failures(ctx, folder)
         return
     summary.to_csv(folder / "comparison_summary.csv", index=False)
     table = comparison_table(summary)
     table.to_csv(folder / "comparison.csv", index=False)
-    write_json(folder / "p_mac.json", source)
+    write_json(folder / "p_mac.json", mac.config())
     from deconflict.experiments.studies import COMPARISON_ROWS
     from deconflict.plots.studies import comparison_figure
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 import typer
@@ -14,15 +14,19 @@ from rich.table import Table
 
 from deconflict.cli import app
 from deconflict.cli.common import (
+    BasisOpt,
     FlightsOpt,
     GeneratorOpt,
     IntervalOpt,
     LevelOpt,
+    OnMacOpt,
+    PMacOpt,
     ScenarioOpt,
     SeedOpt,
     console,
     interval,
     limit_threads,
+    mac_model,
     print_json,
     scenario,
 )
@@ -35,8 +39,8 @@ from deconflict.experiments.montecarlo import (
     run_monte_carlo,
 )
 from deconflict.experiments.rundir import manifest, new_run_dir, save_batch, write_json
-from deconflict.metrics import PAPER_P_MAC_GIVEN_NMAC, MacModel, summarize
-from deconflict.metrics.summary import ACAS_X_RISK_RATIO
+from deconflict.metrics import get_basis, summarize
+from deconflict.metrics.basis import ACAS_X_RISK_RATIO, TLS_MAC_PER_100K_FH, MacModel
 from deconflict.sim import SimConfig
 from deconflict.strategic import StrategicOptions, make_planner
 from deconflict.tactical import TacticalOptions, make_hook_factory
@@ -51,10 +55,15 @@ _ROWS = (
     ("nmac_encounters_per_fh", "NMAC encounters / fh", "{:.2f}"),
     ("mac_encounters_per_fh", "MAC encounters / fh", "{:.3f}"),
     ("mac_events", "simulated MACs per run", "{:.2f}"),
+    ("collided_flights", "collided flights per run", "{:.2f}"),
     ("ground_delay_s", "ground delay (s per flight)", "{:.1f}"),
-    ("airborne_delay_s", "airborne delay (s per flight)", "{:.1f}"),
+    ("airborne_delay_s", "airborne delay (s per flight, not collided)", "{:.1f}"),
     ("alerts_per_flight", "alerts per flight", "{:.2f}"),
+    ("commands_per_flight", "speed commands issued per flight", "{:.2f}"),
 )
+
+AUTO_LOOKS_DEFAULT = 30
+"""Runs per look of ``--runs auto``."""
 
 
 @app.command("simulate")
@@ -67,7 +76,19 @@ def simulate(
     demand: Annotated[
         Path | None, typer.Option(help="Demand CSV used by every run instead of a generator.")
     ] = None,
-    runs: Annotated[int, typer.Option(help="Monte Carlo episodes.")] = 30,
+    runs: Annotated[
+        str,
+        typer.Option(
+            help="Monte Carlo episodes, or 'auto': batches of --auto-step runs until the TLS "
+            "verdict is decided or --max-runs is reached."
+        ),
+    ] = "30",
+    max_runs: Annotated[
+        int | None, typer.Option(help="Cap of --runs auto (required with it).")
+    ] = None,
+    auto_step: Annotated[
+        int, typer.Option(help="Runs per look of --runs auto.")
+    ] = AUTO_LOOKS_DEFAULT,
     seed: SeedOpt = 0,
     strategic: Annotated[
         str, typer.Option(help="Strategic method: separation (Δ only), milp, heuristic.")
@@ -119,9 +140,9 @@ def simulate(
     decision_interval_s: Annotated[
         float, typer.Option("--decision-interval", help="Decision interval (s).")
     ] = 5.0,
-    p_mac: Annotated[
-        float, typer.Option(help="P(MAC|NMAC) for estimated MACs (default: the paper's).")
-    ] = PAPER_P_MAC_GIVEN_NMAC,
+    basis: BasisOpt = "default",
+    on_mac: OnMacOpt = None,
+    p_mac: PMacOpt = None,
     beta: Annotated[float, typer.Option(help="ACAS X risk ratio β.")] = ACAS_X_RISK_RATIO,
     trajectories: Annotated[
         bool, typer.Option(help="Record positions and speeds of every flight at every step.")
@@ -138,15 +159,20 @@ def simulate(
 ) -> None:
     """Simulate Monte Carlo episodes; report every safety and efficiency metric (mean, 95 % CI)."""
     limit_threads()
+    n_runs, looks = _runs_plan(runs, max_runs, auto_step)
+    chosen = get_basis(basis)
     net = scenario(scenario_name)
     lam = interval(level, interval_s)
     schedule = load_schedule(demand, net) if demand is not None else None
     demand_spec = DemandSpec(
         generator=generator, interval_s=lam, flights_per_route=flights_per_route, schedule=schedule
     )
-    mac = MacModel(p_mac, beta)
+    mac = mac_model(p_mac, basis, scenario_name, net, beta)
     sim = SimConfig(
-        dt_s=dt_s, decision_interval_s=decision_interval_s, record_trajectories=trajectories
+        dt_s=dt_s,
+        decision_interval_s=decision_interval_s,
+        record_trajectories=trajectories,
+        on_mac=on_mac or chosen.on_mac,
     )
     strategic_opts = StrategicOptions(
         capacity=capacity,
@@ -175,7 +201,7 @@ def simulate(
         sim=sim,
         planner=planner,
         hooks=hooks,
-        runs=runs,
+        runs=n_runs,
         seed=seed,
         batch_size=batch_size,
     )
@@ -196,8 +222,10 @@ def simulate(
         },
         "tactical": {"method": tactical, **dataclasses.asdict(tactical_opts)},
         "sim": dataclasses.asdict(sim),
-        "metrics": dataclasses.asdict(mac),
-        "runs": runs,
+        "metrics": {"basis": chosen.name, "basis_description": chosen.description,
+                    **mac.config()},
+        "runs": n_runs if looks is None else max_runs,
+        "runs_auto": None if looks is None else {"max_runs": max_runs, "step": auto_step},
         "seed": seed,
         "batch_size": batch_size,
     }
@@ -212,17 +240,20 @@ def simulate(
         TimeRemainingColumn(),
         console=console if not json_ else None,
         transient=True,
-        disable=json_ or runs <= batch_size,
+        disable=json_ or (looks is None and n_runs <= batch_size),
     ) as progress:
-        task = progress.add_task("episodes", total=runs)
+        task = progress.add_task("episodes", total=n_runs if looks is None else max_runs)
 
         def on_batch(batch: BatchOutput) -> None:
             save_batch(run_dir, batch)
             progress.advance(task, len(batch.episodes))
 
-        result = run_monte_carlo(spec, on_batch)
+        if looks is None:
+            result = run_monte_carlo(spec, on_batch)
+            summary = summarize(result.episodes, mac, chosen)
+        else:
+            result, summary = _sequential(spec, mac, chosen, auto_step, looks, on_batch)
     wall = time.perf_counter() - t0
-    summary = summarize(result.episodes, mac)
     summary["wall_time_s"] = wall
     summary["airborne_aircraft_steps"] = float(result.airborne_steps)
     write_json(run_dir / "summary.json", summary)
@@ -231,8 +262,16 @@ def simulate(
         return
     dcb = f"{strategic} C={capacity}" if capacity is not None else strategic
     _print_table(
-        summary, title=f"{net.name}: {runs} runs, seed {seed}, strategic {dcb}, tactical {tactical}"
+        summary,
+        title=f"{net.name}: {summary['runs']:.0f} runs, seed {seed}, strategic {dcb}, "
+        f"tactical {tactical}, {chosen.name} basis",
     )
+    if summary.get("runs_auto"):
+        auto = summary["runs_auto"]
+        console.print(
+            f"--runs auto: {summary['runs']:.0f} runs in {auto['looks']} of at most "
+            f"{auto['max_looks']} looks (each bound at α = {auto['alpha_per_look']:.2g})"
+        )
     if summary["unfinished_flights"]:
         console.print(
             f"[yellow]{summary['unfinished_flights']:.0f} flights were still airborne "
@@ -251,6 +290,80 @@ def _print_table(summary: dict[str, float], title: str) -> None:
         table.add_row(label, fmt.format(mean), "–" if np.isnan(half) else fmt.format(half))
     console.print(table)
     console.print(
-        f"estimated MACs use P(MAC|NMAC) = {summary['p_mac_given_nmac']:.4g}, "
-        f"β = {summary['risk_ratio_beta']:.4g}"
+        f"estimated MACs = P(MAC|NMAC) {summary['p_mac_given_nmac']:.4g} (measured on the "
+        f"'{summary['p_mac_basis']}' basis: {summary['p_mac_source']}) × β "
+        f"{summary['risk_ratio_beta']:.4g} × NMACs counted on the '{summary['nmac_count_basis']}'"
+        " basis"
     )
+    console.print(verdict_line(summary))
+
+
+def verdict_line(summary: dict[str, Any]) -> str:
+    """The TLS verdict in words, with its bounds and (if undecided) the runs that would decide."""
+    verdict = summary["tls_verdict"]
+    colour = {"meets": "green", "fails": "red"}.get(verdict, "yellow")
+    text = (
+        f"TLS {TLS_MAC_PER_100K_FH:g}: [bold {colour}]{verdict}[/] — pooled "
+        f"{summary['mac_est_pooled_per_100k_fh']:.3g}, one-sided 95 % bounds "
+        f"[{summary['mac_est_lower95_per_100k_fh']:.3g}, "
+        f"{summary['mac_est_upper95_per_100k_fh']:.3g}] est. MAC / 100k fh from "
+        f"{summary['tls_nmac_count']:.0f} NMAC counts"
+    )
+    if verdict == "undecided" and summary.get("tls_runs_needed") is not None:
+        text += f"; about {summary['tls_runs_needed']:,} runs would decide it at this rate"
+    return text
+
+
+def _runs_plan(runs: str, max_runs: int | None, step: int) -> tuple[int, int | None]:
+    """(runs of the first pass, number of looks or None) from --runs/--max-runs/--auto-step."""
+    if runs == "auto":
+        if max_runs is None:
+            raise InputError("--runs auto needs a cap: add --max-runs N (e.g. --max-runs 600)")
+        if step < 1:
+            raise InputError(f"--auto-step must be >= 1 (got {step})")
+        if max_runs < step:
+            raise InputError(
+                f"--max-runs {max_runs} is below one batch of --auto-step {step}: "
+                f"raise --max-runs to at least {step}"
+            )
+        return step, max_runs // step
+    try:
+        n = int(runs)
+    except ValueError:
+        raise InputError(f"--runs '{runs}': give a number of runs or 'auto'") from None
+    if n < 1:
+        raise InputError(f"--runs must be >= 1 (got {n})")
+    return n, None
+
+
+def _sequential(
+    spec: MonteCarloSpec,
+    mac: MacModel,
+    basis: Any,
+    step: int,
+    looks: int,
+    on_batch: Any,
+) -> tuple[Any, dict[str, Any]]:
+    """Sequential Monte Carlo: ``step`` runs at a time until the verdict is decided.
+
+    Each look tests at α = 0.05 / ``looks`` per side (Bonferroni over the looks that the cap
+    allows), so the verdict, once decided, is wrong with probability at most 5 % however many
+    looks it took.
+    """
+    import pandas as pd
+
+    alpha = 0.05 / looks
+    parts: list[Any] = []
+    steps = 0
+    for look in range(looks):
+        chunk = dataclasses.replace(spec, runs=step, first_run=look * step)
+        result = run_monte_carlo(chunk, on_batch)
+        parts.append(result.episodes)
+        steps += result.airborne_steps
+        summary = summarize(pd.concat(parts, ignore_index=True), mac, basis, alpha=alpha)
+        if summary["tls_verdict"] != "undecided":
+            break
+    result.episodes = pd.concat(parts, ignore_index=True)
+    result.airborne_steps = steps
+    summary["runs_auto"] = {"looks": look + 1, "max_looks": looks, "alpha_per_look": alpha}
+    return result, summary

@@ -48,6 +48,8 @@ class RunConfig:
     """Learned policy file for ``marl``; None = the shipped one."""
     rule_preset: str | None = None
     """Rule-based preset (``default``, ``paper``); None = the default."""
+    on_mac: str = "remove-both"
+    """What happens at a MAC (:data:`~deconflict.sim.simulator.ON_MAC_MODES`)."""
     record_trajectories: bool = False
     """Record positions and speeds (speed curves); not part of the key."""
 
@@ -71,6 +73,7 @@ class RunConfig:
         if self.capacity is not None and self.capacity < 1:
             raise InputError(f"capacity must be >= 1 flight per window (got {self.capacity})")
         # Validate the remaining options where they are defined, so the error is the same.
+        SimConfig(on_mac=self.on_mac)
         TacticalOptions(detection=self.detection)
         StrategicOptions(capacity=self.capacity, eta_mode=self.eta_mode)
 
@@ -115,7 +118,7 @@ class RunConfig:
         from deconflict.airspace import load_scenario
 
         network = load_scenario(self.scenario)
-        sim = SimConfig(record_trajectories=self.record_trajectories)
+        sim = SimConfig(record_trajectories=self.record_trajectories, on_mac=self.on_mac)
         planner = make_planner(
             self.strategic, StrategicOptions(capacity=self.capacity, eta_mode=self.eta_mode)
         )

@@ -16,7 +16,7 @@ import pandas as pd
 from deconflict.airspace.network import Network
 from deconflict.demand.schedule import DEMAND_LEVELS_S, Schedule, generate_schedule
 from deconflict.errors import InputError
-from deconflict.metrics.tables import episode_table, event_table, flight_table
+from deconflict.metrics.tables import episode_table, event_table, flight_table, result_samples
 from deconflict.sim.simulator import Episode, SimConfig, SimResult, Simulator, Trajectories
 from deconflict.sim.state import HookFactory
 from deconflict.strategic.registry import Planner, StrategicOptions, make_planner
@@ -134,7 +134,10 @@ def iter_batches(spec: MonteCarloSpec) -> Iterator[BatchOutput]:
         result = simulator.run(episodes, hooks)
         flights = flight_table(result, spec.network, episode_offset=start)
         events = event_table(result, episode_offset=start)
-        table = episode_table(flights, events, spd, len(episodes), episode_offset=start)
+        table = episode_table(
+            flights, events, spd, len(episodes), episode_offset=start,
+            samples=result_samples(result),
+        )
         table.insert(1, "seed_entropy", [str(s.entropy) for s in batch_seeds])
         table.insert(2, "seed_spawn_key", [s.spawn_key[-1] for s in batch_seeds])
         yield BatchOutput(start, result, flights, events, table)

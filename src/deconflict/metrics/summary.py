@@ -2,66 +2,60 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from scipy import stats
 
 from deconflict.errors import InputError
-
-PAPER_P_MAC_GIVEN_NMAC = 5.038e-3
-"""P(MAC | NMAC) the paper estimated from 200 unmitigated runs."""
-ACAS_X_RISK_RATIO = 0.005
-"""β: P(NMAC with ACAS X) / P(NMAC without), from Katz (2022) table 5 (the paper's choice)."""
-TLS_MAC_PER_100K_FH = 0.94
-"""Target level of safety: estimated MACs per 100,000 flight hours."""
-
-
-@dataclass(frozen=True)
-class MacModel:
-    """How estimated MACs are derived from observed NMACs: E[N_MAC] = P(MAC|NMAC) · β · N_NMAC."""
-
-    p_mac_given_nmac: float = PAPER_P_MAC_GIVEN_NMAC
-    """P(MAC | NMAC) [-]: the paper's value, or one from :func:`estimate_p_mac_given_nmac`."""
-    risk_ratio_beta: float = ACAS_X_RISK_RATIO
-    """β, the ACAS X risk ratio [-]."""
-
-    def __post_init__(self) -> None:
-        for name in ("p_mac_given_nmac", "risk_ratio_beta"):
-            value = getattr(self, name)
-            if not 0.0 <= value <= 1.0:
-                raise InputError(f"{name} must lie in [0, 1] (got {value})")
+from deconflict.metrics.basis import (
+    BASES,
+    P_BASES,
+    TLS_MAC_PER_100K_FH,
+    Basis,
+    MacModel,
+    estimate_p,
+)
+from deconflict.metrics.verdict import tls_verdict
 
 
-def estimate_p_mac_given_nmac(episodes: pd.DataFrame) -> float:
-    """P(MAC|NMAC) from unmitigated runs: MAC encounters ÷ NMAC pair-steps (SPEC §3), pooled.
+def estimate_p_mac_given_nmac(episodes: pd.DataFrame, p_basis: str = "encounter") -> float:
+    """P(MAC|NMAC) from unmitigated runs on ``p_basis``: MACs ÷ NMAC counts, pooled.
 
     Raises:
         InputError: no NMAC was observed, so the ratio is undefined.
     """
-    nmac = int(episodes["nmac_pair_steps"].sum())
-    if nmac == 0:
-        raise InputError(
-            "no NMAC in these runs: P(MAC|NMAC) cannot be estimated; run more episodes"
-        )
-    return float(episodes["mac_encounters"].sum()) / nmac
+    return estimate_p(episodes, p_basis)
 
 
-def add_rates(episodes: pd.DataFrame, mac: MacModel) -> pd.DataFrame:
-    """Per-episode rates per flight hour (both conventions) and estimated MACs per 1e5 fh."""
+def add_rates(
+    episodes: pd.DataFrame, mac: MacModel, basis: Basis = BASES["default"]
+) -> pd.DataFrame:
+    """Per-episode rates per flight hour and estimated MACs per 1e5 fh, on ``basis``.
+
+    ``*_per_fh`` count the basis' ``rate_count`` per its ``hours``; ``*_encounters_per_fh``
+    count encounters per the same hours; ``mac_est_per_100k_fh`` multiplies the basis' NMAC
+    count by its P(MAC|NMAC); ``mac_est_encounters_per_100k_fh`` multiplies NMAC encounters by
+    the per-encounter P (NaN if none is known). ``alerts_per_flight`` is the basis' alert count.
+    """
     out = episodes.copy()
-    fh = out["flight_hours"].to_numpy(dtype=float)
+    fh = out[basis.hours].to_numpy(dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):
-        for level in ("lowc", "nmac", "mac"):
-            out[f"{level}_per_fh"] = np.where(fh > 0, out[f"{level}_pair_steps"] / fh, np.nan)
-            out[f"{level}_encounters_per_fh"] = np.where(
-                fh > 0, out[f"{level}_encounters"] / fh, np.nan
-            )
-    scale = mac.p_mac_given_nmac * mac.risk_ratio_beta * 1e5
-    out["mac_est_per_100k_fh"] = scale * out["nmac_per_fh"]
-    out["mac_est_encounters_per_100k_fh"] = scale * out["nmac_encounters_per_fh"]
+        per_h = np.where(fh > 0, 1.0 / fh, np.nan)
+    for level in ("lowc", "nmac", "mac"):
+        out[f"{level}_per_fh"] = out[f"{level}_{basis.rate_count}"] * per_h
+        out[f"{level}_encounters_per_fh"] = out[f"{level}_encounters"] * per_h
+    scale = mac.require(basis).value * mac.risk_ratio_beta * 1e5
+    out["mac_est_per_100k_fh"] = scale * out[P_BASES[basis.estimate_p_basis]] * per_h
+    p_enc = mac.p("encounter")
+    out["mac_est_encounters_per_100k_fh"] = (
+        p_enc.value * mac.risk_ratio_beta * 1e5 * out["nmac_encounters"] * per_h
+        if p_enc is not None
+        else np.nan
+    )
     out["mac_events"] = out["mac_encounters"]
+    out["alerts_per_flight"] = out[basis.alerts]
     return out
 
 
@@ -77,9 +71,11 @@ SUMMARY_METRICS = (
     "mac_encounters_per_fh",
     "mac_est_encounters_per_100k_fh",
     "mac_events",
+    "collided_flights",
     "ground_delay_s",
     "airborne_delay_s",
     "alerts_per_flight",
+    "commands_per_flight",
 )
 """Metrics reported as mean and 95 % CI over runs, in report order."""
 
@@ -97,17 +93,44 @@ def mean_ci95(values: np.ndarray) -> tuple[float, float]:
     return mean, half
 
 
-def summarize(episodes: pd.DataFrame, mac: MacModel) -> dict[str, float]:
-    """Means over runs and ``*_ci95`` half-widths of :data:`SUMMARY_METRICS`."""
+def summarize(
+    episodes: pd.DataFrame,
+    mac: MacModel,
+    basis: Basis = BASES["default"],
+    tls: float = TLS_MAC_PER_100K_FH,
+    alpha: float = 0.05,
+) -> dict[str, Any]:
+    """Means over runs and ``*_ci95`` half-widths of :data:`SUMMARY_METRICS` on ``basis``,
+    and the TLS verdict (:func:`~deconflict.metrics.verdict.tls_verdict`, one-sided bounds at
+    1 − ``alpha``)."""
     if episodes.empty or episodes["flights"].sum() == 0:
         raise InputError("no flights were simulated, so there are no metrics to report")
-    rates = add_rates(episodes, mac)
-    out: dict[str, float] = {"runs": float(len(rates))}
+    rates = add_rates(episodes, mac, basis)
+    out: dict[str, Any] = {"runs": float(len(rates))}
     for name in SUMMARY_METRICS:
         mean, half = mean_ci95(rates[name].to_numpy())
         out[name] = mean
         out[f"{name}_ci95"] = half
-    out["p_mac_given_nmac"] = mac.p_mac_given_nmac
+    p = mac.require(basis)
+    scale = p.value * mac.risk_ratio_beta * 1e5
+    verdict = tls_verdict(
+        rates[P_BASES[basis.estimate_p_basis]].to_numpy(),
+        rates[basis.hours].to_numpy(),
+        scale,
+        tls,
+        alpha,
+    )
+    out["basis"] = basis.name
+    out["tls_verdict"] = verdict.verdict
+    out["mac_est_pooled_per_100k_fh"] = verdict.estimate
+    out["mac_est_upper95_per_100k_fh"] = verdict.upper
+    out["mac_est_lower95_per_100k_fh"] = verdict.lower
+    out["tls_runs_needed"] = verdict.runs_needed
+    out["tls_nmac_count"] = verdict.nmac_count
+    out["p_mac_given_nmac"] = p.value
+    out["p_mac_basis"] = p.basis
+    out["p_mac_source"] = p.source
+    out["nmac_count_basis"] = basis.estimate_p_basis
     out["risk_ratio_beta"] = mac.risk_ratio_beta
     out["unfinished_flights"] = float(rates["unfinished_flights"].sum())
     return out

@@ -20,18 +20,28 @@ def flight_ids(result: SimResult) -> np.ndarray:
 
 
 def flight_table(result: SimResult, network: Network, episode_offset: int = 0) -> pd.DataFrame:
-    """One row per flight: times [s], delays [s], alerts.
+    """One row per flight: times [s], delays [s], alerts and commands.
 
-    Airborne time of a flight still in the air when the episode was cut runs to
-    the cut; ``arrived`` says which flights finished.
+    Airborne time runs from departure to arrival, to the collision for a flight
+    that collided (``collided``), or to the cut for one still in the air when the
+    episode was cut; ``arrived`` says which flights finished. Airborne delay is
+    undefined (NaN) for a collided flight, so delay means are over the flights
+    that did not collide. ``paper_airborne_time_s`` ends where the paper basis'
+    flight hours end (SPEC §3.1), or earlier at a collision or the cut.
     """
     st = result.state
     b, n = np.nonzero(st.exists)
     depart = st.depart_s[b, n]
     arrive = st.arrive_s[b, n]
-    end = np.where(np.isnan(arrive), result.end_s, arrive)
+    collide = st.collide_s[b, n]
+    collided = ~np.isnan(collide)
+    end = np.where(np.isnan(arrive), np.where(collided, collide, result.end_s), arrive)
     airborne = np.where(np.isnan(depart), 0.0, end - depart)
+    mark = st.mark_s[b, n]
+    paper_end = np.where(np.isnan(mark), end, np.minimum(mark, end))
+    paper_airborne = np.where(np.isnan(depart), 0.0, paper_end - depart)
     nominal = result.route_length_m[b, n] / st.cruise_mps[b, n]
+    delay = np.round(np.maximum(0.0, airborne - nominal), 6)
     ids = flight_ids(result)[b, n]
     return pd.DataFrame(
         {
@@ -45,14 +55,18 @@ def flight_table(result: SimResult, network: Network, episode_offset: int = 0) -
             "departure_s": depart,
             "arrival_s": arrive,
             "arrived": ~np.isnan(arrive),
+            "collided": collided,
+            "collision_s": collide,
             "airborne_time_s": airborne,
+            "paper_airborne_time_s": paper_airborne,
             "nominal_flight_time_s": nominal,
             # Clamped at 0 and rounded to µs: with no intervention A_f = T_f up to float error.
             "ground_delay_s": np.round(
                 np.maximum(0.0, st.release_s[b, n] - st.scheduled_s[b, n]), 6
             ),
-            "airborne_delay_s": np.round(np.maximum(0.0, airborne - nominal), 6),
+            "airborne_delay_s": np.where(collided, np.nan, delay),
             "alerts": st.alerts[b, n],
+            "commands": st.commands[b, n],
         }
     )
 
@@ -122,15 +136,31 @@ def episode_table(
     steps_per_decision: int,
     episodes: int,
     episode_offset: int = 0,
+    samples: dict[str, np.ndarray] | None = None,
 ) -> pd.DataFrame:
-    """One row per episode: flights, flight hours, counts in both conventions, delays, alerts."""
+    """One row per episode: flights, flight hours, counts on every basis, delays, alerts.
+
+    Counts per level: ``*_pair_steps`` (pair inside at any time of a decision
+    interval), ``*_encounters`` (entries into the threshold), and, from
+    ``samples`` (:attr:`SimResult.samples_decision` as ``"decision"``,
+    :attr:`SimResult.samples_1s` as ``"1s"``, each (episodes, levels)), the pairs
+    inside at the decision instants (``*_samples``) and at whole seconds
+    (``*_samples_1s``); without ``samples`` those columns are 0.
+    """
     idx = pd.RangeIndex(episode_offset, episode_offset + episodes, name="episode")
     by = flights.groupby("episode")
     table = pd.DataFrame(index=idx)
     table["flights"] = by.size().reindex(idx, fill_value=0)
     table["flight_hours"] = (by["airborne_time_s"].sum() / 3600.0).reindex(idx, fill_value=0.0)
+    table["paper_flight_hours"] = (by["paper_airborne_time_s"].sum() / 3600.0).reindex(
+        idx, fill_value=0.0
+    )
+    collided = by["collided"].sum().reindex(idx, fill_value=0).astype(np.int64)
     unfinished = by["arrived"].size() - by["arrived"].sum()
-    table["unfinished_flights"] = unfinished.reindex(idx, fill_value=0).astype(np.int64)
+    table["unfinished_flights"] = (unfinished.reindex(idx, fill_value=0) - collided).astype(
+        np.int64
+    )
+    table["collided_flights"] = collided
     counts = paper_counts(events, steps_per_decision)
     encounters = events.groupby(["episode", "level"]).size() if not events.empty else None
     for level in LEVELS:
@@ -141,7 +171,24 @@ def episode_table(
         else:
             enc = pd.Series(dtype=np.int64)
         table[f"{level}_encounters"] = enc.reindex(idx, fill_value=0).astype(np.int64)
+    for suffix, key in (("samples", "decision"), ("samples_1s", "1s")):
+        counts_at = samples.get(key) if samples is not None else None
+        for k, level in enumerate(LEVELS):
+            table[f"{level}_{suffix}"] = (
+                np.asarray(counts_at[:, k], dtype=np.int64) if counts_at is not None else 0
+            )
     table["ground_delay_s"] = by["ground_delay_s"].mean().reindex(idx)
     table["airborne_delay_s"] = by["airborne_delay_s"].mean().reindex(idx)
     table["alerts_per_flight"] = by["alerts"].mean().reindex(idx)
+    table["commands_per_flight"] = by["commands"].mean().reindex(idx)
     return table.reset_index()
+
+
+def result_samples(result: SimResult) -> dict[str, np.ndarray]:
+    """The sampled-instant counts of a result, as :func:`episode_table` takes them."""
+    out = {}
+    if result.samples_decision is not None:
+        out["decision"] = result.samples_decision
+    if result.samples_1s is not None:
+        out["1s"] = result.samples_1s
+    return out

@@ -169,7 +169,11 @@ class PolicyHook:
                              f"expected {obs.due.shape}")
         targets = advisory_targets(advisories, obs.due, state.target_mps, state.cruise_mps,
                                    self.aircraft, self.ceiling)
-        return Controls(target_speed_mps=targets)
+        # A policy that issues several commands per decision (the authors' rule) counts them
+        # itself; otherwise the simulator counts one per target that differs from the speed.
+        count = getattr(self.policy, "commands", None)
+        commands = count(obs, self.aircraft) if count is not None else None
+        return Controls(target_speed_mps=targets, commands=commands)
 
 
 @dataclass(frozen=True)

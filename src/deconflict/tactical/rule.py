@@ -41,11 +41,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from deconflict.airspace.network import Network
+from deconflict.airspace.network import AircraftPerformance, Network
 from deconflict.errors import InputError
 from deconflict.sim.simulator import SimConfig
 from deconflict.tactical.detection import IntruderDetector
 from deconflict.tactical.policy import SPEED_CEILINGS, Advisory, Observation, PolicyHookFactory
+from deconflict.units import KT_TO_MPS
 
 if TYPE_CHECKING:
     from deconflict.tactical.registry import TacticalOptions
@@ -79,6 +80,15 @@ class RuleConfig:
         """Width of the hold band d_hs − d_ls [m] (0 for the single-boundary rule)."""
         return self.d_hs_m - self.d_ls_m
 
+
+AUTHORS_SLOW_RANGE_M = 1000.0
+"""The authors' code issues one −Δv command per leader within this distance (and at least
+10 m away) [m] (``rule_based_tactical.py`` in ``Shulu-Chen/bluesky``)."""
+AUTHORS_CLEAR_M = 700.0
+"""... and a +Δv command when no leader is this close or closer [m]: between 700 and 1000 m
+both are issued in the same step, and both count."""
+COMMAND_DETECTION_K = 8
+"""Intruders the rule's detector keeps, so that the command count sees every leader in range."""
 
 RULE_PRESETS: dict[str, RuleConfig] = {
     "default": RuleConfig(d_ls_m=900.0, d_hs_m=1100.0),
@@ -137,9 +147,26 @@ class RuleBasedPolicy:
         adv = self.decide(observation.intruders.nearest_m)
         return np.where(observation.due, adv, np.int8(Advisory.HOLD))
 
+    def commands(self, observation: Observation, aircraft: AircraftPerformance) -> np.ndarray:
+        """Speed commands the authors' code would issue this step, per aircraft [int].
+
+        Their rule stacks a +Δv when no leader is within 700 m and one −Δv per leader within
+        1000 m (and at least 10 m), each counted when its target differs from the current
+        speed rounded to whole knots. This is the paper basis' alert count (SPEC §3.1).
+        """
+        intr = observation.intruders
+        near = intr.mask & (intr.distance_m <= AUTHORS_SLOW_RANGE_M) & (intr.distance_m >= 10.0)
+        now_kt = np.round(observation.speed_mps / KT_TO_MPS)
+        top_kt = round(aircraft.max_speed_mps / KT_TO_MPS)
+        up = (intr.nearest_m > AUTHORS_CLEAR_M) & (now_kt < top_kt)
+        down = near.sum(axis=-1) * (now_kt > round(aircraft.min_speed_mps / KT_TO_MPS))
+        return np.where(observation.due, up.astype(np.int64) + down, 0)
+
 
 def build_rule(options: TacticalOptions, network: Network, sim: SimConfig) -> PolicyHookFactory:
     """Hook factory of the rule-based method (registered as ``rule``)."""
     config = resolve_rule_config(options, sim)
-    detector = IntruderDetector(network, options.detection, options.observation_range_m, k_max=1)
+    detector = IntruderDetector(
+        network, options.detection, options.observation_range_m, k_max=COMMAND_DETECTION_K
+    )
     return PolicyHookFactory(RuleBasedPolicy(config), detector, network.aircraft, config.ceiling)
