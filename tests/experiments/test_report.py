@@ -52,10 +52,13 @@ def test_reproduction_writes_every_result(reproduction):
     # "no intervention" is P(MAC|NMAC)'s, its DCB C=1, rule+DCB C=4 and MARL+DCB C=7 are
     # points of the sweep, and so are the sensitivity study's three geometric-ETA rows; the
     # default policy's rows of the policy study are the comparison's MARL and sweep points
-    # C = 4 and 7 (C = 10 is not in this sweep).
+    # C = 4 and 7 (C = 10 is not in this sweep). On the paper basis (follower deleted) the
+    # comparison's no intervention is the paper-settings P(MAC|NMAC)'s and its three DCB rows
+    # are points of that basis' sweep; the DCB study with the authors' ETAs shares its
+    # high-demand C = 4 with the sensitivity study.
     episodes = pd.read_csv(folder / "episodes.csv")
     assert not episodes.duplicated(["config", "run", "root_seed"]).any()
-    assert meta["reused_runs"] == (1 + 3 + 3 + 3) * SPEC.runs
+    assert meta["reused_runs"] == ((1 + 3 + 3 + 3) + (1 + 3) + 1) * SPEC.runs
     assert meta["computed_runs"] == len(episodes)
     sweep = pd.read_csv(folder / "capacity_sweep.csv")
     assert len(sweep) == len(SPEC.capacities) * len(SPEC.tacticals)

@@ -17,7 +17,7 @@ from deconflict.experiments.studies import (
     sweep_configs,
     tls_capacities,
 )
-from deconflict.metrics.summary import PAPER_P_MAC_GIVEN_NMAC, TLS_MAC_PER_100K_FH
+from deconflict.metrics.basis import PAPER_P_MAC_GIVEN_NMAC, TLS_MAC_PER_100K_FH
 
 
 @pytest.mark.parametrize(
@@ -102,17 +102,25 @@ def test_studies_share_configurations():
 
 
 def test_pmac_estimate_pools_runs_and_brackets_the_value():
+    counts = [100, 50, 400, 200, 0, 150]
     episodes = pd.DataFrame(
-        {"mac_encounters": [1, 0, 3, 2, 0, 1], "nmac_pair_steps": [100, 50, 400, 200, 0, 150]}
+        {
+            "mac_encounters": [1, 0, 3, 2, 0, 1],
+            "nmac_encounters": [4, 1, 9, 5, 0, 3],
+            "nmac_pair_steps": counts,
+            "nmac_samples_1s": [4 * c for c in counts],
+            "nmac_samples": counts,
+        }
     )
     est = pmac_estimate(episodes, seed=0, resamples=500)
-    assert est["p_mac_given_nmac"] == pytest.approx(7 / 900)
-    assert est["mac_encounters"] == 7 and est["nmac_pair_steps"] == 900 and est["runs"] == 6
+    assert est["p_mac_given_nmac"] == pytest.approx(7 / 22)  # per encounter, the default
+    assert est["bases"]["interval"]["p_mac_given_nmac"] == pytest.approx(7 / 900)
+    assert est["mac_encounters"] == 7 and est["runs"] == 6
     assert est["ci95_low"] <= est["p_mac_given_nmac"] <= est["ci95_high"]
-    assert est["ratio_to_paper"] == pytest.approx(7 / 900 / PAPER_P_MAC_GIVEN_NMAC)
+    assert est["ratio_to_paper"] == pytest.approx(7 / 3600 / PAPER_P_MAC_GIVEN_NMAC)
     assert pmac_estimate(episodes, seed=0, resamples=500) == est  # seeded bootstrap
     with pytest.raises(InputError, match="no NMAC"):
-        pmac_estimate(episodes.assign(nmac_pair_steps=0))
+        pmac_estimate(episodes.assign(nmac_encounters=0))
 
 
 def test_tls_capacities():
@@ -121,7 +129,8 @@ def test_tls_capacities():
         {
             "tactical": ["rule"] * 3 + ["marl"] * 3 + ["none"] * 2,
             "capacity": [3, 1, 2, 1, 2, 3, 1, 2],
-            "mac_est_per_100k_fh": [0.5, 0.1, 5.0, 0.0, 0.2, 2.0, 3.0, 4.0],
+            "tls_verdict": ["meets", "meets", "fails", "meets", "meets", "undecided",
+                            "fails", "fails"],
             "ground_delay_s": [30.0, 100.0, 50.0, 100.0, 50.0, 30.0, 100.0, 50.0],
         }
     )

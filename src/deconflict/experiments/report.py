@@ -18,10 +18,15 @@ import pandas as pd
 import deconflict
 from deconflict.errors import InputError
 from deconflict.experiments.config import RunConfig
-from deconflict.experiments.paper import LEVELS, PAPER_COMPARISON, PAPER_P_MAC_RUNS
+from deconflict.experiments.paper import LEVELS, PAPER_COMPARISON
+from deconflict.experiments.report_bases import (
+    load_basis_results,
+    section_bases,
+    section_pmac_bases,
+)
 from deconflict.experiments.rundir import git_sha
 from deconflict.experiments.studies import COMPARISON_ROWS
-from deconflict.metrics.summary import PAPER_P_MAC_GIVEN_NMAC, TLS_MAC_PER_100K_FH
+from deconflict.metrics.basis import TLS_MAC_PER_100K_FH
 
 REQUIRED = (
     "reproduce.json",
@@ -97,6 +102,7 @@ def load_results(folder: Path) -> dict[str, Any]:
         "episodes": (
             pd.read_csv(folder / "episodes.csv") if (folder / "episodes.csv").is_file() else None
         ),
+        **load_basis_results(folder),
     }
 
 
@@ -231,11 +237,15 @@ def section_findings(res: dict[str, Any]) -> str:
         mark = "n/a" if ok is None else ("**holds**" if ok else "**does not hold**")
         rows.append([claim, mark, detail])
     tls = res["tls"]
+    paper_tls = res.get("paper_tls")
+    paper_by = paper_tls.set_index("tactical") if paper_tls is not None else None
     tls_rows = [
         [
             str(r["tactical"]),
             _cap(r["largest_capacity_meeting_tls"]),
-            _cap(r["largest_capacity_meeting_tls_own_p"]),
+            _cap(paper_by.loc[r["tactical"], "largest_capacity_meeting_tls"])
+            if paper_by is not None and r["tactical"] in paper_by.index
+            else "–",
             fmt(r["ground_delay_s_at_that_capacity"], digits=1),
             _cap(r["paper_largest_capacity"]),
         ]
@@ -244,39 +254,18 @@ def section_findings(res: dict[str, Any]) -> str:
     return (
         "## Findings at a glance\n\n"
         + _table(["paper's finding", "ours", "numbers"], rows, ["l", "l", "l"])
-        + "\n\nLargest capacity C meeting the TLS (high demand, capacity sweep):\n\n"
+        + "\n\nLargest capacity C whose TLS verdict is *meets* (upper 95 % bound below 0.94; "
+        "high demand, capacity sweep):\n\n"
         + _table(
-            ["tactical", "ours (paper's P)", "ours (our P)", "ground delay there (s)", "paper"],
+            ["tactical", "ours (default basis)", "ours (paper basis)",
+             "ground delay there (s)", "paper"],
             tls_rows,
         )
     )
 
 
 def section_pmac(res: dict[str, Any]) -> str:
-    p = res["pmac"]
-    return (
-        "## 1. P(MAC | NMAC)\n\n"
-        + _table(
-            ["", "ours", "95 % CI (bootstrap over runs)", "paper"],
-            [
-                [
-                    "P(MAC|NMAC)",
-                    f"{p['p_mac_given_nmac']:.4g}",
-                    f"{p['ci95_low']:.4g} – {p['ci95_high']:.4g}",
-                    f"{PAPER_P_MAC_GIVEN_NMAC:.4g}",
-                ],
-                ["runs", f"{p['runs']:.0f}", "", str(PAPER_P_MAC_RUNS)],
-                [
-                    "MAC encounters / NMAC pair-steps",
-                    f"{p['mac_encounters']:.0f} / {p['nmac_pair_steps']:.0f}",
-                    "",
-                    "",
-                ],
-            ],
-        )
-        + f"\n\nOurs is {p['ratio_to_paper']:.1f}× the paper's value "
-        f"(unmitigated traffic, {p.get('level', 'high')} demand)."
-    )
+    return section_pmac_bases(res)
 
 
 COMPARISON_METRICS = (
@@ -541,14 +530,17 @@ def section_discussion(res: dict[str, Any]) -> str:
         "step, which it does not publish in detail, so the counting convention is the likeliest "
         "cause of the difference in LoWC."
     )
+    one_s = p["bases"]["sample_1s"]["p_mac_given_nmac"]
     items.append(
-        f"**P(MAC|NMAC)** is {p['ratio_to_paper']:.1f}× the paper's. Our separation monitor "
-        "finds the closest approach between integration steps exactly, so it sees MACs that "
-        "happen between two samples, and faster aircraft on the same route overtake slower "
-        "ones (a speed-only simulator has no lateral avoidance). Estimated MACs therefore use "
-        "the paper's constant; with ours every estimated MAC is "
-        f"{p['ratio_to_paper']:.1f}× larger and the TLS verdicts change as the table above "
-        "shows."
+        f"**P(MAC|NMAC)** on the 1 s basis the paper used is {one_s:.4g}, "
+        f"{p['ratio_to_paper']:.2f}× the paper's. Our separation monitor finds the closest "
+        "approach between integration steps exactly, so it sees MACs that the authors' "
+        "once-a-second check misses, and faster aircraft on the same route overtake slower ones "
+        "(a speed-only simulator has no lateral avoidance). The default basis multiplies NMAC "
+        f"encounters by the per-encounter value ({p['p_mac_given_nmac']:.3g}) measured the "
+        "same way, so its estimated MACs of unmitigated traffic are β times the MACs that "
+        "really happened; the paper basis keeps the paper's constant times 5 s samples, as the "
+        "authors did (which understates estimated MACs, see the section on bases)."
     )
     dcb_gd = [
         _cell(comp, m, "high", "ground_delay_s")[0] / _paper(m, "ground_delay_s", "high")
@@ -682,6 +674,7 @@ def build_report(folder: Path) -> Path:
         section_comparison(res),
         section_sweep(res),
         section_encounters(res),
+        section_bases(res),
         section_sensitivity(res),
         section_policies(res),
         section_figures(),

@@ -29,7 +29,7 @@ from deconflict.experiments.studies import (
     sweep_table,
     tls_capacities,
 )
-from deconflict.metrics.summary import PAPER_P_MAC_GIVEN_NMAC, TLS_MAC_PER_100K_FH, MacModel
+from deconflict.metrics.basis import BASES, TLS_MAC_PER_100K_FH, MacModel, measured_p_values
 
 
 @dataclass(frozen=True)
@@ -151,53 +151,60 @@ def run_reproduction(
     figures = out / "figures"
     figures.mkdir(parents=True, exist_ok=True)
     timings: dict[str, float] = {}
-    mac = MacModel(PAPER_P_MAC_GIVEN_NMAC)
 
     t = time.perf_counter()
     pmac = run_pmac(ctx, spec.pmac_runs)
     write_json(out / "pmac.json", pmac)
+    # the paper basis' settings (follower deleted at a MAC), for the 1 s-basis comparison
+    write_json(out / "pmac_paper.json", run_pmac(ctx, spec.pmac_runs, on_mac="remove-follower"))
     timings["pmac"] = time.perf_counter() - t
-    own = MacModel(min(pmac["p_mac_given_nmac"], 1.0))
+    mac = MacModel(tuple(measured_p_values(out / "pmac.json").values()))
 
-    t = time.perf_counter()
-    configs = sweep_configs(
-        spec.capacities, spec.tacticals, "high", detection=spec.detection, model=spec.model
-    )
-    episodes = ctx.episodes(configs, spec.runs, "capacity sweep")
-    sweep = config_summary(episodes, configs, mac)
-    sweep_own = config_summary(episodes, configs, own)
-    timings["capacity_sweep"] = time.perf_counter() - t
-    table = sweep_table(sweep)
-    table["mac_est_per_100k_fh_own_p"] = sweep_own["mac_est_per_100k_fh"].to_numpy()
-    table["mac_est_per_100k_fh_own_p_ci95"] = sweep_own["mac_est_per_100k_fh_ci95"].to_numpy()
-    table.to_csv(out / "capacity_sweep.csv", index=False)
-    tls = tls_capacities(sweep).merge(
-        tls_capacities(sweep_own)[["tactical", "largest_capacity_meeting_tls"]].rename(
-            columns={"largest_capacity_meeting_tls": "largest_capacity_meeting_tls_own_p"}
-        ),
-        on="tactical",
-    )
-    tls.to_csv(out / "tls.csv", index=False)
-    capacity_sweep_figure(
-        table,
-        TLS_MAC_PER_100K_FH,
-        f"high demand, {spec.runs} runs per point, P(MAC|NMAC) = "
-        f"{mac.p_mac_given_nmac:.4g} (the paper's)",
-    ).savefig(figures / "capacity_sweep.png", dpi=130)
+    for basis in (BASES["default"], BASES["paper"]):
+        folder = out if basis.name == "default" else out / "paper_basis"
+        folder.mkdir(parents=True, exist_ok=True)
+        t = time.perf_counter()
+        configs = sweep_configs(
+            spec.capacities, spec.tacticals, "high", detection=spec.detection,
+            model=spec.model, on_mac=basis.on_mac,
+        )
+        episodes = ctx.episodes(configs, spec.runs, f"capacity sweep ({basis.name})")
+        sweep = config_summary(episodes, configs, mac, basis)
+        timings[f"capacity_sweep_{basis.name}"] = time.perf_counter() - t
+        table = sweep_table(sweep)
+        table.to_csv(folder / "capacity_sweep.csv", index=False)
+        tls_capacities(sweep).to_csv(folder / "tls.csv", index=False)
+        capacity_sweep_figure(
+            table,
+            TLS_MAC_PER_100K_FH,
+            f"high demand, {spec.runs} runs per point, {basis.name} basis, P(MAC|NMAC) = "
+            f"{mac.require(basis).value:.4g}",
+        ).savefig(figures / f"capacity_sweep{'' if folder == out else '_paper_basis'}.png",
+                  dpi=130)
 
-    t = time.perf_counter()
-    comparison = run_comparison(ctx, spec.runs, spec.levels, mac, spec.detection, spec.model)
-    timings["comparison"] = time.perf_counter() - t
-    comparison.to_csv(out / "comparison_summary.csv", index=False)
-    comparison_table(comparison).to_csv(out / "comparison.csv", index=False)
-    comparison_figure(comparison, [m for m, _ in COMPARISON_ROWS], spec.levels).savefig(
-        figures / "comparison.png", dpi=130
-    )
+        t = time.perf_counter()
+        comparison = run_comparison(
+            ctx, spec.runs, spec.levels, mac, spec.detection, spec.model, basis
+        )
+        timings[f"comparison_{basis.name}"] = time.perf_counter() - t
+        comparison.to_csv(folder / "comparison_summary.csv", index=False)
+        comparison_table(comparison).to_csv(folder / "comparison.csv", index=False)
+        if folder == out:
+            comparison_figure(comparison, [m for m, _ in COMPARISON_ROWS], spec.levels).savefig(
+                figures / "comparison.png", dpi=130
+            )
 
     t = time.perf_counter()
     configs = sensitivity_configs(spec)
     episodes = ctx.episodes(configs, spec.runs, "ETA sensitivity")
     config_summary(episodes, configs, mac).to_csv(out / "sensitivity.csv", index=False)
+    paper_eta = [
+        RunConfig(level=lvl, strategic="milp", capacity=c, eta_mode="paper")
+        for lvl in spec.levels
+        for c in (1, 4, 7, 8)
+    ]
+    episodes = ctx.episodes(paper_eta, spec.runs, "DCB delays, authors' ETAs")
+    config_summary(episodes, paper_eta, mac).to_csv(out / "dcb_paper_eta.csv", index=False)
     timings["sensitivity"] = time.perf_counter() - t
 
     t = time.perf_counter()

@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
 from deconflict.errors import InputError
@@ -28,14 +27,16 @@ from deconflict.experiments.paper import (
 )
 from deconflict.experiments.rundir import file_sha256
 from deconflict.experiments.runner import Backend, EpisodeStore, TaskResult, run_grid
-from deconflict.metrics.summary import (
+from deconflict.metrics.basis import (
+    BASES,
+    P_BASES,
     PAPER_P_MAC_GIVEN_NMAC,
     TLS_MAC_PER_100K_FH,
+    Basis,
     MacModel,
-    estimate_p_mac_given_nmac,
-    risk_ratio,
-    summarize,
+    bootstrap_p,
 )
+from deconflict.metrics.summary import risk_ratio, summarize
 
 STUDIES = ("pmac", "capacity-sweep", "comparison", "speed-curves")
 """Study names of ``deconflict experiment``."""
@@ -123,15 +124,19 @@ def parse_names(text: str, known: Sequence[str], what: str) -> list[str]:
 
 
 def config_summary(
-    episodes: pd.DataFrame, configs: Sequence[RunConfig], mac: MacModel
+    episodes: pd.DataFrame,
+    configs: Sequence[RunConfig],
+    mac: MacModel,
+    basis: Basis = BASES["default"],
 ) -> pd.DataFrame:
-    """One row per configuration that has episodes: its fields, runs, mean and CI of metrics."""
+    """One row per configuration that has episodes: its fields, runs, mean and CI of metrics
+    on ``basis``, and its TLS verdict."""
     rows = []
     for config in configs:
         group = episodes[episodes["config"] == config.key] if not episodes.empty else episodes
         if group.empty:
             continue
-        stats = summarize(group, mac)
+        stats = summarize(group, mac, basis)
         rows.append({**config.columns(), **stats})
     return pd.DataFrame(rows)
 
@@ -139,39 +144,72 @@ def config_summary(
 # --------------------------------------------------------------------------- P(MAC|NMAC)
 
 
-def pmac_configs(level: str = "high") -> list[RunConfig]:
+def pmac_configs(
+    level: str = "high", on_mac: str = "remove-both", scenario: str = "icm-paper-v1"
+) -> list[RunConfig]:
     """Unmitigated traffic: departure separation only, no tactical method."""
-    return [RunConfig(level=level)]
+    return [RunConfig(level=level, on_mac=on_mac, scenario=scenario)]
 
 
-def pmac_estimate(episodes: pd.DataFrame, seed: int = 0, resamples: int = 2000) -> dict[str, float]:
-    """P(MAC|NMAC) = MAC encounters ÷ NMAC pair-steps, pooled; bootstrap 95 % CI over runs."""
-    value = estimate_p_mac_given_nmac(episodes)
-    mac = episodes["mac_encounters"].to_numpy(dtype=float)
-    nmac = episodes["nmac_pair_steps"].to_numpy(dtype=float)
-    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(2**31,)))
-    idx = rng.integers(0, len(mac), size=(resamples, len(mac)))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        boot = mac[idx].sum(axis=1) / nmac[idx].sum(axis=1)
-    lo, hi = np.nanpercentile(boot, [2.5, 97.5])
+def pmac_estimate(episodes: pd.DataFrame, seed: int = 0, resamples: int = 2000) -> dict[str, Any]:
+    """P(MAC|NMAC) on every basis of :data:`P_BASES`: MACs ÷ NMAC counts, pooled over runs,
+    each with a percentile-bootstrap 95 % interval (whole runs resampled).
+
+    The numerator is the same on every basis (the MACs that happened); the basis of the
+    denominator is the basis the value may be multiplied with. ``p_mac_given_nmac`` at the top
+    level is the default basis' (per encounter); ``ratio_to_paper`` compares the 1 s basis,
+    the one the paper's 5.038e-3 was measured on.
+    """
+    mac = float(episodes["mac_encounters"].sum())
+    bases: dict[str, dict[str, float | None]] = {}
+    for name, column in P_BASES.items():
+        nmac = float(episodes[column].sum())
+        value = mac / nmac if nmac > 0 else None
+        lo, hi = bootstrap_p(episodes, name, seed, resamples) if nmac > 0 else (None, None)
+        bases[name] = {
+            "p_mac_given_nmac": value, "ci95_low": lo, "ci95_high": hi, "mac": mac, "nmac": nmac
+        }
+    default = bases[BASES["default"].p_measured_on]
+    one_s = bases["sample_1s"]["p_mac_given_nmac"]
+    if default["p_mac_given_nmac"] is None:
+        raise InputError(
+            "no NMAC in these runs: P(MAC|NMAC) cannot be estimated; run more episodes"
+        )
     return {
-        "p_mac_given_nmac": value,
-        "ci95_low": float(lo),
-        "ci95_high": float(hi),
+        "p_mac_given_nmac": default["p_mac_given_nmac"],
+        "ci95_low": default["ci95_low"],
+        "ci95_high": default["ci95_high"],
+        "basis": BASES["default"].p_measured_on,
+        "bases": bases,
         "runs": float(len(episodes)),
-        "mac_encounters": float(mac.sum()),
-        "nmac_pair_steps": float(nmac.sum()),
+        "mac_encounters": mac,
         "paper_p_mac_given_nmac": PAPER_P_MAC_GIVEN_NMAC,
-        "ratio_to_paper": value / PAPER_P_MAC_GIVEN_NMAC,
+        "paper_basis": "sample_1s",
+        "ratio_to_paper": one_s / PAPER_P_MAC_GIVEN_NMAC if one_s else None,
     }
 
 
-def run_pmac(ctx: StudyContext, runs: int = 200, level: str = "high") -> dict[str, float]:
-    """Estimate P(MAC|NMAC) from ``runs`` unmitigated episodes."""
-    episodes = ctx.episodes(pmac_configs(level), runs, "P(MAC|NMAC)")
+def run_pmac(
+    ctx: StudyContext,
+    runs: int = 200,
+    level: str = "high",
+    on_mac: str = "remove-both",
+    scenario: str = "icm-paper-v1",
+) -> dict[str, Any]:
+    """Estimate P(MAC|NMAC) on every basis from ``runs`` unmitigated episodes."""
+    configs = pmac_configs(level, on_mac, scenario)
+    episodes = ctx.episodes(configs, runs, "P(MAC|NMAC)")
     if episodes.empty:
         raise InputError("the P(MAC|NMAC) runs all failed: nothing to estimate from")
-    return {**pmac_estimate(episodes, ctx.seed), "level": level}  # type: ignore[dict-item]
+    from deconflict.airspace import load_scenario
+
+    return {
+        **pmac_estimate(episodes, ctx.seed),
+        "level": level,
+        "on_mac": on_mac,
+        "scenario": load_scenario(scenario).name,
+        "seed": ctx.seed,
+    }
 
 
 # --------------------------------------------------------------------------- capacity sweep
@@ -184,6 +222,7 @@ def sweep_configs(
     strategic: str = "milp",
     detection: str = "forward",
     model: str | None = None,
+    on_mac: str = "remove-both",
 ) -> list[RunConfig]:
     """Every (capacity, tactical method), smallest capacity first (slowest plans start first)."""
     return [
@@ -194,20 +233,20 @@ def sweep_configs(
             tactical=t,
             detection=detection,
             model=model if t == "marl" else None,
+            on_mac=on_mac,
         )
         for c in capacities
         for t in tacticals
     ]
 
 
-def tls_capacities(
-    summary: pd.DataFrame, tls: float = TLS_MAC_PER_100K_FH, column: str = "mac_est_per_100k_fh"
-) -> pd.DataFrame:
-    """Per tactical method: largest C meeting the TLS, and whether every smaller C meets it too."""
+def tls_capacities(summary: pd.DataFrame, tls: float = TLS_MAC_PER_100K_FH) -> pd.DataFrame:
+    """Per tactical method: largest C whose verdict is "meets" (upper 95 % bound below the
+    TLS), whether every smaller C meets it too, and the capacities left undecided."""
     rows = []
     for tactical, group in summary.groupby("tactical", sort=False):
         group = group.sort_values("capacity")
-        meets = group[column] <= tls
+        meets = group["tls_verdict"] == "meets"
         caps = group["capacity"].astype(int).to_numpy()
         largest = int(caps[meets.to_numpy()].max()) if meets.any() else None
         below = caps[caps <= largest] if largest is not None else caps[:0]
@@ -222,6 +261,9 @@ def tls_capacities(
                     if largest is not None
                     else None
                 ),
+                "undecided_capacities": ",".join(
+                str(c) for c in caps[(group["tls_verdict"] == "undecided").to_numpy()]
+            ),
                 "paper_largest_capacity": paper_tls_capacity(str(tactical), tls),
             }
         )
@@ -238,13 +280,18 @@ def sweep_table(summary: pd.DataFrame) -> pd.DataFrame:
         "mac_est_per_100k_fh_ci95",
         "mac_est_encounters_per_100k_fh",
         "mac_est_encounters_per_100k_fh_ci95",
+        "mac_est_upper95_per_100k_fh",
+        "tls_verdict",
+        "tls_runs_needed",
         "lowc_per_fh",
         "nmac_per_fh",
         "ground_delay_s",
         "airborne_delay_s",
         "alerts_per_flight",
+        "commands_per_flight",
     ]
     table = summary[cols].copy()
+    table.insert(0, "basis", summary["basis"])
     table["capacity"] = table["capacity"].astype(int)
     table["paper_mac_est_per_100k_fh"] = [
         paper_sweep(str(t), int(c))
@@ -262,11 +309,16 @@ def run_sweep(
     mac: MacModel | None = None,
     detection: str = "forward",
     model: str | None = None,
+    basis: Basis = BASES["default"],
+    on_mac: str | None = None,
 ) -> pd.DataFrame:
-    """Summary of the capacity sweep, one row per (capacity, tactical)."""
-    configs = sweep_configs(capacities, tacticals, level, detection=detection, model=model)
-    episodes = ctx.episodes(configs, runs, "capacity sweep")
-    return config_summary(episodes, configs, mac or MacModel())
+    """Summary of the capacity sweep on ``basis``, one row per (capacity, tactical)."""
+    configs = sweep_configs(
+        capacities, tacticals, level, detection=detection, model=model,
+        on_mac=on_mac or basis.on_mac,
+    )
+    episodes = ctx.episodes(configs, runs, f"capacity sweep ({basis.name})")
+    return config_summary(episodes, configs, mac or MacModel(), basis)
 
 
 # --------------------------------------------------------------------------- comparison
@@ -284,7 +336,10 @@ COMPARISON_ROWS: tuple[tuple[str, dict[str, Any]], ...] = (
 
 
 def comparison_configs(
-    levels: Sequence[str] = LEVELS, detection: str = "forward", model: str | None = None
+    levels: Sequence[str] = LEVELS,
+    detection: str = "forward",
+    model: str | None = None,
+    on_mac: str = "remove-both",
 ) -> list[RunConfig]:
     """The six methods at every demand level, level by level."""
     configs = []
@@ -292,7 +347,10 @@ def comparison_configs(
         for _, fields in COMPARISON_ROWS:
             marl = fields.get("tactical") == "marl"
             configs.append(
-                RunConfig(level=level, detection=detection, model=model if marl else None, **fields)
+                RunConfig(
+                    level=level, detection=detection, model=model if marl else None,
+                    on_mac=on_mac, **fields,
+                )
             )
     return configs
 
@@ -315,11 +373,14 @@ def run_comparison(
     mac: MacModel | None = None,
     detection: str = "forward",
     model: str | None = None,
+    basis: Basis = BASES["default"],
+    on_mac: str | None = None,
 ) -> pd.DataFrame:
-    """Summary of the comparison: one row per (level, method), with the risk ratio."""
-    configs = comparison_configs(levels, detection, model)
-    episodes = ctx.episodes(configs, runs, "comparison")
-    return add_risk_ratio(config_summary(episodes, configs, mac or MacModel()))
+    """Summary of the comparison on ``basis``: one row per (level, method), with the risk
+    ratio."""
+    configs = comparison_configs(levels, detection, model, on_mac or basis.on_mac)
+    episodes = ctx.episodes(configs, runs, f"comparison ({basis.name})")
+    return add_risk_ratio(config_summary(episodes, configs, mac or MacModel(), basis))
 
 
 def comparison_table(summary: pd.DataFrame) -> pd.DataFrame:
@@ -335,6 +396,7 @@ def comparison_table(summary: pd.DataFrame) -> pd.DataFrame:
             "ground_delay_s",
             "lowc_encounters_per_fh",
             "mac_est_encounters_per_100k_fh",
+            "commands_per_flight",
             "risk_ratio",
         ):
             ours = float(row[metric])
@@ -343,6 +405,7 @@ def comparison_table(summary: pd.DataFrame) -> pd.DataFrame:
             level_ref = ref[LEVELS.index(row["level"])] if ref and row["level"] in LEVELS else None
             rows.append(
                 {
+                    "basis": row["basis"],
                     "method": row["method"],
                     "level": row["level"],
                     "metric": metric,
