@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pandas as pd
@@ -175,4 +176,4 @@ def test_runs_auto_stops_on_a_decided_verdict(tmp_path, capsys):
 def test_bad_basis_options_are_clear_errors(tmp_path, capsys, args, message):
     res = run_cli(["simulate", "--runs", "2", "--out", str(tmp_path / "x"), *args], capsys)
     assert res.code == 2
-    assert pytest.importorskip("re").search(message, res.err + res.out)
+    assert re.search(message, res.err + res.out)
