@@ -55,16 +55,30 @@ def test_reproduction_writes_every_result(reproduction):
     # C = 4 and 7 (C = 10 is not in this sweep). On the paper basis (follower deleted) the
     # comparison's no intervention is the paper-settings P(MAC|NMAC)'s and its three DCB rows
     # are points of that basis' sweep; the DCB study with the authors' ETAs shares its
-    # high-demand C = 4 with the sensitivity study.
+    # high-demand C = 4 with the sensitivity study. The MARL spread over the shipped policies
+    # shares the default policy's two MARL rows at every level with each basis' comparison
+    # (2 × 3 per basis), and the policy study's no-DCB and C = 7 rows of the other policies
+    # (2 each) with the default-basis spread.
+    from deconflict.rl.inference import SHIPPED_MODELS
+
     episodes = pd.read_csv(folder / "episodes.csv")
     assert not episodes.duplicated(["config", "run", "root_seed"]).any()
-    assert meta["reused_runs"] == ((1 + 3 + 3 + 3) + (1 + 3) + 1) * SPEC.runs
+    spread = 2 * 2 * len(SPEC.levels) + 2 * (len(SHIPPED_MODELS) - 1)
+    assert meta["reused_runs"] == ((1 + 3 + 3 + 3) + (1 + 3) + 1 + spread) * SPEC.runs
     assert meta["computed_runs"] == len(episodes)
     sweep = pd.read_csv(folder / "capacity_sweep.csv")
     assert len(sweep) == len(SPEC.capacities) * len(SPEC.tacticals)
     assert set(sweep["runs"]) == {SPEC.runs}
     comparison = pd.read_csv(folder / "comparison_summary.csv")
     assert len(comparison) == 6 * len(SPEC.levels)
+    for sub in (folder, folder / "paper_basis"):
+        spread = pd.read_csv(sub / "marl_spread.csv")
+        assert len(spread) == 2 * len(SPEC.levels)
+        assert set(spread["policies"]) == {len(SHIPPED_MODELS)}
+        assert (spread["mac_est_per_100k_fh_min"] <= spread["mac_est_per_100k_fh_median"]).all()
+        assert (spread["mac_est_per_100k_fh_median"] <= spread["mac_est_per_100k_fh_max"]).all()
+        assert (spread[["tls_meets", "tls_fails", "tls_undecided"]].sum(axis=1)
+                == len(SHIPPED_MODELS)).all()
     assert json.loads((folder / "reproduce.json").read_text())["spec"]["runs"] == SPEC.runs
 
 
@@ -81,6 +95,8 @@ def test_report_builds_with_every_section_and_figure(reproduction):
         assert (folder / figure).is_file(), figure
     assert not re.search(r"\bnan\b", text, re.IGNORECASE)
     assert "Quick run" in text
+    assert "### MARL rows over every shipped policy" in text
+    assert "| `marl-c10-s2` |" in text  # the per-policy table names every shipped policy
 
 
 def test_report_needs_a_finished_reproduction(tmp_path):

@@ -31,6 +31,11 @@ def load_basis_results(folder: Path) -> dict[str, Any]:
     for name in ("comparison_summary", "capacity_sweep", "tls"):
         path = sub / f"{name}.csv"
         out[f"paper_{name}"] = pd.read_csv(path) if path.is_file() else None
+    for name, path in (("marl_spread", folder / "marl_spread.csv"),
+                       ("paper_marl_spread", sub / "marl_spread.csv"),
+                       ("marl_policies", folder / "marl_policies.csv"),
+                       ("paper_marl_policies", sub / "marl_policies.csv")):
+        out[name] = pd.read_csv(path) if path.is_file() else None
     path = folder / "pmac_paper.json"
     out["pmac_paper"] = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else None
     path = folder / "dcb_paper_eta.csv"
@@ -97,6 +102,7 @@ def section_bases(res: dict[str, Any]) -> str:
              "NMAC count and a Student-t bound over runs."]
     parts.append(_comparison_bases(res))
     parts.append(_sweep_bases(res))
+    parts.append(_marl_spread(res))
     parts.append(_goals(res))
     parts.append(_dcb_paper_eta(res))
     return "\n\n".join(p for p in parts if p)
@@ -131,6 +137,76 @@ def _comparison_bases(res: dict[str, Any]) -> str:
         + _table(["method", "demand", "default: est. MAC", "default verdict", "paper basis: LoWC",
                   "paper", "paper basis: est. MAC", "paper", "paper-basis verdict",
                   "paper basis: alerts", "paper"], rows)
+    )
+
+
+def _marl_spread(res: dict[str, Any]) -> str:
+    """The comparison's MARL rows as the spread over every shipped policy, on both bases."""
+    rows = []
+    models = ""
+    for label, spread in (("default", res.get("marl_spread")),
+                          ("paper", res.get("paper_marl_spread"))):
+        if spread is None:
+            continue
+        for _, r in spread.iterrows():
+            ref = PAPER_COMPARISON.get(str(r["method"]), {})
+            i = LEVELS.index(r["level"]) if r["level"] in LEVELS else None
+            models = str(r["models"])
+
+            def span(metric: str, digits: int = 2, r: pd.Series = r) -> str:
+                return (f"{_f(r[f'{metric}_min'], digits)} – {_f(r[f'{metric}_max'], digits)} "
+                        f"({_f(r[f'{metric}_median'], digits)})")
+
+            rows.append([
+                str(r["method"]), str(r["level"]), label,
+                span("mac_est_per_100k_fh"),
+                _f(ref["mac_est_per_100k_fh"][i]) if ref and i is not None else "–",
+                f"{r['tls_meets']} / {r['tls_fails']} / {r['tls_undecided']}",
+                span("lowc_per_fh", 1),
+                span("airborne_delay_s", 1),
+                _f(ref["airborne_delay_s"][i], 1) if ref and i is not None else "–",
+            ])
+    if not rows:
+        return ""
+    n = len(models.split())
+    names = ", ".join(f"`{m}`" for m in models.split())
+    return (
+        "### MARL rows over every shipped policy\n\n"
+        f"The comparison's MARL rows with each of the {n} shipped policies ({names}): "
+        "the three seeds of the paper's training (capacity 10, paper's reward: `marl-c10`, "
+        "`-s1`, `-s2`) and the two C = 7 policies. Each cell is min – max (median) over the "
+        "policies; verdicts count the policies that meet / fail / leave the TLS undecided. "
+        "Per-policy rows: `marl_policies.csv` of each basis.\n\n"
+        + _table(["method", "demand", "basis", "est. MAC /1e5 fh", "paper", "verdicts m/f/u",
+                  "LoWC /fh", "airborne delay (s)", "paper"], rows)
+        + _marl_per_policy(res)
+    )
+
+
+def _marl_per_policy(res: dict[str, Any]) -> str:
+    """Estimated MACs and verdict of each policy at high demand, on both bases."""
+    from deconflict.rl.inference import SHIPPED_MODELS
+
+    tables = [("default", res.get("marl_policies")), ("paper", res.get("paper_marl_policies"))]
+    if any(t is None for _, t in tables):
+        return ""
+    rows = []
+    for k, name in enumerate(SHIPPED_MODELS):
+        row = [f"`{name}`"]
+        for method in ("MARL", "MARL+DCB C=7"):
+            for _, table in tables:
+                model = table["model"]
+                pick = table[(model.isna() if k == 0 else model == name)
+                             & (table["method"] == method) & (table["level"] == "high")]
+                row.append("–" if pick.empty else
+                           f"{_f(pick.iloc[0]['mac_est_per_100k_fh'])} "
+                           f"{pick.iloc[0]['tls_verdict']}")
+        rows.append(row)
+    return (
+        "\n\nPer policy at high demand (estimated MACs per 100,000 fh and verdict; paper: 195.51 "
+        "without DCB, 0.66 at C = 7):\n\n"
+        + _table(["policy", "MARL, default", "MARL, paper basis", "MARL+DCB C=7, default",
+                  "MARL+DCB C=7, paper basis"], rows)
     )
 
 

@@ -109,6 +109,56 @@ def policy_configs(spec: ReproduceSpec) -> list[RunConfig]:
     return configs
 
 
+def marl_spread_configs(spec: ReproduceSpec, on_mac: str) -> list[RunConfig]:
+    """The comparison's MARL rows with every shipped policy (three training seeds of the
+    paper's way among them), at every level; the default policy as ``model=None``, so its
+    episodes are shared with the comparison."""
+    from deconflict.rl.inference import SHIPPED_MODELS
+
+    configs = []
+    for level in spec.levels:
+        for _, fields in COMPARISON_ROWS:
+            if fields.get("tactical") != "marl":
+                continue
+            for k, name in enumerate(SHIPPED_MODELS):
+                configs.append(
+                    RunConfig(
+                        level=level, detection=spec.detection, on_mac=on_mac,
+                        model=None if k == 0 else name, **fields,
+                    )
+                )
+    return configs
+
+
+SPREAD_METRICS = ("mac_est_per_100k_fh", "lowc_per_fh", "airborne_delay_s", "alerts_per_flight")
+"""Metrics whose spread over the shipped policies is tabulated."""
+
+
+def marl_spread(summary: pd.DataFrame) -> pd.DataFrame:
+    """Per (level, method): the number of policies, min / median / max of each metric of
+    :data:`SPREAD_METRICS` over them, and how many policies meet, fail or leave undecided the
+    TLS."""
+    from deconflict.rl.inference import SHIPPED_MODELS
+
+    rows = []
+    for (level, method), group in summary.groupby(["level", "method"], sort=False):
+        row: dict[str, Any] = {
+            "basis": group["basis"].iloc[0], "level": level, "method": method,
+            "policies": len(group),
+            "models": " ".join(str(m) if isinstance(m, str) else SHIPPED_MODELS[0]
+                               for m in group["model"]),
+        }
+        for metric in SPREAD_METRICS:
+            values = group[metric].astype(float)
+            row[f"{metric}_min"] = values.min()
+            row[f"{metric}_median"] = values.median()
+            row[f"{metric}_max"] = values.max()
+        for verdict in ("meets", "fails", "undecided"):
+            row[f"tls_{verdict}"] = int((group["tls_verdict"] == verdict).sum())
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
 def previous_invocations(path: Path) -> list[dict[str, Any]]:
     """Invocations recorded in an earlier ``reproduce.json`` of the folder (resumed runs)."""
     import json
@@ -186,9 +236,14 @@ def run_reproduction(
         comparison = run_comparison(
             ctx, spec.runs, spec.levels, mac, spec.detection, spec.model, basis
         )
-        timings[f"comparison_{basis.name}"] = time.perf_counter() - t
         comparison.to_csv(folder / "comparison_summary.csv", index=False)
         comparison_table(comparison).to_csv(folder / "comparison.csv", index=False)
+        configs = marl_spread_configs(spec, basis.on_mac)
+        episodes = ctx.episodes(configs, spec.runs, f"MARL spread over policies ({basis.name})")
+        per_policy = config_summary(episodes, configs, mac, basis)
+        per_policy.to_csv(folder / "marl_policies.csv", index=False)
+        marl_spread(per_policy).to_csv(folder / "marl_spread.csv", index=False)
+        timings[f"comparison_{basis.name}"] = time.perf_counter() - t
         if folder == out:
             comparison_figure(comparison, [m for m, _ in COMPARISON_ROWS], spec.levels).savefig(
                 figures / "comparison.png", dpi=130

@@ -14,7 +14,9 @@ from deconflict.tactical.detection import IntruderDetector
 from deconflict.tactical.policy import PolicyHookFactory
 from deconflict.tactical.registry import TacticalOptions
 
-SHIPPED_MODELS = ("marl-c7", "marl-c7-paper", "marl-c10")
+SHIPPED_MODELS = (
+    "marl-c7", "marl-c7-paper", "marl-c10", "marl-c10-s1", "marl-c10-s2",
+)
 """Policies shipped inside the package (``deconflict/rl/models/<name>.pt``), the default first;
 ``--model <name>`` picks one of them."""
 SHIPPED_MODEL = f"{SHIPPED_MODELS[0]}.pt"
