@@ -177,3 +177,32 @@ def test_bad_basis_options_are_clear_errors(tmp_path, capsys, args, message):
     res = run_cli(["simulate", "--runs", "2", "--out", str(tmp_path / "x"), *args], capsys)
     assert res.code == 2
     assert re.search(message, res.err + res.out)
+
+
+def test_many_demand_files_one_run_each_in_one_call(tmp_path, capsys):
+    for k in range(3):
+        res = run_cli(["demand", "--seed", str(k), "--out", str(tmp_path / f"d{k}.csv")], capsys)
+        assert res.code == 0, res.err
+    many = tmp_path / "many"
+    res = run_cli(["simulate", "--demand", str(tmp_path / "d*.csv"), "--json", "--out",
+                   str(many)], capsys)
+    assert res.code == 0, res.err
+    assert json.loads(res.out)["runs"] == 3
+    episodes = pd.read_csv(many / "episodes.csv")
+    assert list(episodes["demand_source"]) == [str(tmp_path / f"d{k}.csv") for k in range(3)]
+    config = json.loads((many / "config.json").read_text())
+    assert len(config["demand"]["files"]) == 3
+    # run 0 of the batch is the same episode as the first file flown alone (same child seed)
+    one = tmp_path / "one"
+    res = run_cli(["simulate", "--demand", str(tmp_path / "d0.csv"), "--runs", "1", "--json",
+                   "--out", str(one)], capsys)
+    assert res.code == 0, res.err
+    alone = pd.read_csv(one / "flights.csv")
+    batch = pd.read_csv(many / "flights.csv")
+    first = batch[batch["episode"] == 0].reset_index(drop=True)
+    pd.testing.assert_frame_equal(first, alone)
+    # several files fix the number of runs; a pattern that matches nothing is named
+    res = run_cli(["simulate", "--demand", str(tmp_path / "d*.csv"), "--runs", "5"], capsys)
+    assert res.code == 2 and "3 demand files" in res.err
+    res = run_cli(["simulate", "--demand", str(tmp_path / "x*.csv")], capsys)
+    assert res.code == 2 and "no file matches" in res.err

@@ -137,3 +137,16 @@ def test_sequential_verdict_on_synthetic_poisson_data_stops_and_is_right():
             right += v.verdict == truth
         assert stopped == 200
         assert right >= 190
+
+
+def test_quantiles_match_scipy_stats():
+    from scipy import stats
+
+    from deconflict.metrics.verdict import chi2_quantile, t_quantile
+
+    for df in (1, 2, 29, 299):
+        for p in (0.9, 0.975, 0.05 / 20):
+            assert t_quantile(p, df) == pytest.approx(stats.t.ppf(p, df), rel=1e-10)
+    for k in (1, 2, 7, 60, 641):
+        for p in (0.05, 0.5, 0.95, 1 - 0.05 / 20):
+            assert chi2_quantile(p, k) == pytest.approx(stats.chi2.ppf(p, k), rel=1e-10)

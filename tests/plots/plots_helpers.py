@@ -7,7 +7,7 @@ from typer.testing import CliRunner
 import deconflict.cli
 from deconflict.cli import app
 
-deconflict.cli._register()
+deconflict.cli.register_all()
 
 
 def invoke(*args: str) -> str:

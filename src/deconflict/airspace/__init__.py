@@ -1,19 +1,20 @@
 """Airspace: waypoints, routes, resources, network files and built-in scenarios."""
 
-from deconflict.airspace.files import load_network, network_to_dict, parse_network, save_network
-from deconflict.airspace.network import AircraftPerformance, Network, Resource, Route, Waypoint
-from deconflict.airspace.scenarios import builtin_scenarios, load_scenario
+from deconflict._lazy import attach
 
-__all__ = [
-    "AircraftPerformance",
-    "Network",
-    "Resource",
-    "Route",
-    "Waypoint",
-    "builtin_scenarios",
-    "load_network",
-    "load_scenario",
-    "network_to_dict",
-    "parse_network",
-    "save_network",
-]
+__getattr__, __dir__, __all__ = attach(
+    __name__,
+    {
+        "load_network": "files",
+        "network_to_dict": "files",
+        "parse_network": "files",
+        "save_network": "files",
+        "AircraftPerformance": "network",
+        "Network": "network",
+        "Resource": "network",
+        "Route": "network",
+        "Waypoint": "network",
+        "builtin_scenarios": "scenarios",
+        "load_scenario": "scenarios",
+    },
+)

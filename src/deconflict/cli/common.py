@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.console import Console
 
-from deconflict import threads
-from deconflict.airspace import Network, load_scenario
-from deconflict.demand import DEMAND_LEVELS_S, resolve_interval_s
+from deconflict.demand.levels import DEMAND_LEVELS_S, resolve_interval_s
 from deconflict.errors import InputError
+
+if TYPE_CHECKING:
+    from deconflict.airspace import Network
 
 console = Console()
 
@@ -43,6 +44,8 @@ SeedOpt = Annotated[int, typer.Option(help="Root random seed.")]
 
 def scenario(name: str) -> Network:
     """Load a scenario, as the CLI does everywhere."""
+    from deconflict.airspace import load_scenario
+
     return load_scenario(name)
 
 
@@ -60,6 +63,8 @@ def print_json(data: Any) -> None:
 
 def limit_threads() -> None:
     """Keep numeric libraries to one thread: our parallelism is over episodes, not inside BLAS."""
+    from deconflict import threads
+
     threads.limit_threads()
 
 

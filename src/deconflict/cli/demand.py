@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 
 from deconflict.cli import app
@@ -21,7 +20,6 @@ from deconflict.cli.common import (
     output_path,
     scenario,
 )
-from deconflict.demand import generate_schedule, save_schedule
 
 
 @app.command("demand")
@@ -35,6 +33,10 @@ def demand(
     out: Annotated[Path, typer.Option(help="CSV file to write.")] = Path("demand.csv"),
 ) -> None:
     """Draw one flight schedule table (SPEC §1) and write it as a demand CSV."""
+    import numpy as np
+
+    from deconflict.demand import generate_schedule, save_schedule
+
     net = scenario(scenario_name)
     lam = interval(level, interval_s)
     output_path(out, "the demand file")

@@ -7,39 +7,14 @@ import os
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
-import pandas as pd
 import typer
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
-from rich.table import Table
 
 from deconflict.cli import app
 from deconflict.cli.common import BasisOpt, OnMacOpt, console, limit_threads
 from deconflict.errors import InputError
 from deconflict.experiments.paper import LEVELS
-from deconflict.experiments.report import fmt
-from deconflict.experiments.rundir import manifest, write_json
-from deconflict.experiments.runner import BACKENDS, EpisodeStore, TaskResult, make_backend
-from deconflict.experiments.studies import (
-    StudyContext,
-    comparison_table,
-    parse_capacities,
-    parse_names,
-    run_comparison,
-    run_pmac,
-    run_speed_curves,
-    run_sweep,
-    sweep_table,
-    tls_capacities,
-)
 from deconflict.metrics.basis import (
     ACAS_X_RISK_RATIO,
     PAPER_P_MAC_GIVEN_NMAC,
@@ -48,7 +23,15 @@ from deconflict.metrics.basis import (
     MacModel,
     get_basis,
 )
-from deconflict.tactical.registry import TACTICAL_METHODS
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from deconflict.experiments.runner import TaskResult
+    from deconflict.experiments.studies import StudyContext
+
+# Studies, tables and figures are imported inside the commands, after the options have parsed,
+# so that --help and argument errors stay fast (see deconflict.cli).
 
 experiment_app = typer.Typer(
     help="The paper's studies: P(MAC|NMAC), capacity sweep, comparison, speed curves.",
@@ -87,7 +70,7 @@ ModelOpt = Annotated[
     Path | None,
     typer.Option(
         help="Learned policy for MARL: a model file or a shipped policy "
-        "(marl-c7, the default; marl-c7-paper; marl-c10)."
+        "(marl-c7, the default; marl-c7-paper; marl-c10, marl-c10-s1, marl-c10-s2)."
     ),
 ]
 DetectionOpt = Annotated[str, typer.Option(help="Intruder detection: forward or all.")]
@@ -125,8 +108,18 @@ def study_context(
     limit_threads()
     if chunk < 1:
         raise InputError(f"--chunk must be >= 1 (got {chunk})")
-    if backend not in BACKENDS:
-        raise InputError(f"unknown backend '{backend}': use one of {', '.join(BACKENDS)}")
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    from deconflict.experiments.runner import EpisodeStore, make_backend
+    from deconflict.experiments.studies import StudyContext
+
     runner = make_backend(backend, default_workers(workers), address)
     progress = Progress(
         TextColumn("{task.description:<22}"),
@@ -161,6 +154,8 @@ def study_context(
 
 def report_failures(ctx: StudyContext, folder: Path) -> None:
     """Write ``failures.json``; exit 1 naming every failed configuration and seed."""
+    from deconflict.experiments.rundir import write_json
+
     path = folder / "failures.json"
     if not ctx.failures:
         path.unlink(missing_ok=True)
@@ -195,6 +190,8 @@ def resolve_p_mac(
     """The MAC model of ``--p-mac`` on ``basis`` (``estimate`` runs ``pmac`` into ``folder``)."""
     from deconflict.airspace import load_scenario
     from deconflict.cli.common import mac_model
+    from deconflict.experiments.rundir import write_json
+    from deconflict.experiments.studies import run_pmac
 
     if value == "estimate":
         est = run_pmac(ctx, runs, on_mac=basis.on_mac)
@@ -234,6 +231,8 @@ def model_arg(model: Path | None, detection: str | None = None) -> str | None:
 
 def save_meta(folder: Path, study: str, params: dict[str, Any], seed: int) -> None:
     """``<study>.config.json`` and ``manifest.json`` of a study folder."""
+    from deconflict.experiments.rundir import manifest, write_json
+
     write_json(folder / f"{study}.config.json", params)
     write_json(folder / "manifest.json", manifest(seed))
 
@@ -262,6 +261,9 @@ def pmac_cmd(
     encounter, per decision interval, per 1 s sample and per decision-instant sample, each
     with a bootstrap 95 % CI. Pass the pmac.json it writes to --p-mac."""
     check_runs(runs)
+    from deconflict.experiments.rundir import write_json
+    from deconflict.experiments.studies import run_pmac
+
     folder = out_dir(out, "pmac")
     params = {"runs": runs, "level": level, "seed": seed, "scenario": scenario_name,
               "on_mac": on_mac}
@@ -275,6 +277,8 @@ def pmac_cmd(
 
 
 def _print_pmac(est: dict[str, Any]) -> None:
+    from rich.table import Table
+
     view = Table(
         title=f"P(MAC|NMAC), {est['scenario']}, {est['runs']:.0f} unmitigated runs, "
         f"{est['mac_encounters']:.0f} MACs (on-mac {est['on_mac']})"
@@ -324,6 +328,16 @@ def sweep_cmd(
 ) -> None:
     """Estimated MACs against DCB capacity per tactical method, TLS verdicts with confidence,
     the largest capacity that meets the TLS."""
+    from deconflict.experiments.rundir import write_json
+    from deconflict.experiments.studies import (
+        parse_capacities,
+        parse_names,
+        run_sweep,
+        sweep_table,
+        tls_capacities,
+    )
+    from deconflict.tactical.registry import TACTICAL_METHODS
+
     chosen = get_basis(basis)
     caps = parse_capacities(capacities)
     methods = parse_names(tactical, sorted(TACTICAL_METHODS), "tactical method")
@@ -374,6 +388,11 @@ def sweep_cmd(
 
 
 def _print_sweep(table: pd.DataFrame, tls: pd.DataFrame) -> None:
+    import pandas as pd
+    from rich.table import Table
+
+    from deconflict.experiments.report import fmt
+
     view = Table(title="estimated MACs / 100,000 fh (mean ± 95 % CI, TLS verdict; paper)")
     view.add_column("C", justify="right")
     methods = list(dict.fromkeys(table["tactical"]))
@@ -428,6 +447,9 @@ def comparison_cmd(
 ) -> None:
     """The paper's six-method table (no intervention, rule, MARL, DCB C=1, rule+DCB C=4,
     MARL+DCB C=7) at each demand level, every metric with its 95 % CI beside the paper's."""
+    from deconflict.experiments.rundir import write_json
+    from deconflict.experiments.studies import comparison_table, parse_names, run_comparison
+
     chosen = get_basis(basis)
     lv = parse_names(levels, LEVELS, "demand level")
     check_runs(runs)
@@ -472,6 +494,11 @@ def comparison_cmd(
 
 
 def _print_comparison(table: pd.DataFrame, levels: list[str]) -> None:
+    import pandas as pd
+    from rich.table import Table
+
+    from deconflict.experiments.report import fmt
+
     metrics = [
         ("lowc_per_fh", "LoWC/fh", 1),
         ("mac_est_per_100k_fh", "est. MAC", 2),
@@ -514,6 +541,8 @@ def speed_cmd(
     limit_threads()
     if run < 0:
         raise InputError(f"--run must be >= 0 (got {run})")
+    from deconflict.experiments.studies import run_speed_curves
+
     folder = out_dir(out, "speed-curves")
     t0 = time.perf_counter()
     path = run_speed_curves(

@@ -3,13 +3,10 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
-import numpy as np
 import typer
-from rich.table import Table
 
-from deconflict.airspace.network import Network
 from deconflict.cli import app
 from deconflict.cli.common import (
     FlightsOpt,
@@ -25,10 +22,11 @@ from deconflict.cli.common import (
     print_json,
     scenario,
 )
-from deconflict.demand import Schedule, generate_schedule, load_schedule
 from deconflict.errors import InputError
-from deconflict.strategic import PlanError, StrategicOptions, make_planner
-from deconflict.strategic.table import occupancy_table, plan_table, resource_capacities
+
+if TYPE_CHECKING:
+    from deconflict.airspace.network import Network
+    from deconflict.demand import Schedule
 
 DemandOpt = Annotated[Path | None, typer.Option(help="Demand CSV to plan (default: draw one).")]
 MethodOpt = Annotated[
@@ -97,6 +95,10 @@ def _schedule(
     seed: int,
 ) -> tuple[Schedule, str]:
     """The schedule to plan and a sentence saying where it came from."""
+    import numpy as np
+
+    from deconflict.demand import generate_schedule, load_schedule
+
     rng = np.random.default_rng(seed)
     if demand is not None:
         schedule = load_schedule(demand, net)
@@ -132,6 +134,8 @@ def _summary(
 
 
 def _print(summary: dict[str, Any], note: str, capacity_note: str) -> None:
+    from rich.table import Table
+
     console.print(f"[bold]{summary['method']}[/] plan for {note}; {capacity_note}", soft_wrap=True)
     head = Table(show_header=False)
     head.add_row("mean ground delay", f"{summary['mean_ground_delay_s']:.1f} s")
@@ -200,6 +204,9 @@ def plan(
 ) -> None:
     """Plan ground delays for one flight schedule and report delay, gap and window occupancy."""
     import time
+
+    from deconflict.strategic import PlanError, StrategicOptions, make_planner
+    from deconflict.strategic.table import occupancy_table, plan_table, resource_capacities
 
     limit_threads()
     net = scenario(scenario_name)

@@ -10,8 +10,6 @@ import typer
 from deconflict.cli import app
 from deconflict.cli.common import console, output_path
 from deconflict.errors import InputError
-from deconflict.plots.recorded import load_recorded_episode
-from deconflict.plots.speed import speed_figure
 
 plot_app = typer.Typer(help="Figures rebuilt from saved runs.", no_args_is_help=True)
 app.add_typer(plot_app, name="plot")
@@ -37,6 +35,9 @@ def speed_curves_cmd(
     out: Annotated[Path, typer.Option(help="Figure file (PNG, PDF, SVG).")] = Path("speed.png"),
 ) -> None:
     """Speed (kt) against time of the same aircraft in several runs (the paper's Figure 8)."""
+    from deconflict.plots.recorded import load_recorded_episode
+    from deconflict.plots.speed import speed_figure
+
     output_path(out, "the figure")
     records = [load_recorded_episode(r, episode) for r in runs]
     wanted = [f.strip() for f in flights.split(",") if f.strip()] if flights else None

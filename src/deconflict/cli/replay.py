@@ -9,8 +9,6 @@ import typer
 
 from deconflict.cli import app
 from deconflict.cli.common import console, output_path
-from deconflict.plots.recorded import load_recorded_episode
-from deconflict.plots.replay import save_replay
 
 RunDirArg = Annotated[
     Path, typer.Argument(help="Run directory written by `deconflict simulate --trajectories`.")
@@ -33,6 +31,9 @@ def replay(
     labels: Annotated[bool, typer.Option(help="Write flight ids beside the aircraft.")] = True,
 ) -> None:
     """Animated map of one episode: routes, resources, aircraft coloured by separation state."""
+    from deconflict.plots.recorded import load_recorded_episode
+    from deconflict.plots.replay import save_replay
+
     output_path(out, "the replay")
     record = load_recorded_episode(run_dir, episode)
     frames = save_replay(record, out, every_s=every_s, fps=fps, trail_s=trail_s, labels=labels)

@@ -27,8 +27,6 @@ from deconflict.cli.experiment import (
     study_context,
 )
 from deconflict.errors import InputError
-from deconflict.experiments.report import build_report
-from deconflict.experiments.reproduce import ReproduceSpec, run_reproduction
 
 
 @app.command("reproduce")
@@ -62,6 +60,9 @@ def reproduce(
 ) -> None:
     """P(MAC|NMAC), the capacity sweep, the six-method comparison, an ETA sensitivity study,
     speed curves, DCB and learning-curve figures, and report.md comparing all with the paper."""
+    from deconflict.experiments.report import build_report
+    from deconflict.experiments.reproduce import ReproduceSpec, run_reproduction
+
     folder = out_dir(out, "report")
     if report_only:
         console.print(f"report written to {build_report(folder)}")

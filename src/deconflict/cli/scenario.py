@@ -5,14 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
-from rich.table import Table
 
-from deconflict.airspace import builtin_scenarios, network_to_dict, save_network
 from deconflict.cli import app
 from deconflict.cli.common import console, output_path, print_json, scenario
-from deconflict.units import KT_TO_MPS
 
 scenario_app = typer.Typer(help="List, inspect and export route networks.", no_args_is_help=True)
 app.add_typer(scenario_app, name="scenario")
@@ -21,6 +17,8 @@ app.add_typer(scenario_app, name="scenario")
 @scenario_app.command("list")
 def list_() -> None:
     """List the scenarios shipped with the package."""
+    from deconflict.airspace import builtin_scenarios
+
     for name in builtin_scenarios():
         typer.echo(name)
 
@@ -36,6 +34,13 @@ def show(
     ] = False,
 ) -> None:
     """Summary tables of a network: routes, legs, resources, aircraft performance."""
+    import math
+
+    from rich.table import Table
+
+    from deconflict.airspace import network_to_dict
+    from deconflict.units import KT_TO_MPS
+
     net = scenario(name)
     output_path(plot, "the map")
     if json_:
@@ -61,7 +66,7 @@ def show(
             res.add_row(
                 rsc.id,
                 "planner default" if rsc.capacity is None else str(rsc.capacity),
-                *["–" if np.isnan(v) else f"{v:.0f}" for v in offsets[:, j]],
+                *["–" if math.isnan(v) else f"{v:.0f}" for v in offsets[:, j]],
             )
         console.print(res)
         ac = net.aircraft
@@ -95,6 +100,8 @@ def export(
     out: Annotated[Path, typer.Option(help="Network file to write (.toml).")],
 ) -> None:
     """Write a network as a TOML file, to start your own network from a built-in one."""
+    from deconflict.airspace import save_network
+
     output_path(out, "the network file")
     save_network(scenario(name), out)
     console.print(f"network written to {out}")

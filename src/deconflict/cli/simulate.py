@@ -5,12 +5,9 @@ from __future__ import annotations
 import dataclasses
 import time
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
-import numpy as np
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-from rich.table import Table
 
 from deconflict.cli import app
 from deconflict.cli.common import (
@@ -30,20 +27,11 @@ from deconflict.cli.common import (
     print_json,
     scenario,
 )
-from deconflict.demand import load_schedule
 from deconflict.errors import InputError
-from deconflict.experiments.montecarlo import (
-    BatchOutput,
-    DemandSpec,
-    MonteCarloSpec,
-    run_monte_carlo,
-)
-from deconflict.experiments.rundir import manifest, new_run_dir, save_batch, write_json
-from deconflict.metrics import get_basis, summarize
-from deconflict.metrics.basis import ACAS_X_RISK_RATIO, TLS_MAC_PER_100K_FH, MacModel
-from deconflict.sim import SimConfig
-from deconflict.strategic import StrategicOptions, make_planner
-from deconflict.tactical import TacticalOptions, make_hook_factory
+from deconflict.metrics.basis import ACAS_X_RISK_RATIO, TLS_MAC_PER_100K_FH, MacModel, get_basis
+
+if TYPE_CHECKING:
+    from deconflict.experiments.montecarlo import BatchOutput, MonteCarloSpec
 
 _ROWS = (
     ("flights", "flights per run", "{:.1f}"),
@@ -74,15 +62,21 @@ def simulate(
     generator: GeneratorOpt = "beta",
     flights_per_route: FlightsOpt = 10,
     demand: Annotated[
-        Path | None, typer.Option(help="Demand CSV used by every run instead of a generator.")
+        list[str] | None,
+        typer.Option(
+            help="Demand CSV instead of a generator. One file: every run flies it. Several "
+            "(repeat --demand, or a quoted glob such as 'days/*.csv'): one run per file, in "
+            "the order given (globs sorted), all in one batch."
+        ),
     ] = None,
     runs: Annotated[
-        str,
+        str | None,
         typer.Option(
-            help="Monte Carlo episodes, or 'auto': batches of --auto-step runs until the TLS "
-            "verdict is decided or --max-runs is reached."
+            help="Monte Carlo episodes (default 30, or one per demand file), or 'auto': "
+            "batches of --auto-step runs until the TLS verdict is decided or --max-runs is "
+            "reached."
         ),
-    ] = "30",
+    ] = None,
     max_runs: Annotated[
         int | None, typer.Option(help="Cap of --runs auto (required with it).")
     ] = None,
@@ -133,7 +127,7 @@ def simulate(
         Path | None,
         typer.Option(
             help="Learned policy for --tactical marl: a model file or a shipped policy "
-            "(marl-c7, the default; marl-c7-paper; marl-c10)."
+            "(marl-c7, the default; marl-c7-paper; marl-c10, marl-c10-s1, marl-c10-s2)."
         ),
     ] = None,
     dt_s: Annotated[float, typer.Option("--dt", help="Integration step (s).")] = 1.0,
@@ -159,13 +153,43 @@ def simulate(
 ) -> None:
     """Simulate Monte Carlo episodes; report every safety and efficiency metric (mean, 95 % CI)."""
     limit_threads()
-    n_runs, looks = _runs_plan(runs, max_runs, auto_step)
+    files = demand_files(demand or [])
+    if len(files) > 1:
+        if runs is not None and runs != str(len(files)):
+            raise InputError(
+                f"--runs {runs} with {len(files)} demand files: several files give one run "
+                "each; leave --runs out (or give one --demand file to fly it in every run)"
+            )
+        runs = str(len(files))
+    n_runs, looks = _runs_plan(runs or "30", max_runs, auto_step)
     chosen = get_basis(basis)
+    # the heavy imports, after every option has parsed (see deconflict.cli)
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
+
+    from deconflict.demand import load_schedule
+    from deconflict.experiments.montecarlo import DemandSpec, MonteCarloSpec, run_monte_carlo
+    from deconflict.experiments.rundir import manifest, new_run_dir, save_batch, write_json
+    from deconflict.metrics.summary import summarize
+    from deconflict.sim.simulator import SimConfig
+    from deconflict.strategic import StrategicOptions, make_planner
+    from deconflict.tactical.registry import TacticalOptions, make_hook_factory
+
     net = scenario(scenario_name)
     lam = interval(level, interval_s)
-    schedule = load_schedule(demand, net) if demand is not None else None
+    tables = tuple(load_schedule(f, net) for f in files)
     demand_spec = DemandSpec(
-        generator=generator, interval_s=lam, flights_per_route=flights_per_route, schedule=schedule
+        generator=generator,
+        interval_s=lam,
+        flights_per_route=flights_per_route,
+        schedule=tables[0] if len(tables) == 1 else None,
+        schedules=tables if len(tables) > 1 else (),
+        sources=tuple(str(f) for f in files) if len(tables) > 1 else (),
     )
     mac = mac_model(p_mac, basis, scenario_name, net, beta)
     sim = SimConfig(
@@ -210,10 +234,14 @@ def simulate(
         "scenario": net.name,
         "scenario_source": scenario_name,
         "demand": {
-            "source": str(demand) if demand is not None else "generator",
-            "generator": None if demand is not None else generator,
-            "interval_s": None if demand is not None else lam,
-            "flights_per_route": None if demand is not None else flights_per_route,
+            "source": (
+                "generator" if not files else str(files[0]) if len(files) == 1
+                else "one file per run"
+            ),
+            "files": [str(f) for f in files],
+            "generator": None if files else generator,
+            "interval_s": None if files else lam,
+            "flights_per_route": None if files else flights_per_route,
         },
         "strategic": {
             "method": strategic,
@@ -281,13 +309,17 @@ def simulate(
 
 
 def _print_table(summary: dict[str, float], title: str) -> None:
+    import math
+
+    from rich.table import Table
+
     table = Table(title=title)
     table.add_column("metric")
     table.add_column("mean", justify="right")
     table.add_column("± 95 % CI", justify="right")
     for key, label, fmt in _ROWS:
         mean, half = summary[key], summary[f"{key}_ci95"]
-        table.add_row(label, fmt.format(mean), "–" if np.isnan(half) else fmt.format(half))
+        table.add_row(label, fmt.format(mean), "–" if math.isnan(half) else fmt.format(half))
     console.print(table)
     console.print(
         f"estimated MACs = P(MAC|NMAC) {summary['p_mac_given_nmac']:.4g} (measured on the "
@@ -312,6 +344,32 @@ def verdict_line(summary: dict[str, Any]) -> str:
     if verdict == "undecided" and summary.get("tls_runs_needed") is not None:
         text += f"; about {summary['tls_runs_needed']:,} runs would decide it at this rate"
     return text
+
+
+def demand_files(items: list[str]) -> list[Path]:
+    """The demand files of ``--demand``: paths as given, and glob patterns expanded (sorted).
+
+    Raises:
+        InputError: a pattern matches no file, or a file is named twice.
+    """
+    import glob
+
+    files: list[Path] = []
+    for item in items:
+        if any(c in item for c in "*?[") and not Path(item).exists():
+            matches = sorted(glob.glob(item))
+            if not matches:
+                raise InputError(f"--demand '{item}': no file matches this pattern")
+            files.extend(Path(m) for m in matches)
+        else:
+            files.append(Path(item))
+    seen: set[Path] = set()
+    for f in files:
+        key = f.resolve()
+        if key in seen:
+            raise InputError(f"--demand '{f}' is given twice: each file is one run")
+        seen.add(key)
+    return files
 
 
 def _runs_plan(runs: str, max_runs: int | None, step: int) -> tuple[int, int | None]:
@@ -351,6 +409,9 @@ def _sequential(
     looks it took.
     """
     import pandas as pd
+
+    from deconflict.experiments.montecarlo import run_monte_carlo
+    from deconflict.metrics.summary import summarize
 
     alpha = 0.05 / looks
     parts: list[Any] = []

@@ -8,12 +8,10 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
 from deconflict.cli import app
 from deconflict.cli.common import console, limit_threads
 from deconflict.errors import InputError
-from deconflict.experiments.rundir import manifest, write_json
 
 
 def _one_capacity(text: str) -> int | None:
@@ -145,7 +143,15 @@ def train(
     """Train the attention policy with PPO on DCB-conditioned schedule tables."""
     limit_threads()
     import torch
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
 
+    from deconflict.experiments.rundir import manifest, write_json
     from deconflict.rl.ppo import PPOConfig
     from deconflict.rl.rewards import RewardWeights
     from deconflict.rl.train import RolloutWorkerDied, TrainConfig, Trainer

@@ -1,20 +1,16 @@
 """Demand: flight schedules, generators (beta, Poisson, uniform) and CSV files."""
 
-from deconflict.demand.files import load_schedule, save_schedule
-from deconflict.demand.schedule import (
-    DEMAND_LEVELS_S,
-    GENERATORS,
-    Schedule,
-    generate_schedule,
-    resolve_interval_s,
-)
+from deconflict._lazy import attach
 
-__all__ = [
-    "DEMAND_LEVELS_S",
-    "GENERATORS",
-    "Schedule",
-    "generate_schedule",
-    "load_schedule",
-    "resolve_interval_s",
-    "save_schedule",
-]
+__getattr__, __dir__, __all__ = attach(
+    __name__,
+    {
+        "load_schedule": "files",
+        "save_schedule": "files",
+        "DEMAND_LEVELS_S": "levels",
+        "GENERATORS": "schedule",
+        "Schedule": "schedule",
+        "generate_schedule": "schedule",
+        "resolve_interval_s": "levels",
+    },
+)

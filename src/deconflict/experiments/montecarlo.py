@@ -24,7 +24,8 @@ from deconflict.strategic.registry import Planner, StrategicOptions, make_planne
 
 @dataclass(frozen=True)
 class DemandSpec:
-    """Where each episode's flights come from: a generator, or one fixed schedule."""
+    """Where each episode's flights come from: a generator, one fixed schedule for every
+    episode, or one schedule per episode (many demand files in one call)."""
 
     generator: str = "beta"
     """Departure-time generator (``beta``, ``poisson``, ``uniform``)."""
@@ -34,9 +35,19 @@ class DemandSpec:
     """Flights per route and episode."""
     schedule: Schedule | None = None
     """A fixed schedule used by every episode (cruise speeds drawn per episode if absent)."""
+    schedules: tuple[Schedule, ...] = ()
+    """One schedule per episode: run k flies ``schedules[k]`` (exactly as many runs)."""
+    sources: tuple[str, ...] = ()
+    """Where each of ``schedules`` came from (a file name), for the episode table."""
 
-    def draw(self, network: Network, rng: np.random.Generator) -> Schedule:
-        """One episode's schedule, with cruise speeds."""
+    def draw(self, network: Network, rng: np.random.Generator, run: int = 0) -> Schedule:
+        """Run ``run``'s schedule, with cruise speeds."""
+        if self.schedules:
+            if not 0 <= run < len(self.schedules):
+                raise InputError(
+                    f"run {run} has no demand table: {len(self.schedules)} were given"
+                )
+            return self.schedules[run].with_cruise_speeds(network, rng)
         if self.schedule is not None:
             return self.schedule.with_cruise_speeds(network, rng)
         return generate_schedule(
@@ -74,6 +85,12 @@ class MonteCarloSpec:
             raise InputError(f"first run must be >= 0 (got {self.first_run})")
         if self.batch_size < 1:
             raise InputError(f"batch size must be >= 1 (got {self.batch_size})")
+        tables = len(self.demand.schedules)
+        if tables and self.first_run + self.runs > tables:
+            raise InputError(
+                f"{tables} demand tables give {tables} runs, not "
+                f"{self.first_run + self.runs}: one run per table"
+            )
 
 
 @dataclass
@@ -116,7 +133,7 @@ def episode_seeds(seed: int, runs: int, first: int = 0) -> list[np.random.SeedSe
 def build_episode(spec: MonteCarloSpec, seq: np.random.SeedSequence) -> Episode:
     """Draw one episode's demand and plan its releases."""
     rng = np.random.default_rng(seq)
-    schedule = spec.demand.draw(spec.network, rng)
+    schedule = spec.demand.draw(spec.network, rng, int(seq.spawn_key[-1]))
     plan = spec.planner(schedule, spec.network)
     return Episode(schedule, plan.release_s)
 
@@ -140,6 +157,9 @@ def iter_batches(spec: MonteCarloSpec) -> Iterator[BatchOutput]:
         )
         table.insert(1, "seed_entropy", [str(s.entropy) for s in batch_seeds])
         table.insert(2, "seed_spawn_key", [s.spawn_key[-1] for s in batch_seeds])
+        if spec.demand.sources:
+            table.insert(3, "demand_source",
+                         [spec.demand.sources[s.spawn_key[-1]] for s in batch_seeds])
         yield BatchOutput(start, result, flights, events, table)
 
 

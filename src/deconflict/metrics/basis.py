@@ -15,14 +15,15 @@ basis b. :data:`P_BASES` names the NMAC counts P can be measured on.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
-
-import numpy as np
-import pandas as pd
+from typing import TYPE_CHECKING, Any
 
 from deconflict.errors import InputError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 PAPER_P_MAC_GIVEN_NMAC = 5.038e-3
 """P(MAC | NMAC) of the paper (200 unmitigated runs, NMACs sampled every 1 s: SPEC §3.1)."""
@@ -126,7 +127,7 @@ class PMacValue:
     """Bootstrap 95 % interval, when measured."""
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.value) and 0.0 < self.value <= 1.0):
+        if not (math.isfinite(self.value) and 0.0 < self.value <= 1.0):
             raise InputError(
                 f"P(MAC|NMAC) must lie in (0, 1] (got {self.value:g} from {self.source})"
             )
@@ -342,6 +343,8 @@ def bootstrap_p(
     episodes: pd.DataFrame, p_basis: str, seed: int = 0, resamples: int = 2000
 ) -> tuple[float, float]:
     """Percentile-bootstrap 95 % interval of :func:`estimate_p`, resampling whole runs."""
+    import numpy as np
+
     mac = episodes[MAC_COUNT].to_numpy(dtype=float)
     nmac = episodes[P_BASES[p_basis]].to_numpy(dtype=float)
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(2**31,)))

@@ -6,7 +6,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from deconflict.errors import InputError
 from deconflict.metrics.basis import (
@@ -17,7 +16,7 @@ from deconflict.metrics.basis import (
     MacModel,
     estimate_p,
 )
-from deconflict.metrics.verdict import tls_verdict
+from deconflict.metrics.verdict import t_quantile, tls_verdict
 
 
 def estimate_p_mac_given_nmac(episodes: pd.DataFrame, p_basis: str = "encounter") -> float:
@@ -89,7 +88,7 @@ def mean_ci95(values: np.ndarray) -> tuple[float, float]:
     mean = float(x.mean())
     if x.size < 2:
         return mean, float("nan")
-    half = float(stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size))
+    half = t_quantile(0.975, x.size - 1) * float(x.std(ddof=1)) / float(np.sqrt(x.size))
     return mean, half
 
 

@@ -21,7 +21,6 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
 VERDICTS = ("meets", "fails", "undecided")
 """Possible verdicts."""
@@ -59,10 +58,29 @@ class Verdict:
         return asdict(self)
 
 
+def t_quantile(p: float, df: float) -> float:
+    """Quantile ``p`` of Student's t with ``df`` degrees of freedom (``scipy.stats.t.ppf``).
+
+    ``scipy.special`` is imported here, not ``scipy.stats``: the same functions, without the
+    half second that ``scipy.stats`` takes to import (issue 14).
+    """
+    from scipy import special
+
+    return float(special.stdtrit(df, p))
+
+
+def chi2_quantile(p: float, k: float) -> float:
+    """Quantile ``p`` of the chi-square law with ``k`` degrees of freedom
+    (``scipy.stats.chi2.ppf``)."""
+    from scipy import special
+
+    return float(special.chdtri(k, 1.0 - p))
+
+
 def poisson_bounds(n: float, alpha: float) -> tuple[float, float]:
     """Exact one-sided (lower, upper) bounds at level 1 − alpha on a Poisson mean, count ``n``."""
-    lower = 0.0 if n <= 0 else float(stats.chi2.ppf(alpha, 2 * n) / 2)
-    upper = float(stats.chi2.ppf(1 - alpha, 2 * n + 2) / 2)
+    lower = 0.0 if n <= 0 else chi2_quantile(alpha, 2 * n) / 2
+    upper = chi2_quantile(1 - alpha, 2 * n + 2) / 2
     return lower, upper
 
 
@@ -70,7 +88,7 @@ def _t_bounds(values: np.ndarray, alpha: float) -> tuple[float, float]:
     x = values[np.isfinite(values)]
     if x.size < 2:
         return 0.0, math.inf
-    half = float(stats.t.ppf(1 - alpha, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size))
+    half = t_quantile(1 - alpha, x.size - 1) * float(x.std(ddof=1)) / math.sqrt(x.size)
     return max(0.0, float(x.mean()) - half), float(x.mean()) + half
 
 

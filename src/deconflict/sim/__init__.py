@@ -1,29 +1,28 @@
 """Simulation: traffic state, exact separation, and the batched simulator."""
 
-from deconflict.sim.kernel import Approach, SpeedUpdate, accelerate, closest_approach
-from deconflict.sim.routes import RouteTable
-from deconflict.sim.separation import LEVELS, SeparationMonitor, StepPaths
-from deconflict.sim.simulator import Episode, SimConfig, SimResult, Simulator, Trajectories
-from deconflict.sim.state import AIRBORNE, ARRIVED, WAITING, Controls, DecisionHook, TrafficState
+from deconflict._lazy import attach
 
-__all__ = [
-    "AIRBORNE",
-    "ARRIVED",
-    "LEVELS",
-    "WAITING",
-    "Approach",
-    "Controls",
-    "DecisionHook",
-    "Episode",
-    "RouteTable",
-    "SeparationMonitor",
-    "SimConfig",
-    "SimResult",
-    "Simulator",
-    "SpeedUpdate",
-    "StepPaths",
-    "TrafficState",
-    "Trajectories",
-    "accelerate",
-    "closest_approach",
-]
+__getattr__, __dir__, __all__ = attach(
+    __name__,
+    {
+        "Approach": "kernel",
+        "SpeedUpdate": "kernel",
+        "accelerate": "kernel",
+        "closest_approach": "kernel",
+        "RouteTable": "routes",
+        "LEVELS": "separation",
+        "SeparationMonitor": "separation",
+        "StepPaths": "separation",
+        "Episode": "simulator",
+        "SimConfig": "simulator",
+        "SimResult": "simulator",
+        "Simulator": "simulator",
+        "Trajectories": "simulator",
+        "AIRBORNE": "state",
+        "ARRIVED": "state",
+        "WAITING": "state",
+        "Controls": "state",
+        "DecisionHook": "state",
+        "TrafficState": "state",
+    },
+)

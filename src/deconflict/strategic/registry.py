@@ -15,8 +15,6 @@ import numpy as np
 from deconflict.airspace.network import Network
 from deconflict.demand.schedule import Schedule
 from deconflict.errors import InputError
-from deconflict.strategic.heuristic import solve_heuristic
-from deconflict.strategic.milp import solve_milp
 from deconflict.strategic.options import NO_DCB_SEPARATION_S, StrategicOptions
 from deconflict.strategic.plan import DelayPlan, separate_departures
 from deconflict.strategic.problem import DCBProblem, build_problem
@@ -52,12 +50,26 @@ def _dcb(method: str, options: StrategicOptions, solve: Solver) -> Planner:
     return plan
 
 
+# The solvers are imported when a plan is made: HiGHS and scipy.sparse are not needed to fly
+# the paper's traffic without DCB, and cost a tenth of a second at start-up (issue 14).
+
+
 def _milp(options: StrategicOptions) -> Planner:
-    return _dcb("milp", options, lambda problem: solve_milp(problem, options))
+    def solve(problem: DCBProblem) -> tuple[np.ndarray, dict[str, float | str]]:
+        from deconflict.strategic.milp import solve_milp
+
+        return solve_milp(problem, options)
+
+    return _dcb("milp", options, solve)
 
 
 def _heuristic(options: StrategicOptions) -> Planner:
-    return _dcb("heuristic", options, solve_heuristic)
+    def solve(problem: DCBProblem) -> tuple[np.ndarray, dict[str, float | str]]:
+        from deconflict.strategic.heuristic import solve_heuristic
+
+        return solve_heuristic(problem)
+
+    return _dcb("heuristic", options, solve)
 
 
 PLANNERS: dict[str, Callable[[StrategicOptions], Planner]] = {

@@ -1,36 +1,24 @@
 """Tactical deconfliction: speed advisories from rule-based and learned policies."""
 
-from deconflict.tactical.detection import IntruderDetector, Intruders
-from deconflict.tactical.policy import (
-    Advisory,
-    HoldPolicy,
-    Observation,
-    PolicyHook,
-    PolicyHookFactory,
-    TacticalPolicy,
-)
-from deconflict.tactical.registry import (
-    DETECTION_MODES,
-    TACTICAL_METHODS,
-    TacticalOptions,
-    make_hook_factory,
-)
-from deconflict.tactical.rule import RULE_PRESETS, RuleBasedPolicy, RuleConfig
+from deconflict._lazy import attach
 
-__all__ = [
-    "DETECTION_MODES",
-    "RULE_PRESETS",
-    "TACTICAL_METHODS",
-    "Advisory",
-    "HoldPolicy",
-    "IntruderDetector",
-    "Intruders",
-    "Observation",
-    "PolicyHook",
-    "PolicyHookFactory",
-    "RuleBasedPolicy",
-    "RuleConfig",
-    "TacticalOptions",
-    "TacticalPolicy",
-    "make_hook_factory",
-]
+__getattr__, __dir__, __all__ = attach(
+    __name__,
+    {
+        "IntruderDetector": "detection",
+        "Intruders": "detection",
+        "Advisory": "policy",
+        "HoldPolicy": "policy",
+        "Observation": "policy",
+        "PolicyHook": "policy",
+        "PolicyHookFactory": "policy",
+        "TacticalPolicy": "policy",
+        "DETECTION_MODES": "registry",
+        "TACTICAL_METHODS": "registry",
+        "TacticalOptions": "registry",
+        "make_hook_factory": "registry",
+        "RULE_PRESETS": "rule",
+        "RuleBasedPolicy": "rule",
+        "RuleConfig": "rule",
+    },
+)

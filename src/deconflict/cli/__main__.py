@@ -1,0 +1,5 @@
+"""``python -m deconflict.cli``: the console script."""
+
+from deconflict.cli import main
+
+main()
