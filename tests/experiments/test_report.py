@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 import shutil
@@ -14,6 +15,7 @@ from deconflict.experiments.report import REQUIRED, build_report
 from deconflict.experiments.reproduce import ReproduceSpec, run_reproduction
 from deconflict.experiments.runner import EpisodeStore, SerialBackend
 from deconflict.experiments.studies import StudyContext
+from tests.cli_helpers import run_cli
 
 SPEC = ReproduceSpec(
     runs=2,
@@ -118,3 +120,20 @@ def test_report_of_a_reproduction_with_failed_tasks_has_no_nan(reproduction, tmp
     assert not re.search(r"\bnan\b", text, re.IGNORECASE)
     assert "no result: its runs failed" in text
     assert "no result: its runs failed" in text
+
+
+def test_reproduction_on_the_default_basis_alone_skips_the_paper_basis(tmp_path):
+    spec = dataclasses.replace(SPEC, runs=1, pmac_runs=4, capacities=(1,), tacticals=("none",),
+                               levels=("low",), bases=("default",))
+    ctx = StudyContext(EpisodeStore(tmp_path / "episodes.csv"), SerialBackend(), seed=0, chunk=2)
+    meta = run_reproduction(ctx, spec, tmp_path)
+    assert tuple(meta["spec"]["bases"]) == ("default",)
+    assert (tmp_path / "comparison_summary.csv").is_file()
+    assert not (tmp_path / "paper_basis").exists() and not (tmp_path / "pmac_paper.json").exists()
+    text = build_report(tmp_path).read_text(encoding="utf-8")
+    assert not re.search(r"\bnan\b", text, re.IGNORECASE)
+
+
+def test_reproduce_rejects_an_unknown_basis(tmp_path, capsys):
+    res = run_cli(["reproduce", "--basis", "paper-only", "--out", str(tmp_path / "r")], capsys)
+    assert res.code == 2 and "use both or default" in res.err

@@ -57,12 +57,23 @@ def reproduce(
     report_only: Annotated[
         bool, typer.Option(help="Rebuild report.md from the saved results without simulating.")
     ] = False,
+    basis: Annotated[
+        str,
+        typer.Option(
+            help="Bases of the sweep and the comparison: both (default and paper, beside each "
+            "other) or default (skips the paper basis). Each basis has its own on-MAC rule; "
+            "for another, use the experiment commands' --on-mac."
+        ),
+    ] = "both",
 ) -> None:
     """P(MAC|NMAC), the capacity sweep, the six-method comparison, an ETA sensitivity study,
     speed curves, DCB and learning-curve figures, and report.md comparing all with the paper."""
     from deconflict.experiments.report import build_report
     from deconflict.experiments.reproduce import ReproduceSpec, run_reproduction
 
+    bases = {"both": ("default", "paper"), "default": ("default",)}.get(basis)
+    if bases is None:
+        raise InputError(f"--basis '{basis}': use both or default")
     folder = out_dir(out, "report")
     if report_only:
         console.print(f"report written to {build_report(folder)}")
@@ -77,7 +88,7 @@ def reproduce(
         check_runs(runs)
         spec = dataclasses.replace(spec, runs=runs)
     checked = model_arg(model, detection)
-    spec = dataclasses.replace(spec, detection=detection, model=checked)
+    spec = dataclasses.replace(spec, detection=detection, model=checked, bases=bases)
     save_meta(folder, "reproduce", dataclasses.asdict(spec), seed)
     t0 = time.perf_counter()
     with study_context(folder, seed, workers, backend, address, chunk) as ctx:

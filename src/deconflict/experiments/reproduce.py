@@ -51,6 +51,9 @@ class ReproduceSpec:
     detection: str = "forward"
     model: str | None = None
     """Learned policy (None = the shipped one)."""
+    bases: tuple[str, ...] = ("default", "paper")
+    """Bases of the safety numbers the sweep and the comparison are run on (``default`` always;
+    ``paper`` beside it unless left out)."""
     quick: bool = False
 
     @classmethod
@@ -206,11 +209,14 @@ def run_reproduction(
     pmac = run_pmac(ctx, spec.pmac_runs)
     write_json(out / "pmac.json", pmac)
     # the paper basis' settings (follower deleted at a MAC), for the 1 s-basis comparison
-    write_json(out / "pmac_paper.json", run_pmac(ctx, spec.pmac_runs, on_mac="remove-follower"))
+    if "paper" in spec.bases:
+        write_json(
+            out / "pmac_paper.json", run_pmac(ctx, spec.pmac_runs, on_mac="remove-follower")
+        )
     timings["pmac"] = time.perf_counter() - t
     mac = MacModel(tuple(measured_p_values(out / "pmac.json").values()))
 
-    for basis in (BASES["default"], BASES["paper"]):
+    for basis in (BASES[name] for name in spec.bases):
         folder = out if basis.name == "default" else out / "paper_basis"
         folder.mkdir(parents=True, exist_ok=True)
         t = time.perf_counter()
