@@ -103,9 +103,9 @@ def main() -> None:
     fh = result.episodes["flight_hours"].sum()
     print(
         f"{runs}-run unmitigated Monte Carlo (high demand): {wall:.2f} s wall, "
-        f"{fh:.0f} flight hours, P(MAC|NMAC) = {p:.4g} "
+        f"{fh:.0f} flight hours, P(MAC|NMAC) per encounter = {p:.4g} "
         f"({result.episodes['mac_encounters'].sum()} MAC encounters / "
-        f"{result.episodes['nmac_pair_steps'].sum()} NMAC pair-steps)"
+        f"{result.episodes['nmac_encounters'].sum()} NMAC encounters)"
     )
 
 
