@@ -124,7 +124,7 @@ def test_report_of_a_reproduction_with_failed_tasks_has_no_nan(reproduction, tmp
 
 def test_reproduction_on_the_default_basis_alone_skips_the_paper_basis(tmp_path):
     spec = dataclasses.replace(SPEC, runs=1, pmac_runs=4, capacities=(1,), tacticals=("none",),
-                               levels=("low",), bases=("default",))
+                               levels=("low",), bases=("default",), p_mac="0.1")
     ctx = StudyContext(EpisodeStore(tmp_path / "episodes.csv"), SerialBackend(), seed=0, chunk=2)
     meta = run_reproduction(ctx, spec, tmp_path)
     assert tuple(meta["spec"]["bases"]) == ("default",)
@@ -132,8 +132,14 @@ def test_reproduction_on_the_default_basis_alone_skips_the_paper_basis(tmp_path)
     assert not (tmp_path / "paper_basis").exists() and not (tmp_path / "pmac_paper.json").exists()
     text = build_report(tmp_path).read_text(encoding="utf-8")
     assert not re.search(r"\bnan\b", text, re.IGNORECASE)
+    # the given P(MAC|NMAC) replaces the measured one on the default basis, and says so
+    used = json.loads((tmp_path / "p_mac.json").read_text())
+    assert used["p_mac_given_nmac"]["encounter"]["value"] == 0.1
+    assert "`--p-mac 0.1`" in text
 
 
 def test_reproduce_rejects_an_unknown_basis(tmp_path, capsys):
     res = run_cli(["reproduce", "--basis", "paper-only", "--out", str(tmp_path / "r")], capsys)
     assert res.code == 2 and "use both or default" in res.err
+    res = run_cli(["reproduce", "--p-mac", "1.5", "--out", str(tmp_path / "r")], capsys)
+    assert res.code == 2 and "1.5" in res.err and not (tmp_path / "r").exists()

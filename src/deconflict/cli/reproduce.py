@@ -65,6 +65,15 @@ def reproduce(
             "for another, use the experiment commands' --on-mac."
         ),
     ] = "both",
+    p_mac: Annotated[
+        str | None,
+        typer.Option(
+            "--p-mac",
+            help="P(MAC|NMAC) of the default basis instead of the one measured by the "
+            "reproduction: a number (on the default basis' count; VALUE:BASIS to name it) or "
+            "a pmac.json from 'experiment pmac'. The paper basis keeps 5.038e-3.",
+        ),
+    ] = None,
 ) -> None:
     """P(MAC|NMAC), the capacity sweep, the six-method comparison, an ETA sensitivity study,
     speed curves, DCB and learning-curve figures, and report.md comparing all with the paper."""
@@ -74,6 +83,10 @@ def reproduce(
     bases = {"both": ("default", "paper"), "default": ("default",)}.get(basis)
     if bases is None:
         raise InputError(f"--basis '{basis}': use both or default")
+    if p_mac is not None:  # checked before any work starts
+        from deconflict.metrics.basis import BASES, parse_p_mac
+
+        parse_p_mac(p_mac, BASES["default"], "icm-paper-v1")
     folder = out_dir(out, "report")
     if report_only:
         console.print(f"report written to {build_report(folder)}")
@@ -88,7 +101,8 @@ def reproduce(
         check_runs(runs)
         spec = dataclasses.replace(spec, runs=runs)
     checked = model_arg(model, detection)
-    spec = dataclasses.replace(spec, detection=detection, model=checked, bases=bases)
+    spec = dataclasses.replace(spec, detection=detection, model=checked, bases=bases,
+                               p_mac=p_mac)
     save_meta(folder, "reproduce", dataclasses.asdict(spec), seed)
     t0 = time.perf_counter()
     with study_context(folder, seed, workers, backend, address, chunk) as ctx:

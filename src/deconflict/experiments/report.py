@@ -138,6 +138,18 @@ def invocations(meta: dict[str, Any]) -> str:
     )
 
 
+def _p_line(res: dict[str, Any], spec: dict[str, Any]) -> str:
+    """Which P(MAC|NMAC) each basis' estimated MACs use."""
+    if spec.get("p_mac"):
+        default = f"the value given by `--p-mac {spec['p_mac']}`"
+    else:
+        p = res["pmac"].get("p_mac_given_nmac")
+        default = ("the per-encounter value measured here"
+                   + ("" if p is None else f", {float(p):.4g}") + " (§1)")
+    return (f"- Estimated MACs on the default basis use {default}, times NMAC encounters; on the "
+            "paper basis, the paper's 5.038e-3 times NMACs sampled every 5 s.")
+
+
 def section_setup(res: dict[str, Any], folder: Path) -> str:
     meta = res["meta"]
     spec = meta["spec"]
@@ -158,8 +170,7 @@ def section_setup(res: dict[str, Any], folder: Path) -> str:
         + ", ".join(f"{k.replace('_', ' ')} {v:.0f} s" for k, v in t.items())
         + ")."
         + invocations(meta),
-        "- Estimated MACs use the paper's P(MAC|NMAC) = 5.038e-3 so that they compare with the "
-        "paper; the TLS verdicts are also given with our own estimate (§1).",
+        _p_line(res, spec),
     ]
     if spec.get("quick"):
         lines.insert(
@@ -247,6 +258,9 @@ def section_findings(res: dict[str, Any]) -> str:
             if paper_by is not None and r["tactical"] in paper_by.index
             else "–",
             fmt(r["ground_delay_s_at_that_capacity"], digits=1),
+            fmt(paper_by.loc[r["tactical"], "ground_delay_s_at_that_capacity"], digits=1)
+            if paper_by is not None and r["tactical"] in paper_by.index
+            else "–",
             _cap(r["paper_largest_capacity"]),
         ]
         for _, r in tls.iterrows()
@@ -258,7 +272,7 @@ def section_findings(res: dict[str, Any]) -> str:
         "high demand, capacity sweep):\n\n"
         + _table(
             ["tactical", "ours (default basis)", "ours (paper basis)",
-             "ground delay there (s)", "paper"],
+             "ground delay there (s), default", "paper basis", "paper"],
             tls_rows,
         )
     )

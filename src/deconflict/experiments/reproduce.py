@@ -29,7 +29,13 @@ from deconflict.experiments.studies import (
     sweep_table,
     tls_capacities,
 )
-from deconflict.metrics.basis import BASES, TLS_MAC_PER_100K_FH, MacModel, measured_p_values
+from deconflict.metrics.basis import (
+    BASES,
+    TLS_MAC_PER_100K_FH,
+    MacModel,
+    measured_p_values,
+    parse_p_mac,
+)
 
 
 @dataclass(frozen=True)
@@ -51,6 +57,9 @@ class ReproduceSpec:
     detection: str = "forward"
     model: str | None = None
     """Learned policy (None = the shipped one)."""
+    p_mac: str | None = None
+    """P(MAC|NMAC) for the default basis instead of the one measured here (``--p-mac``: a
+    number on the default basis' count, ``VALUE:BASIS``, or a ``pmac.json``)."""
     bases: tuple[str, ...] = ("default", "paper")
     """Bases of the safety numbers the sweep and the comparison are run on (``default`` always;
     ``paper`` beside it unless left out)."""
@@ -215,6 +224,10 @@ def run_reproduction(
         )
     timings["pmac"] = time.perf_counter() - t
     mac = MacModel(tuple(measured_p_values(out / "pmac.json").values()))
+    if spec.p_mac is not None:
+        mac = mac.with_p(parse_p_mac(spec.p_mac, BASES["default"], "icm-paper-v1"),
+                         BASES["default"])
+    write_json(out / "p_mac.json", mac.config())
 
     for basis in (BASES[name] for name in spec.bases):
         folder = out if basis.name == "default" else out / "paper_basis"
