@@ -59,16 +59,26 @@ def main() -> None:
         wall([EXE, "simulate", "--runs", "1", "--out", str(tmp / "warm")])  # numba cache warm
 
         def case(name: str, times: list[float]) -> None:
-            rows.append({"case": name, "runs": len(times), "median_s": statistics.median(times),
-                         "min_s": min(times)})
+            rows.append(
+                {
+                    "case": name,
+                    "runs": len(times),
+                    "median_s": statistics.median(times),
+                    "min_s": min(times),
+                }
+            )
 
         case("python -c pass", repeat([sys.executable, "-c", "pass"], opts.repeats))
         case("deconflict --help", repeat([EXE, "--help"], opts.repeats))
         case("deconflict simulate --help", repeat([EXE, "simulate", "--help"], opts.repeats))
-        case("argument error (simulate --runs 0)",
-             repeat([EXE, "simulate", "--runs", "0"], opts.repeats, ok=(2,)))
-        sims = [wall([EXE, "simulate", "--runs", "1", "--out", str(tmp / f"s{k}")])
-                for k in range(opts.repeats)]
+        case(
+            "argument error (simulate --runs 0)",
+            repeat([EXE, "simulate", "--runs", "0"], opts.repeats, ok=(2,)),
+        )
+        sims = [
+            wall([EXE, "simulate", "--runs", "1", "--out", str(tmp / f"s{k}")])
+            for k in range(opts.repeats)
+        ]
         case("simulate --runs 1", sims)
 
         demand = tmp / "demand"
@@ -77,12 +87,23 @@ def main() -> None:
             wall([EXE, "demand", "--seed", str(k), "--out", str(demand / f"d{k:03d}.csv")])
         t0 = time.perf_counter()
         for k in range(opts.files):
-            wall([EXE, "simulate", "--demand", str(demand / f"d{k:03d}.csv"), "--runs", "1",
-                  "--out", str(tmp / f"one{k}")])
+            wall(
+                [
+                    EXE,
+                    "simulate",
+                    "--demand",
+                    str(demand / f"d{k:03d}.csv"),
+                    "--runs",
+                    "1",
+                    "--out",
+                    str(tmp / f"one{k}"),
+                ]
+            )
         single = time.perf_counter() - t0
         case(f"{opts.files} single-file calls (total)", [single])
-        batch = wall([EXE, "simulate", "--demand", str(demand / "*.csv"), "--out",
-                      str(tmp / "batch")])
+        batch = wall(
+            [EXE, "simulate", "--demand", str(demand / "*.csv"), "--out", str(tmp / "batch")]
+        )
         case(f"one {opts.files}-file call", [batch])
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -90,10 +111,13 @@ def main() -> None:
     floor = rows[0]["median_s"]
     print(f"{'case':<40}{'median s':>10}{'min s':>10}{'− floor':>10}")
     for r in rows:
-        print(f"{r['case']:<40}{r['median_s']:>10.3f}{r['min_s']:>10.3f}"
-              f"{float(r['median_s']) - float(floor):>10.3f}")
-    print(f"the {opts.files}-file call is {single / batch:.1f}× faster than "
-          f"{opts.files} single calls")
+        print(
+            f"{r['case']:<40}{r['median_s']:>10.3f}{r['min_s']:>10.3f}"
+            f"{float(r['median_s']) - float(floor):>10.3f}"
+        )
+    print(
+        f"the {opts.files}-file call is {single / batch:.1f}× faster than {opts.files} single calls"
+    )
     if opts.csv:
         with opts.csv.open("w", newline="", encoding="utf-8") as fh:
             writer = csv.DictWriter(fh, fieldnames=list(rows[0]))

@@ -184,8 +184,9 @@ def test_many_demand_files_one_run_each_in_one_call(tmp_path, capsys):
         res = run_cli(["demand", "--seed", str(k), "--out", str(tmp_path / f"d{k}.csv")], capsys)
         assert res.code == 0, res.err
     many = tmp_path / "many"
-    res = run_cli(["simulate", "--demand", str(tmp_path / "d*.csv"), "--json", "--out",
-                   str(many)], capsys)
+    res = run_cli(
+        ["simulate", "--demand", str(tmp_path / "d*.csv"), "--json", "--out", str(many)], capsys
+    )
     assert res.code == 0, res.err
     assert json.loads(res.out)["runs"] == 3
     episodes = pd.read_csv(many / "episodes.csv")
@@ -194,8 +195,19 @@ def test_many_demand_files_one_run_each_in_one_call(tmp_path, capsys):
     assert len(config["demand"]["files"]) == 3
     # run 0 of the batch is the same episode as the first file flown alone (same child seed)
     one = tmp_path / "one"
-    res = run_cli(["simulate", "--demand", str(tmp_path / "d0.csv"), "--runs", "1", "--json",
-                   "--out", str(one)], capsys)
+    res = run_cli(
+        [
+            "simulate",
+            "--demand",
+            str(tmp_path / "d0.csv"),
+            "--runs",
+            "1",
+            "--json",
+            "--out",
+            str(one),
+        ],
+        capsys,
+    )
     assert res.code == 0, res.err
     alone = pd.read_csv(one / "flights.csv")
     batch = pd.read_csv(many / "flights.csv")

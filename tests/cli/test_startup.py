@@ -37,12 +37,15 @@ def probe(*args: str, cwd=None) -> dict:
     """Run ``deconflict ARGS`` in a fresh interpreter; its exit code and the heavy modules it
     imported."""
     out = subprocess.run(
-        [sys.executable, "-c", PROBE, *args], capture_output=True, text=True, cwd=cwd,
+        [sys.executable, "-c", PROBE, *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
         timeout=300,
     )
     line = [x for x in out.stdout.splitlines() if x.startswith("PROBE")]
     assert line, (out.stdout, out.stderr)
-    return json.loads(line[-1][len("PROBE"):])
+    return json.loads(line[-1][len("PROBE") :])
 
 
 @pytest.mark.parametrize(
@@ -87,11 +90,21 @@ def test_static_command_table_matches_the_commands():
 
 def test_numba_kernels_load_from_the_disk_cache_in_a_fresh_process(tmp_path):
     env = {**os.environ, "NUMBA_DEBUG_CACHE": "1"}
-    cmd = [sys.executable, "-m", "deconflict.cli", "simulate", "--runs", "1", "--tactical",
-           "rule", "--out"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "deconflict.cli",
+        "simulate",
+        "--runs",
+        "1",
+        "--tactical",
+        "rule",
+        "--out",
+    ]
     for k in range(2):  # the first call may compile (and save); the second must only load
-        out = subprocess.run([*cmd, str(tmp_path / f"r{k}")], capture_output=True, text=True,
-                             env=env, timeout=300)
+        out = subprocess.run(
+            [*cmd, str(tmp_path / f"r{k}")], capture_output=True, text=True, env=env, timeout=300
+        )
         assert out.returncode == 0, out.stderr[-2000:]
     log = out.stdout + out.stderr
     assert "data loaded" in log

@@ -79,8 +79,9 @@ def test_reproduction_writes_every_result(reproduction):
         assert set(spread["policies"]) == {len(SHIPPED_MODELS)}
         assert (spread["mac_est_per_100k_fh_min"] <= spread["mac_est_per_100k_fh_median"]).all()
         assert (spread["mac_est_per_100k_fh_median"] <= spread["mac_est_per_100k_fh_max"]).all()
-        assert (spread[["tls_meets", "tls_fails", "tls_undecided"]].sum(axis=1)
-                == len(SHIPPED_MODELS)).all()
+        assert (
+            spread[["tls_meets", "tls_fails", "tls_undecided"]].sum(axis=1) == len(SHIPPED_MODELS)
+        ).all()
     assert json.loads((folder / "reproduce.json").read_text())["spec"]["runs"] == SPEC.runs
 
 
@@ -123,8 +124,16 @@ def test_report_of_a_reproduction_with_failed_tasks_has_no_nan(reproduction, tmp
 
 
 def test_reproduction_on_the_default_basis_alone_skips_the_paper_basis(tmp_path):
-    spec = dataclasses.replace(SPEC, runs=1, pmac_runs=4, capacities=(1,), tacticals=("none",),
-                               levels=("low",), bases=("default",), p_mac="0.1")
+    spec = dataclasses.replace(
+        SPEC,
+        runs=1,
+        pmac_runs=4,
+        capacities=(1,),
+        tacticals=("none",),
+        levels=("low",),
+        bases=("default",),
+        p_mac="0.1",
+    )
     ctx = StudyContext(EpisodeStore(tmp_path / "episodes.csv"), SerialBackend(), seed=0, chunk=2)
     meta = run_reproduction(ctx, spec, tmp_path)
     assert tuple(meta["spec"]["bases"]) == ("default",)

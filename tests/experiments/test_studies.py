@@ -129,8 +129,16 @@ def test_tls_capacities():
         {
             "tactical": ["rule"] * 3 + ["marl"] * 3 + ["none"] * 2,
             "capacity": [3, 1, 2, 1, 2, 3, 1, 2],
-            "tls_verdict": ["meets", "meets", "fails", "meets", "meets", "undecided",
-                            "fails", "fails"],
+            "tls_verdict": [
+                "meets",
+                "meets",
+                "fails",
+                "meets",
+                "meets",
+                "undecided",
+                "fails",
+                "fails",
+            ],
             "ground_delay_s": [30.0, 100.0, 50.0, 100.0, 50.0, 30.0, 100.0, 50.0],
         }
     )

@@ -69,9 +69,23 @@ def test_p_mac_values_are_checked_with_their_basis_and_scenario(tmp_path):
         parse_p_mac("0.03:interval", default, "icm-paper-v1")
     assert parse_p_mac("paper", BASES["paper"], "icm-paper-v1").value == 5.038e-3
     other = tmp_path / "other.pmac.json"
-    other.write_text(json.dumps({"scenario": "city", "runs": 10, "bases": {
-        "encounter": {"p_mac_given_nmac": 0.1, "ci95_low": 0.05, "ci95_high": 0.2,
-                      "mac": 1, "nmac": 10}}}))
+    other.write_text(
+        json.dumps(
+            {
+                "scenario": "city",
+                "runs": 10,
+                "bases": {
+                    "encounter": {
+                        "p_mac_given_nmac": 0.1,
+                        "ci95_low": 0.05,
+                        "ci95_high": 0.2,
+                        "mac": 1,
+                        "nmac": 10,
+                    }
+                },
+            }
+        )
+    )
     with pytest.raises(InputError, match="'city', not on 'icm-paper-v1'"):
         parse_p_mac(str(other), default, "icm-paper-v1")
     broken = tmp_path / "broken.json"
@@ -84,9 +98,23 @@ def test_p_mac_values_are_checked_with_their_basis_and_scenario(tmp_path):
 
 def test_fallback_to_the_reference_scenario_is_named(tmp_path):
     ref = tmp_path / "ref.pmac.json"
-    ref.write_text(json.dumps({"scenario": "icm-paper-v1", "runs": 10, "bases": {
-        "encounter": {"p_mac_given_nmac": 0.25, "ci95_low": 0.2, "ci95_high": 0.3,
-                      "mac": 5, "nmac": 20}}}))
+    ref.write_text(
+        json.dumps(
+            {
+                "scenario": "icm-paper-v1",
+                "runs": 10,
+                "bases": {
+                    "encounter": {
+                        "p_mac_given_nmac": 0.25,
+                        "ci95_low": 0.2,
+                        "ci95_high": 0.3,
+                        "mac": 5,
+                        "nmac": 20,
+                    }
+                },
+            }
+        )
+    )
     model = resolve_mac_model(None, BASES["default"], "my-city", None, fallback=ref)
     p = model.require(BASES["default"])
     assert p.value == 0.25 and "'my-city' has none" in p.source
@@ -129,8 +157,9 @@ def test_sequential_verdict_on_synthetic_poisson_data_stops_and_is_right():
             counts = np.zeros(0)
             for _look in range(looks):
                 counts = np.r_[counts, rng.poisson(true_rate * hours_per_run, step)]
-                v = tls_verdict(counts, np.full(counts.size, hours_per_run), scale, tls,
-                                0.05 / looks)
+                v = tls_verdict(
+                    counts, np.full(counts.size, hours_per_run), scale, tls, 0.05 / looks
+                )
                 if v.verdict != "undecided":
                     break
             stopped += v.verdict != "undecided"

@@ -15,8 +15,16 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     root = tmp_path_factory.mktemp("runs")
     common = ["simulate", "--level", "high", "--runs", "2", "--flights-per-route", "4", "--json"]
     runs = {"paper": root / "paper", "default": root / "default", "bare": root / "bare"}
-    invoke(*common, "--tactical", "rule", "--rule-preset", "paper", "--trajectories",
-           "--out", str(runs["paper"]))
+    invoke(
+        *common,
+        "--tactical",
+        "rule",
+        "--rule-preset",
+        "paper",
+        "--trajectories",
+        "--out",
+        str(runs["paper"]),
+    )
     invoke(*common, "--tactical", "rule", "--trajectories", "--out", str(runs["default"]))
     invoke(*common, "--tactical", "rule", "--out", str(runs["bare"]))
     return runs

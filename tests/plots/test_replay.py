@@ -19,8 +19,9 @@ from tests.plots.plots_helpers import invoke
 
 def test_replay_writes_a_multi_frame_gif(recorded: dict[str, Path], tmp_path: Path) -> None:
     out = tmp_path / "replay.gif"
-    text = invoke("replay", str(recorded["paper"]), "--episode", "1", "--out", str(out),
-                  "--every", "30")
+    text = invoke(
+        "replay", str(recorded["paper"]), "--episode", "1", "--out", str(out), "--every", "30"
+    )
     record = load_recorded_episode(recorded["paper"], 1)
     expected = len(range(0, len(record.t_s), 30))
     with Image.open(out) as gif:
@@ -82,8 +83,12 @@ def test_replay_without_trajectories_says_how_to_rerun(
     ],
 )
 def test_bad_replay_requests_exit_2(
-    recorded: dict[str, Path], monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
-    capsys: pytest.CaptureFixture[str], args: list[str], message: str,
+    recorded: dict[str, Path],
+    monkeypatch: pytest.MonkeyPatch,
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    args: list[str],
+    message: str,
 ) -> None:
     monkeypatch.chdir(tmp_path)
     res = run_cli(["replay", str(recorded["paper"]), *args], capsys)

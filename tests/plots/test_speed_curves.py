@@ -41,14 +41,31 @@ def test_curves_are_the_recorded_speeds_in_knots(recorded: dict[str, Path]) -> N
 
 def test_cli_draws_one_panel_per_run(recorded: dict[str, Path], tmp_path: Path) -> None:
     out = tmp_path / "speed.png"
-    text = invoke("plot", "speed-curves", str(recorded["paper"]), str(recorded["default"]),
-                  "--aircraft", "8", "--out", str(out))
+    text = invoke(
+        "plot",
+        "speed-curves",
+        str(recorded["paper"]),
+        str(recorded["default"]),
+        "--aircraft",
+        "8",
+        "--out",
+        str(out),
+    )
     assert "8 aircraft, 2 runs" in text
     with Image.open(out) as image:
         assert image.size[1] > 500  # two stacked panels
     ids = load_recorded_episode(recorded["paper"], 1).flight_ids[:2]
-    invoke("plot", "speed-curves", str(recorded["paper"]), "--episode", "1",
-           "--flights", ",".join(ids), "--out", str(tmp_path / "two.png"))
+    invoke(
+        "plot",
+        "speed-curves",
+        str(recorded["paper"]),
+        "--episode",
+        "1",
+        "--flights",
+        ",".join(ids),
+        "--out",
+        str(tmp_path / "two.png"),
+    )
     assert (tmp_path / "two.png").is_file()
 
 
@@ -58,9 +75,11 @@ def test_cli_speed_curves_bad_input_exit_2(
     out = str(tmp_path / "s.png")
     res = run_cli(["plot", "speed-curves", str(recorded["bare"]), "--out", out], capsys)
     assert res.code == 2 and "--trajectories" in res.err
-    res = run_cli(["plot", "speed-curves", str(recorded["paper"]), "--flights", "Q1",
-                   "--out", out], capsys)
+    res = run_cli(
+        ["plot", "speed-curves", str(recorded["paper"]), "--flights", "Q1", "--out", out], capsys
+    )
     assert res.code == 2 and "not in episode" in " ".join(res.err.split())
-    res = run_cli(["plot", "speed-curves", str(recorded["paper"]),
-                   "--out", str(tmp_path / "s.xyz")], capsys)
+    res = run_cli(
+        ["plot", "speed-curves", str(recorded["paper"]), "--out", str(tmp_path / "s.xyz")], capsys
+    )
     assert res.code == 2 and "cannot write" in res.err

@@ -130,7 +130,9 @@ def test_overtime_flights_pay_once_and_retire_or_stay_controlled(retire):
 
     # T = 0.5 × nominal: every flight goes over time half-way along its route.
     cfg = TrainConfig(
-        capacity=None, pool_size=2, retire_overtime=retire,
+        capacity=None,
+        pool_size=2,
+        retire_overtime=retire,
         reward=RewardWeights(max_time_factor=0.5),
     )
     runner = RolloutRunner(cfg)

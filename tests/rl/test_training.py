@@ -231,11 +231,25 @@ def test_shipped_models_load_without_warnings_and_act(tmp_path, capsys, name, re
         net, spec, extra = load_model(path)
     assert spec.detection == "forward" and "train_config" in extra
     model = [] if name == SHIPPED_MODELS[0] else ["--model", name]  # default, or by name
-    res = run_cli(["simulate", "--runs", "3", *regime, "--tactical", "marl", *model, "--json",
-                   "--out", str(tmp_path / "m")], capsys)
+    res = run_cli(
+        [
+            "simulate",
+            "--runs",
+            "3",
+            *regime,
+            "--tactical",
+            "marl",
+            *model,
+            "--json",
+            "--out",
+            str(tmp_path / "m"),
+        ],
+        capsys,
+    )
     assert res.code == 0, res.err
     summary = json.loads(res.out)
     assert summary["alerts_per_flight"] > 0  # it does give advisories
-    base = run_cli(["simulate", "--runs", "3", *regime, "--json", "--out", str(tmp_path / "n")],
-                   capsys)
+    base = run_cli(
+        ["simulate", "--runs", "3", *regime, "--json", "--out", str(tmp_path / "n")], capsys
+    )
     assert summary["nmac_per_fh"] < json.loads(base.out)["nmac_per_fh"]

@@ -15,8 +15,13 @@ from tests.factories import xy_network
 from tests.tactical.tactical_helpers import at, traffic
 
 
-def detect(net: Network, state: TrafficState, mode: str = "forward",
-           range_m: float = 1500.0, k_max: int | None = None) -> Intruders:
+def detect(
+    net: Network,
+    state: TrafficState,
+    mode: str = "forward",
+    range_m: float = 1500.0,
+    k_max: int | None = None,
+) -> Intruders:
     return IntruderDetector(net, mode, range_m, k_max).detect(
         state.airborne, state.route, state.s_m, state.xy_m
     )
@@ -24,8 +29,10 @@ def detect(net: Network, state: TrafficState, mode: str = "forward",
 
 def seen(found: Intruders) -> list[list[int]]:
     """Intruder slots per ownship (episode 0), nearest first."""
-    return [[int(j) for j, m in zip(row, mask, strict=True) if m]
-            for row, mask in zip(found.index[0], found.mask[0], strict=True)]
+    return [
+        [int(j) for j, m in zip(row, mask, strict=True) if m]
+        for row, mask in zip(found.index[0], found.mask[0], strict=True)
+    ]
 
 
 def test_conflict_points_of_the_paper_network(paper_net: Network) -> None:
@@ -44,8 +51,15 @@ def test_conflict_points_of_the_paper_network(paper_net: Network) -> None:
 
 def test_conflict_points_mid_leg_crossing_and_partial_overlap() -> None:
     net = xy_network(
-        {"W": (-2000, 0), "E": (2000, 0), "S": (0, -2000), "N": (0, 2000),
-         "P": (-1000, 0), "Q": (1000, 0), "T": (1000, 1000)},
+        {
+            "W": (-2000, 0),
+            "E": (2000, 0),
+            "S": (0, -2000),
+            "N": (0, 2000),
+            "P": (-1000, 0),
+            "Q": (1000, 0),
+            "T": (1000, 1000),
+        },
         {"X": ["W", "E"], "Y": ["S", "N"], "Z": ["P", "Q", "T"]},
     )
     points = ConflictPoints.from_network(net)
@@ -69,43 +83,49 @@ def test_in_trail_only_the_follower_sees_the_leader(straight_net: Network) -> No
 
 
 def test_merge_at_n1_the_aircraft_nearer_the_merge_leads(paper_net: Network) -> None:
-    before = traffic(paper_net, ["U", "D"], [at(paper_net, "U", "N_1", -300),
-                                             at(paper_net, "D", "N_1", -500)])
+    before = traffic(
+        paper_net, ["U", "D"], [at(paper_net, "U", "N_1", -300), at(paper_net, "D", "N_1", -500)]
+    )
     assert seen(detect(paper_net, before)) == [[], [0]]
     # The leader keeps leading after the merge, on the shared legs.
-    after = traffic(paper_net, ["U", "D"], [at(paper_net, "U", "N_1", 100),
-                                            at(paper_net, "D", "N_1", -400)])
+    after = traffic(
+        paper_net, ["U", "D"], [at(paper_net, "U", "N_1", 100), at(paper_net, "D", "N_1", -400)]
+    )
     assert seen(detect(paper_net, after)) == [[], [0]]
-    swapped = traffic(paper_net, ["U", "D"], [at(paper_net, "U", "N_1", -500),
-                                              at(paper_net, "D", "N_1", -300)])
+    swapped = traffic(
+        paper_net, ["U", "D"], [at(paper_net, "U", "N_1", -500), at(paper_net, "D", "N_1", -300)]
+    )
     assert seen(detect(paper_net, swapped)) == [[1], []]
 
 
 def test_crossing_at_n2_the_aircraft_nearer_the_crossing_leads(paper_net: Network) -> None:
-    state = traffic(paper_net, ["U", "C"], [at(paper_net, "U", "N_2", -300),
-                                            at(paper_net, "C", "N_2", -600)])
+    state = traffic(
+        paper_net, ["U", "C"], [at(paper_net, "U", "N_2", -300), at(paper_net, "C", "N_2", -600)]
+    )
     assert seen(detect(paper_net, state)) == [[], [0]]
-    state = traffic(paper_net, ["U", "C"], [at(paper_net, "U", "N_2", -600),
-                                            at(paper_net, "C", "N_2", -300)])
+    state = traffic(
+        paper_net, ["U", "C"], [at(paper_net, "U", "N_2", -600), at(paper_net, "C", "N_2", -300)]
+    )
     assert seen(detect(paper_net, state)) == [[1], []]
 
 
 def test_diverging_after_a_shared_point_they_no_longer_see_each_other(paper_net: Network) -> None:
-    state = traffic(paper_net, ["U", "C"], [at(paper_net, "U", "N_2", 200),
-                                            at(paper_net, "C", "N_2", 200)])
+    state = traffic(
+        paper_net, ["U", "C"], [at(paper_net, "U", "N_2", 200), at(paper_net, "C", "N_2", 200)]
+    )
     assert seen(detect(paper_net, state)) == [[], []]
     assert seen(detect(paper_net, state, "all")) == [[1], [0]]  # 283 m apart
 
 
 def test_an_exact_tie_goes_to_the_lower_slot(paper_net: Network) -> None:
-    state = traffic(paper_net, ["U", "D"], [at(paper_net, "U", "N_1", -400),
-                                            at(paper_net, "D", "N_1", -400)])
+    state = traffic(
+        paper_net, ["U", "D"], [at(paper_net, "U", "N_1", -400), at(paper_net, "D", "N_1", -400)]
+    )
     assert seen(detect(paper_net, state)) == [[], [0]]
 
 
 def test_range_and_airborne_limit_what_is_seen(straight_net: Network) -> None:
-    state = traffic(straight_net, ["R"] * 3, [3000.0, 1000.0, 900.0],
-                    airborne=[True, True, False])
+    state = traffic(straight_net, ["R"] * 3, [3000.0, 1000.0, 900.0], airborne=[True, True, False])
     assert seen(detect(straight_net, state, range_m=1500.0)) == [[], [], []]
     assert seen(detect(straight_net, state, range_m=2500.0)) == [[], [0], []]
     assert seen(detect(straight_net, state, "all", range_m=2500.0, k_max=1)) == [[1], [0], []]
@@ -117,13 +137,17 @@ def test_range_and_airborne_limit_what_is_seen(straight_net: Network) -> None:
 
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.tuples(st.sampled_from("UDC"), st.floats(0.0, 1.0)), min_size=2, max_size=8))
-def test_forward_relation_is_strict_and_sorted(paper_net: Network,
-                                               flights: list[tuple[str, float]]) -> None:
+def test_forward_relation_is_strict_and_sorted(
+    paper_net: Network, flights: list[tuple[str, float]]
+) -> None:
     """No pair watches each other; same-route pairs in range: exactly one watches the other."""
     routes = [r for r, _ in flights]
     lengths = [paper_net.routes[paper_net.route_index[r]].length_m for r in routes]
-    state = traffic(paper_net, routes, [f * (length - 1.0) for (_, f), length
-                                        in zip(flights, lengths, strict=True)])
+    state = traffic(
+        paper_net,
+        routes,
+        [f * (length - 1.0) for (_, f), length in zip(flights, lengths, strict=True)],
+    )
     found = detect(paper_net, state, range_m=3000.0)
     n = len(flights)
     watch = np.zeros((n, n), bool)

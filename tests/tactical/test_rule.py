@@ -27,7 +27,12 @@ def test_default_rule_has_a_hold_band() -> None:
 def test_paper_rule_has_one_boundary() -> None:
     rule = RuleBasedPolicy(RULE_PRESETS["paper"])
     assert rule.decide(np.array([120.0, 999.9, 1000.0, 1000.1, np.inf])).tolist() == [
-        MIN, SLOW, HOLD, UP, UP]
+        MIN,
+        SLOW,
+        HOLD,
+        UP,
+        UP,
+    ]
     assert RULE_PRESETS["paper"].hysteresis_m == 0.0 and RULE_PRESETS["paper"].ceiling == "max"
 
 
@@ -47,8 +52,12 @@ def test_advisories_become_commanded_speeds(paper_net: Network) -> None:
 
 def test_hook_decides_from_the_nearest_forward_intruder(paper_net: Network) -> None:
     """Follower 100 m behind (minimum), one 700 m behind (slow), the leader (up, capped)."""
-    s = [at(paper_net, "U", "N_2", -200), at(paper_net, "U", "N_2", -300),
-         at(paper_net, "U", "N_2", -1000), at(paper_net, "C", "N_2", 300)]
+    s = [
+        at(paper_net, "U", "N_2", -200),
+        at(paper_net, "U", "N_2", -300),
+        at(paper_net, "U", "N_2", -1000),
+        at(paper_net, "C", "N_2", 300),
+    ]
     state = traffic(paper_net, ["U", "U", "U", "C"], s, speed_mps=60 * KT_TO_MPS)
     state.cruise_mps[:] = 64 * KT_TO_MPS
     rule = RuleBasedPolicy(RULE_PRESETS["default"])
@@ -73,8 +82,10 @@ def test_hold_policy_and_no_airborne_aircraft_give_no_advisory(paper_net: Networ
     controls = PolicyHook(HoldPolicy(), detector, paper_net.aircraft)(0.0, state)
     assert controls is not None and np.isnan(controls.target_speed_mps).all()
     idle = traffic(paper_net, ["U", "D"], [0.0, 0.0], airborne=[False, False])
-    assert PolicyHook(RuleBasedPolicy(RULE_PRESETS["paper"]), detector,
-                      paper_net.aircraft)(0.0, idle) is None
+    assert (
+        PolicyHook(RuleBasedPolicy(RULE_PRESETS["paper"]), detector, paper_net.aircraft)(0.0, idle)
+        is None
+    )
 
 
 def test_presets_and_overrides_resolve() -> None:

@@ -14,9 +14,25 @@ from tests.cli_helpers import run_cli
 def test_rule_runs_and_gives_alerts(
     capsys: pytest.CaptureFixture[str], tmp_path: Path, detection: str
 ) -> None:
-    res = run_cli(["simulate", "--level", "high", "--runs", "2", "--tactical", "rule",
-                   "--rule-preset", "paper", "--detection", detection, "--json",
-                   "--out", str(tmp_path / "run")], capsys)
+    res = run_cli(
+        [
+            "simulate",
+            "--level",
+            "high",
+            "--runs",
+            "2",
+            "--tactical",
+            "rule",
+            "--rule-preset",
+            "paper",
+            "--detection",
+            detection,
+            "--json",
+            "--out",
+            str(tmp_path / "run"),
+        ],
+        capsys,
+    )
     summary = json.loads(res.out)
     assert res.code == 0 and summary["alerts_per_flight"] > 1.0
     assert summary["unfinished_flights"] == 0

@@ -33,21 +33,24 @@ class TargetRecorder:
         return None
 
 
-def fly(net: Network, release_s: Sequence[float], cruise_kt: Sequence[float],
-        rule: str | None | RuleConfig) -> tuple[SimResult, TargetRecorder]:
+def fly(
+    net: Network,
+    release_s: Sequence[float],
+    cruise_kt: Sequence[float],
+    rule: str | None | RuleConfig,
+) -> tuple[SimResult, TargetRecorder]:
     """One episode on the straight route with a rule preset (or config), recording commands."""
     sim = SimConfig()
     if isinstance(rule, RuleConfig):
-        factory = PolicyHookFactory(RuleBasedPolicy(rule), IntruderDetector(net), net.aircraft,
-                                    rule.ceiling)
+        factory = PolicyHookFactory(
+            RuleBasedPolicy(rule), IntruderDetector(net), net.aircraft, rule.ceiling
+        )
     else:
         factory = make_hook_factory("rule", TacticalOptions(preset=rule), net, sim)
     assert factory is not None
-    episodes = [episode(net, ["R"] * len(release_s), release_s,
-                        [v * KT_TO_MPS for v in cruise_kt])]
+    episodes = [episode(net, ["R"] * len(release_s), release_s, [v * KT_TO_MPS for v in cruise_kt])]
     recorder = TargetRecorder()
-    hooks: list[DecisionHook] = [*factory(episodes, np.random.SeedSequence(0).spawn(1)),
-                                 recorder]
+    hooks: list[DecisionHook] = [*factory(episodes, np.random.SeedSequence(0).spawn(1)), recorder]
     return Simulator(net, sim).run(episodes, hooks), recorder
 
 
@@ -58,8 +61,11 @@ def changes(recorder: TargetRecorder) -> np.ndarray:
 
 @pytest.mark.parametrize(
     ("rule", "alerts", "final_kt"),
-    [("default", 2, 70.0), ("paper", 2, 70.0),
-     (replace(RULE_PRESETS["default"], ceiling="cruise"), 0, 64.0)],
+    [
+        ("default", 2, 70.0),
+        ("paper", 2, 70.0),
+        (replace(RULE_PRESETS["default"], ceiling="cruise"), 0, 64.0),
+    ],
 )
 def test_a_lone_aircraft_gets_exactly_the_speed_ups_to_its_ceiling(
     straight_net: Network, rule: str | RuleConfig, alerts: int, final_kt: float

@@ -40,8 +40,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "simulate": (
         "deconflict.cli.simulate",
-        "Simulate Monte Carlo episodes; report every safety and efficiency metric "
-        "(mean, 95 % CI).",
+        "Simulate Monte Carlo episodes; report every safety and efficiency metric (mean, 95 % CI).",
     ),
     "train": (
         "deconflict.cli.train",
@@ -88,13 +87,14 @@ class LazyGroup(TyperGroup):
         except Exception as exc:  # typer's UsageError; it suggests only loaded commands
             from difflib import get_close_matches
 
-            if not isinstance(getattr(exc, "message", None), str):
+            message = getattr(exc, "message", None)
+            if not isinstance(message, str):
                 raise
 
             matches = get_close_matches(args[0], list(COMMANDS)) if args else []
-            if matches and "Did you mean" not in exc.message:
-                exc.message = (
-                    exc.message.rstrip(".")
+            if matches and "Did you mean" not in message:
+                exc.message = (  # type: ignore[attr-defined]  # typer's vendored UsageError
+                    message.rstrip(".")
                     + ". Did you mean "
                     + ", ".join(repr(m) for m in matches)
                     + "?"

@@ -265,8 +265,13 @@ def pmac_cmd(
     from deconflict.experiments.studies import run_pmac
 
     folder = out_dir(out, "pmac")
-    params = {"runs": runs, "level": level, "seed": seed, "scenario": scenario_name,
-              "on_mac": on_mac}
+    params = {
+        "runs": runs,
+        "level": level,
+        "seed": seed,
+        "scenario": scenario_name,
+        "on_mac": on_mac,
+    }
     save_meta(folder, "pmac", params, seed)
     with study_context(folder, seed, workers, backend, address, chunk) as ctx:
         est = run_pmac(ctx, runs, level, on_mac, scenario_name)
@@ -472,9 +477,7 @@ def comparison_cmd(
     )
     with study_context(folder, seed, workers, backend, address, chunk) as ctx:
         mac = resolve_p_mac(p_mac, ctx, pmac_runs, chosen, folder)
-        summary = run_comparison(
-            ctx, runs, lv, mac, detection, model_path, chosen, on_mac
-        )
+        summary = run_comparison(ctx, runs, lv, mac, detection, model_path, chosen, on_mac)
     if summary.empty:
         report_failures(ctx, folder)
         return

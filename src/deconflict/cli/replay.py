@@ -37,5 +37,7 @@ def replay(
     output_path(out, "the replay")
     record = load_recorded_episode(run_dir, episode)
     frames = save_replay(record, out, every_s=every_s, fps=fps, trail_s=trail_s, labels=labels)
-    console.print(f"episode {episode} of {run_dir}: {frames} frames "
-                  f"({record.t_s[-1]:.0f} s simulated) written to {out}")
+    console.print(
+        f"episode {episode} of {run_dir}: {frames} frames "
+        f"({record.t_s[-1]:.0f} s simulated) written to {out}"
+    )

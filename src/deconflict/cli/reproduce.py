@@ -101,8 +101,7 @@ def reproduce(
         check_runs(runs)
         spec = dataclasses.replace(spec, runs=runs)
     checked = model_arg(model, detection)
-    spec = dataclasses.replace(spec, detection=detection, model=checked, bases=bases,
-                               p_mac=p_mac)
+    spec = dataclasses.replace(spec, detection=detection, model=checked, bases=bases, p_mac=p_mac)
     save_meta(folder, "reproduce", dataclasses.asdict(spec), seed)
     t0 = time.perf_counter()
     with study_context(folder, seed, workers, backend, address, chunk) as ctx:

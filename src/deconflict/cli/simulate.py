@@ -235,7 +235,10 @@ def simulate(
         "scenario_source": scenario_name,
         "demand": {
             "source": (
-                "generator" if not files else str(files[0]) if len(files) == 1
+                "generator"
+                if not files
+                else str(files[0])
+                if len(files) == 1
                 else "one file per run"
             ),
             "files": [str(f) for f in files],
@@ -250,8 +253,7 @@ def simulate(
         },
         "tactical": {"method": tactical, **dataclasses.asdict(tactical_opts)},
         "sim": dataclasses.asdict(sim),
-        "metrics": {"basis": chosen.name, "basis_description": chosen.description,
-                    **mac.config()},
+        "metrics": {"basis": chosen.name, "basis_description": chosen.description, **mac.config()},
         "runs": n_runs if looks is None else max_runs,
         "runs_auto": None if looks is None else {"max_runs": max_runs, "step": auto_step},
         "seed": seed,

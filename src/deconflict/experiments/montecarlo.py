@@ -44,9 +44,7 @@ class DemandSpec:
         """Run ``run``'s schedule, with cruise speeds."""
         if self.schedules:
             if not 0 <= run < len(self.schedules):
-                raise InputError(
-                    f"run {run} has no demand table: {len(self.schedules)} were given"
-                )
+                raise InputError(f"run {run} has no demand table: {len(self.schedules)} were given")
             return self.schedules[run].with_cruise_speeds(network, rng)
         if self.schedule is not None:
             return self.schedule.with_cruise_speeds(network, rng)
@@ -152,14 +150,19 @@ def iter_batches(spec: MonteCarloSpec) -> Iterator[BatchOutput]:
         flights = flight_table(result, spec.network, episode_offset=start)
         events = event_table(result, episode_offset=start)
         table = episode_table(
-            flights, events, spd, len(episodes), episode_offset=start,
+            flights,
+            events,
+            spd,
+            len(episodes),
+            episode_offset=start,
             samples=result_samples(result),
         )
         table.insert(1, "seed_entropy", [str(s.entropy) for s in batch_seeds])
         table.insert(2, "seed_spawn_key", [s.spawn_key[-1] for s in batch_seeds])
         if spec.demand.sources:
-            table.insert(3, "demand_source",
-                         [spec.demand.sources[s.spawn_key[-1]] for s in batch_seeds])
+            table.insert(
+                3, "demand_source", [spec.demand.sources[s.spawn_key[-1]] for s in batch_seeds]
+            )
         yield BatchOutput(start, result, flights, events, table)
 
 

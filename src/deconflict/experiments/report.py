@@ -144,10 +144,15 @@ def _p_line(res: dict[str, Any], spec: dict[str, Any]) -> str:
         default = f"the value given by `--p-mac {spec['p_mac']}`"
     else:
         p = res["pmac"].get("p_mac_given_nmac")
-        default = ("the per-encounter value measured here"
-                   + ("" if p is None else f", {float(p):.4g}") + " (§1)")
-    return (f"- Estimated MACs on the default basis use {default}, times NMAC encounters; on the "
-            "paper basis, the paper's 5.038e-3 times NMACs sampled every 5 s.")
+        default = (
+            "the per-encounter value measured here"
+            + ("" if p is None else f", {float(p):.4g}")
+            + " (§1)"
+        )
+    return (
+        f"- Estimated MACs on the default basis use {default}, times NMAC encounters; on the "
+        "paper basis, the paper's 5.038e-3 times NMACs sampled every 5 s."
+    )
 
 
 def section_setup(res: dict[str, Any], folder: Path) -> str:
@@ -271,8 +276,14 @@ def section_findings(res: dict[str, Any]) -> str:
         + "\n\nLargest capacity C whose TLS verdict is *meets* (upper 95 % bound below 0.94; "
         "high demand, capacity sweep):\n\n"
         + _table(
-            ["tactical", "ours (default basis)", "ours (paper basis)",
-             "ground delay there (s), default", "paper basis", "paper"],
+            [
+                "tactical",
+                "ours (default basis)",
+                "ours (paper basis)",
+                "ground delay there (s), default",
+                "paper basis",
+                "paper",
+            ],
             tls_rows,
         )
     )
@@ -615,9 +626,10 @@ def section_discussion(res: dict[str, Any]) -> str:
     )
     kept = train.get("update")
     delay = float(train.get("delay_penalty") or 0.0)
-    rr = _cell(comp, "MARL", "high", "mac_est_per_100k_fh")[0] / _cell(
-        comp, "no intervention", "high", "mac_est_per_100k_fh"
-    )[0]
+    rr = (
+        _cell(comp, "MARL", "high", "mac_est_per_100k_fh")[0]
+        / _cell(comp, "no intervention", "high", "mac_est_per_100k_fh")[0]
+    )
     d0, _ = _cell(comp, "MARL", "high", "airborne_delay_s")
     d7, _ = _cell(comp, "MARL+DCB C=7", "high", "airborne_delay_s")
     rare = ""

@@ -135,8 +135,11 @@ def marl_spread_configs(spec: ReproduceSpec, on_mac: str) -> list[RunConfig]:
             for k, name in enumerate(SHIPPED_MODELS):
                 configs.append(
                     RunConfig(
-                        level=level, detection=spec.detection, on_mac=on_mac,
-                        model=None if k == 0 else name, **fields,
+                        level=level,
+                        detection=spec.detection,
+                        on_mac=on_mac,
+                        model=None if k == 0 else name,
+                        **fields,
                     )
                 )
     return configs
@@ -155,10 +158,13 @@ def marl_spread(summary: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for (level, method), group in summary.groupby(["level", "method"], sort=False):
         row: dict[str, Any] = {
-            "basis": group["basis"].iloc[0], "level": level, "method": method,
+            "basis": group["basis"].iloc[0],
+            "level": level,
+            "method": method,
             "policies": len(group),
-            "models": " ".join(str(m) if isinstance(m, str) else SHIPPED_MODELS[0]
-                               for m in group["model"]),
+            "models": " ".join(
+                str(m) if isinstance(m, str) else SHIPPED_MODELS[0] for m in group["model"]
+            ),
         }
         for metric in SPREAD_METRICS:
             values = group[metric].astype(float)
@@ -219,14 +225,13 @@ def run_reproduction(
     write_json(out / "pmac.json", pmac)
     # the paper basis' settings (follower deleted at a MAC), for the 1 s-basis comparison
     if "paper" in spec.bases:
-        write_json(
-            out / "pmac_paper.json", run_pmac(ctx, spec.pmac_runs, on_mac="remove-follower")
-        )
+        write_json(out / "pmac_paper.json", run_pmac(ctx, spec.pmac_runs, on_mac="remove-follower"))
     timings["pmac"] = time.perf_counter() - t
     mac = MacModel(tuple(measured_p_values(out / "pmac.json").values()))
     if spec.p_mac is not None:
-        mac = mac.with_p(parse_p_mac(spec.p_mac, BASES["default"], "icm-paper-v1"),
-                         BASES["default"])
+        mac = mac.with_p(
+            parse_p_mac(spec.p_mac, BASES["default"], "icm-paper-v1"), BASES["default"]
+        )
     write_json(out / "p_mac.json", mac.config())
 
     for basis in (BASES[name] for name in spec.bases):
@@ -234,8 +239,12 @@ def run_reproduction(
         folder.mkdir(parents=True, exist_ok=True)
         t = time.perf_counter()
         configs = sweep_configs(
-            spec.capacities, spec.tacticals, "high", detection=spec.detection,
-            model=spec.model, on_mac=basis.on_mac,
+            spec.capacities,
+            spec.tacticals,
+            "high",
+            detection=spec.detection,
+            model=spec.model,
+            on_mac=basis.on_mac,
         )
         episodes = ctx.episodes(configs, spec.runs, f"capacity sweep ({basis.name})")
         sweep = config_summary(episodes, configs, mac, basis)
@@ -248,8 +257,7 @@ def run_reproduction(
             TLS_MAC_PER_100K_FH,
             f"high demand, {spec.runs} runs per point, {basis.name} basis, P(MAC|NMAC) = "
             f"{mac.require(basis).value:.4g}",
-        ).savefig(figures / f"capacity_sweep{'' if folder == out else '_paper_basis'}.png",
-                  dpi=130)
+        ).savefig(figures / f"capacity_sweep{'' if folder == out else '_paper_basis'}.png", dpi=130)
 
         t = time.perf_counter()
         comparison = run_comparison(

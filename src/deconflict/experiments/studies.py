@@ -167,7 +167,11 @@ def pmac_estimate(episodes: pd.DataFrame, seed: int = 0, resamples: int = 2000) 
         value = mac / nmac if nmac > 0 else None
         lo, hi = bootstrap_p(episodes, name, seed, resamples) if nmac > 0 else (None, None)
         bases[name] = {
-            "p_mac_given_nmac": value, "ci95_low": lo, "ci95_high": hi, "mac": mac, "nmac": nmac
+            "p_mac_given_nmac": value,
+            "ci95_low": lo,
+            "ci95_high": hi,
+            "mac": mac,
+            "nmac": nmac,
         }
     default = bases[BASES["default"].p_measured_on]
     one_s = bases["sample_1s"]["p_mac_given_nmac"]
@@ -262,8 +266,8 @@ def tls_capacities(summary: pd.DataFrame, tls: float = TLS_MAC_PER_100K_FH) -> p
                     else None
                 ),
                 "undecided_capacities": ",".join(
-                str(c) for c in caps[(group["tls_verdict"] == "undecided").to_numpy()]
-            ),
+                    str(c) for c in caps[(group["tls_verdict"] == "undecided").to_numpy()]
+                ),
                 "paper_largest_capacity": paper_tls_capacity(str(tactical), tls),
             }
         )
@@ -314,7 +318,11 @@ def run_sweep(
 ) -> pd.DataFrame:
     """Summary of the capacity sweep on ``basis``, one row per (capacity, tactical)."""
     configs = sweep_configs(
-        capacities, tacticals, level, detection=detection, model=model,
+        capacities,
+        tacticals,
+        level,
+        detection=detection,
+        model=model,
         on_mac=on_mac or basis.on_mac,
     )
     episodes = ctx.episodes(configs, runs, f"capacity sweep ({basis.name})")
@@ -348,8 +356,11 @@ def comparison_configs(
             marl = fields.get("tactical") == "marl"
             configs.append(
                 RunConfig(
-                    level=level, detection=detection, model=model if marl else None,
-                    on_mac=on_mac, **fields,
+                    level=level,
+                    detection=detection,
+                    model=model if marl else None,
+                    on_mac=on_mac,
+                    **fields,
                 )
             )
     return configs

@@ -227,11 +227,17 @@ class MacModel:
         """What goes into a run's config.json."""
         return {
             "risk_ratio_beta": self.risk_ratio_beta,
-            "paper_basis_p_mac_given_nmac": {"value": self.paper_p.value,
-                                             "source": self.paper_p.source},
+            "paper_basis_p_mac_given_nmac": {
+                "value": self.paper_p.value,
+                "source": self.paper_p.source,
+            },
             "p_mac_given_nmac": {
-                v.basis: {"value": v.value, "source": v.source, "scenario": v.scenario,
-                          "ci95": list(v.ci95) if v.ci95 else None}
+                v.basis: {
+                    "value": v.value,
+                    "source": v.source,
+                    "scenario": v.scenario,
+                    "ci95": list(v.ci95) if v.ci95 else None,
+                }
                 for v in self.p_values
             },
         }
@@ -313,8 +319,11 @@ def resolve_mac_model(
         values = measured_p_values(fallback)
         model = MacModel(
             tuple(
-                replace(v, scenario=None,
-                        source=f"{v.source}, measured on {v.scenario}: '{scenario}' has none")
+                replace(
+                    v,
+                    scenario=None,
+                    source=f"{v.source}, measured on {v.scenario}: '{scenario}' has none",
+                )
                 for v in values.values()
             ),
             beta,

@@ -83,9 +83,7 @@ def plot_dcb_demand(
     return ax
 
 
-def dcb_figure(
-    plan: pd.DataFrame, capacities: dict[str, int | None], window_s: float
-) -> Figure:
+def dcb_figure(plan: pd.DataFrame, capacities: dict[str, int | None], window_s: float) -> Figure:
     """One :func:`plot_dcb_demand` panel per resource that some flight of ``plan`` passes."""
     names = [r for r in capacities if plan[f"eta_{r}_s"].notna().any()]
     fig = Figure(figsize=(9, 3.6 * len(names)), layout="tight")

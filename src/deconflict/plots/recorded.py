@@ -67,8 +67,10 @@ def read_run_config(run_dir: Path) -> dict[str, Any]:
     if not Path(run_dir).is_dir():
         raise InputError(f"run directory '{run_dir}' does not exist")
     if not path.is_file():
-        raise InputError(f"'{run_dir}' is not a run directory (no config.json): give a folder "
-                         "written by `deconflict simulate`")
+        raise InputError(
+            f"'{run_dir}' is not a run directory (no config.json): give a folder "
+            "written by `deconflict simulate`"
+        )
     return dict(json.loads(path.read_text(encoding="utf-8")))
 
 
@@ -97,8 +99,11 @@ def _rerun_hint(run_dir: Path) -> str:
 
 
 def _trajectory_file(run_dir: Path, episode: int) -> tuple[Path, int]:
-    files = sorted((int(m.group(1)), p) for p in run_dir.glob("trajectories_*.npz")
-                   if (m := _TRAJ.search(p.name)))
+    files = sorted(
+        (int(m.group(1)), p)
+        for p in run_dir.glob("trajectories_*.npz")
+        if (m := _TRAJ.search(p.name))
+    )
     if not files:
         raise InputError(
             f"run '{run_dir}' did not record trajectories, which replays and speed curves need: "
@@ -124,8 +129,10 @@ def load_recorded_episode(run_dir: str | Path, episode: int = 0) -> RecordedEpis
     with np.load(path) as data:
         batch = data["xy_m"].shape[1]
         if episode - first >= batch:
-            raise InputError(f"run '{run_dir}' has no episode {episode}: it recorded episodes "
-                             f"0 to {config.get('runs', first + batch) - 1}")
+            raise InputError(
+                f"run '{run_dir}' has no episode {episode}: it recorded episodes "
+                f"0 to {config.get('runs', first + batch) - 1}"
+            )
         xy = np.asarray(data["xy_m"][:, episode - first], dtype=float)
         speed = np.asarray(data["speed_mps"][:, episode - first], dtype=float)
         t_s = np.asarray(data["t_s"], dtype=float)
@@ -149,8 +156,11 @@ def load_recorded_episode(run_dir: str | Path, episode: int = 0) -> RecordedEpis
         speed_mps=speed[:end],
         flights=flights.reset_index(drop=True),
         events=events,
-        thresholds_m=(float(sim.get("lowc_m", 500.0)), float(sim.get("nmac_m", 150.0)),
-                      float(sim.get("mac_m", 10.0))),
+        thresholds_m=(
+            float(sim.get("lowc_m", 500.0)),
+            float(sim.get("nmac_m", 150.0)),
+            float(sim.get("mac_m", 10.0)),
+        ),
         dt_s=float(sim.get("dt_s", 1.0)),
         label=run_label(config),
     )

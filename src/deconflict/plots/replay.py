@@ -84,8 +84,15 @@ def _mark_events(
 class ReplayArtists:
     """The moving parts of the replay on one axes, updated frame by frame."""
 
-    def __init__(self, record: RecordedEpisode, frames: ReplayFrames, ax: Axes,
-                 trail_s: float = 60.0, labels: bool = True, animated: bool = False) -> None:
+    def __init__(
+        self,
+        record: RecordedEpisode,
+        frames: ReplayFrames,
+        ax: Axes,
+        trail_s: float = 60.0,
+        labels: bool = True,
+        animated: bool = False,
+    ) -> None:
         """Draw the static map and create the aircraft, trail, label and clock artists.
 
         With ``animated`` the moving artists are left out of ordinary draws, for blitting.
@@ -93,20 +100,31 @@ class ReplayArtists:
         self.record, self.frames, self.ax = record, frames, ax
         self.trail = max(1, round(trail_s / record.dt_s))
         plot_network(record.network, ax)
-        ax.set_title(f"{record.network.name}, episode {record.episode}\n{record.label}",
-                     fontsize=9)
+        ax.set_title(f"{record.network.name}, episode {record.episode}\n{record.label}", fontsize=9)
         for name, color in zip(STATE_NAMES, STATE_COLORS, strict=True):
             ax.scatter([], [], s=30, c=color, label=f"aircraft: {name}")
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, borderaxespad=0)
         n = record.xy_m.shape[1]
         self.trails = [ax.plot([], [], "-", color="0.45", lw=1, alpha=0.7)[0] for _ in range(n)]
-        self.dots = ax.scatter(np.zeros(n), np.zeros(n), s=30, zorder=5, edgecolors="white",
-                               linewidths=0.5)
-        self.labels = ([ax.text(0, 0, fid, fontsize=6, zorder=6) for fid in record.flight_ids]
-                       if labels else [])
+        self.dots = ax.scatter(
+            np.zeros(n), np.zeros(n), s=30, zorder=5, edgecolors="white", linewidths=0.5
+        )
+        self.labels = (
+            [ax.text(0, 0, fid, fontsize=6, zorder=6) for fid in record.flight_ids]
+            if labels
+            else []
+        )
         # Outside the map, below the legend, where it hides nothing.
-        self.clock = ax.text(1.01, 0.0, _clock(0.0, 0, (0, 0, 0)), transform=ax.transAxes,
-                             ha="left", va="bottom", fontsize=8, family="monospace")
+        self.clock = ax.text(
+            1.01,
+            0.0,
+            _clock(0.0, 0, (0, 0, 0)),
+            transform=ax.transAxes,
+            ha="left",
+            va="bottom",
+            fontsize=8,
+            family="monospace",
+        )
         for artist in self.moving:
             artist.set_animated(animated)
 
@@ -134,12 +152,15 @@ class ReplayArtists:
 
 def _clock(t_s: float, airborne: int, pairs: np.ndarray | tuple[int, int, int]) -> str:
     lowc, nmac, mac = (int(p) for p in pairs)
-    return (f"t = {t_s:5.0f} s\nairborne {airborne:3d}\n\npairs inside\n"
-            f"LoWC {lowc:7d}\nNMAC {nmac:7d}\nMAC  {mac:7d}")
+    return (
+        f"t = {t_s:5.0f} s\nairborne {airborne:3d}\n\npairs inside\n"
+        f"LoWC {lowc:7d}\nNMAC {nmac:7d}\nMAC  {mac:7d}"
+    )
 
 
-def plot_replay_frame(record: RecordedEpisode, ax: Axes, t_s: float = 0.0,
-                      trail_s: float = 60.0) -> Axes:
+def plot_replay_frame(
+    record: RecordedEpisode, ax: Axes, t_s: float = 0.0, trail_s: float = 60.0
+) -> Axes:
     """One still of the replay at time ``t_s`` [s] (the nearest recorded sample)."""
     frames = separation_frames(record, every_s=record.dt_s)
     artists = ReplayArtists(record, frames, ax, trail_s=trail_s)
@@ -147,8 +168,13 @@ def plot_replay_frame(record: RecordedEpisode, ax: Axes, t_s: float = 0.0,
     return ax
 
 
-def render_frames(record: RecordedEpisode, frames: ReplayFrames, trail_s: float = 60.0,
-                  labels: bool = True, dpi: int = 80) -> Iterator[np.ndarray]:
+def render_frames(
+    record: RecordedEpisode,
+    frames: ReplayFrames,
+    trail_s: float = 60.0,
+    labels: bool = True,
+    dpi: int = 80,
+) -> Iterator[np.ndarray]:
     """Render every frame as an RGB image, (height, width, 3) [uint8], by blitting."""
     fig = Figure(figsize=(7.5, 5.5), dpi=dpi)
     canvas = FigureCanvasAgg(fig)  # off-screen, whatever pyplot backend is selected
@@ -165,8 +191,15 @@ def render_frames(record: RecordedEpisode, frames: ReplayFrames, trail_s: float 
         yield np.asarray(canvas.buffer_rgba())[..., :3].copy()
 
 
-def save_replay(record: RecordedEpisode, out: Path, every_s: float = 5.0, fps: int = 10,
-                trail_s: float = 60.0, labels: bool = True, dpi: int = 80) -> int:
+def save_replay(
+    record: RecordedEpisode,
+    out: Path,
+    every_s: float = 5.0,
+    fps: int = 10,
+    trail_s: float = 60.0,
+    labels: bool = True,
+    dpi: int = 80,
+) -> int:
     """Animate the episode into ``out`` (.gif or .html); returns the number of frames.
 
     Args:
@@ -180,16 +213,24 @@ def save_replay(record: RecordedEpisode, out: Path, every_s: float = 5.0, fps: i
     """
     suffix = out.suffix.lower()
     if suffix not in REPLAY_FORMATS:
-        raise InputError(f"cannot write a replay as '{out.suffix or out.name}': use one of "
-                         f"{', '.join(REPLAY_FORMATS)}")
+        raise InputError(
+            f"cannot write a replay as '{out.suffix or out.name}': use one of "
+            f"{', '.join(REPLAY_FORMATS)}"
+        )
     if not every_s > 0 or fps < 1 or trail_s < 0 or dpi < 10:
         raise InputError("need --every > 0 s, --fps >= 1, --trail >= 0 s and dpi >= 10")
     frames = separation_frames(record, every_s)
     images = _palette_images(render_frames(record, frames, trail_s, labels, dpi))
     if suffix == ".gif":
         first = next(images)
-        first.save(out, save_all=True, append_images=images, duration=round(1000 / fps),
-                   loop=0, optimize=False)
+        first.save(
+            out,
+            save_all=True,
+            append_images=images,
+            duration=round(1000 / fps),
+            loop=0,
+            optimize=False,
+        )
     else:
         times = [float(record.t_s[i]) for i in frames.index]
         out.write_text(_html_player(images, times, fps, out.stem), encoding="utf-8")
@@ -216,8 +257,13 @@ def _html_player(images: Iterator[Image.Image], times: list[float], fps: int, ti
         buf = io.BytesIO()
         image.save(buf, format="PNG", optimize=True)
         data.append(base64.b64encode(buf.getvalue()).decode("ascii"))
-    return _PLAYER.format(title=title, n=len(data) - 1, frames=json.dumps(data),
-                          times=json.dumps(times), interval=round(1000 / fps))
+    return _PLAYER.format(
+        title=title,
+        n=len(data) - 1,
+        frames=json.dumps(data),
+        times=json.dumps(times),
+        interval=round(1000 / fps),
+    )
 
 
 _PLAYER = """<!doctype html>

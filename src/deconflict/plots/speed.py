@@ -38,15 +38,18 @@ def spread_indices(n: int, count: int) -> list[int]:
     return sorted({int(round(x)) for x in np.linspace(0, n - 1, count)})
 
 
-def choose_flights(record: RecordedEpisode, count: int = 8,
-                   flight_ids: Sequence[str] | None = None) -> list[str]:
+def choose_flights(
+    record: RecordedEpisode, count: int = 8, flight_ids: Sequence[str] | None = None
+) -> list[str]:
     """Flight ids to draw: the given ones (checked) or ``count`` spread over the episode."""
     known = record.flight_ids
     if flight_ids:
         missing = [f for f in flight_ids if f not in known]
         if missing:
-            raise InputError(f"flight '{missing[0]}' is not in episode {record.episode} of "
-                             f"'{record.run_dir}': its flights are {', '.join(known)}")
+            raise InputError(
+                f"flight '{missing[0]}' is not in episode {record.episode} of "
+                f"'{record.run_dir}': its flights are {', '.join(known)}"
+            )
         return list(flight_ids)
     return [known[i] for i in spread_indices(len(known), count)]
 
@@ -56,8 +59,9 @@ def speed_curves(record: RecordedEpisode, flight_ids: Sequence[str]) -> SpeedCur
     slot = {f: k for k, f in enumerate(record.flight_ids)}
     missing = [f for f in flight_ids if f not in slot]
     if missing:
-        raise InputError(f"flight '{missing[0]}' is not in episode {record.episode} of "
-                         f"'{record.run_dir}'")
+        raise InputError(
+            f"flight '{missing[0]}' is not in episode {record.episode} of '{record.run_dir}'"
+        )
     cols = [slot[f] for f in flight_ids]
     return SpeedCurves(
         t_s=record.t_s,
@@ -67,8 +71,9 @@ def speed_curves(record: RecordedEpisode, flight_ids: Sequence[str]) -> SpeedCur
     )
 
 
-def plot_speed_curves(curves: SpeedCurves, ax: Axes,
-                      colors: Mapping[str, str] | None = None) -> Axes:
+def plot_speed_curves(
+    curves: SpeedCurves, ax: Axes, colors: Mapping[str, str] | None = None
+) -> Axes:
     """One line per flight: speed [kt] against simulated time [s].
 
     Args:

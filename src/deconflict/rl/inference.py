@@ -15,7 +15,11 @@ from deconflict.tactical.policy import PolicyHookFactory
 from deconflict.tactical.registry import TacticalOptions
 
 SHIPPED_MODELS = (
-    "marl-c7", "marl-c7-paper", "marl-c10", "marl-c10-s1", "marl-c10-s2",
+    "marl-c7",
+    "marl-c7-paper",
+    "marl-c10",
+    "marl-c10-s1",
+    "marl-c10-s2",
 )
 """Policies shipped inside the package (``deconflict/rl/models/<name>.pt``), the default first;
 ``--model <name>`` picks one of them."""

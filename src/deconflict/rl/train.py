@@ -329,9 +329,7 @@ class Trainer:
             out = self._conn.recv()
         except (EOFError, OSError) as exc:
             code = self._worker.exitcode if self._worker is not None else None
-            raise RolloutWorkerDied(
-                f"the rollout worker process died (exit code {code})"
-            ) from exc
+            raise RolloutWorkerDied(f"the rollout worker process died (exit code {code})") from exc
         self._inflight = False
         return out  # type: ignore[no-any-return]
 

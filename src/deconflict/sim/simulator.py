@@ -324,8 +324,16 @@ class RunningBatch:
         """
         cfg, paths, st = self.simulator.config, self._paths, self.state
         hits = collision_kernel(
-            cfg.mac_m, _BROAD_PHASE_SLACK_M, paths.active, paths.t_start, paths.t_kink,
-            paths.t_end, paths.p_start, paths.p_kink, paths.p_end, paths.flown_m,
+            cfg.mac_m,
+            _BROAD_PHASE_SLACK_M,
+            paths.active,
+            paths.t_start,
+            paths.t_kink,
+            paths.t_end,
+            paths.p_start,
+            paths.p_kink,
+            paths.p_end,
+            paths.flown_m,
         )
         if not len(hits):
             return
@@ -334,6 +342,7 @@ class RunningBatch:
             pair = ((int(b), int(i)), (int(b), int(j)))
             if any(removed.get(f, np.inf) < tc for f in pair):
                 continue  # one of the two had already collided with another aircraft
+            victims: tuple[tuple[int, int], ...]
             if cfg.on_mac == "remove-both":
                 victims = pair
             else:
@@ -346,8 +355,15 @@ class RunningBatch:
         b, n = rows[:, 0], rows[:, 1]
         self._remaining -= int(np.count_nonzero(paths.stays[b, n]))
         truncate_paths(
-            rows, t_cut, paths.t_start, paths.t_kink, paths.t_end, paths.p_start,
-            paths.p_kink, paths.p_end, paths.stays,
+            rows,
+            t_cut,
+            paths.t_start,
+            paths.t_kink,
+            paths.t_end,
+            paths.p_start,
+            paths.p_kink,
+            paths.p_end,
+            paths.stays,
         )
         st.status[b, n] = ARRIVED
         st.arrive_s[b, n] = np.nan

@@ -66,8 +66,10 @@ class ConflictPoints:
     def from_network(cls, network: Network) -> ConflictPoints:
         """Intersect every pair of legs of every pair of routes (once per network)."""
         routes = network.routes
-        found = [[_route_meets(a.xy_m, a.cumulative_m, b.xy_m, b.cumulative_m) for b in routes]
-                 for a in routes]
+        found = [
+            [_route_meets(a.xy_m, a.cumulative_m, b.xy_m, b.cumulative_m) for b in routes]
+            for a in routes
+        ]
         p_max = max(1, max(len(p) for row in found for p in row))
         n = len(routes)
         own = np.full((n, n, p_max), np.nan)
@@ -165,9 +167,18 @@ class Intruders:
 
 @numba.njit(cache=True, nogil=True)
 def _detect_kernel(
-    active: np.ndarray, route: np.ndarray, s: np.ndarray, xy: np.ndarray,
-    own_pts: np.ndarray, other_pts: np.ndarray, range_m: float, forward: bool,
-    out_index: np.ndarray, out_dist: np.ndarray, out_own: np.ndarray, out_other: np.ndarray,
+    active: np.ndarray,
+    route: np.ndarray,
+    s: np.ndarray,
+    xy: np.ndarray,
+    own_pts: np.ndarray,
+    other_pts: np.ndarray,
+    range_m: float,
+    forward: bool,
+    out_index: np.ndarray,
+    out_dist: np.ndarray,
+    out_own: np.ndarray,
+    out_other: np.ndarray,
 ) -> None:
     """Fill the (batch, n, k) outputs (prefilled with -1 / inf / NaN) with each ownship's
     nearest k intruders, ties by lower slot; see the module docstring for "ahead".
@@ -194,8 +205,9 @@ def _detect_kernel(
                     c = other_pts[route[b, i], route[b, j], p] - s[b, j]
                     if a >= 0.0 and c >= 0.0 and a + c < best:
                         best, own_d, other_d = a + c, a, c
-                if forward and not (own_d - other_d > _TIE_M
-                                    or (abs(own_d - other_d) <= _TIE_M and j < i)):
+                if forward and not (
+                    own_d - other_d > _TIE_M or (abs(own_d - other_d) <= _TIE_M and j < i)
+                ):
                     continue  # not ahead (NaN: no shared point)
                 pos = min(count, k_max - 1)  # insert into the sorted list, dropping the farthest
                 while pos > 0 and out_dist[b, i, pos - 1] > d:
@@ -213,7 +225,10 @@ class IntruderDetector:
     """Intruder detection over a whole batch (a compiled pass over pairs), one network and mode."""
 
     def __init__(
-        self, network: Network, mode: str = "forward", range_m: float = 1500.0,
+        self,
+        network: Network,
+        mode: str = "forward",
+        range_m: float = 1500.0,
         k_max: int | None = None,
     ) -> None:
         """Precompute the network's conflict points.
@@ -225,8 +240,9 @@ class IntruderDetector:
             k_max: intruders kept per ownship (nearest first); None = all (n_max - 1).
         """
         if mode not in DETECTION_MODES:
-            raise InputError(f"unknown detection mode '{mode}': use one of "
-                             f"{', '.join(DETECTION_MODES)}")
+            raise InputError(
+                f"unknown detection mode '{mode}': use one of {', '.join(DETECTION_MODES)}"
+            )
         if not range_m > 0:
             raise InputError(f"observation range must be > 0 m (got {range_m})")
         if k_max is not None and k_max < 1:
@@ -236,7 +252,11 @@ class IntruderDetector:
         self.points = ConflictPoints.from_network(network)
 
     def detect(
-        self, active: np.ndarray, route: np.ndarray, s_m: np.ndarray, xy_m: np.ndarray,
+        self,
+        active: np.ndarray,
+        route: np.ndarray,
+        s_m: np.ndarray,
+        xy_m: np.ndarray,
         velocity_mps: np.ndarray | None = None,
     ) -> Intruders:
         """Intruders of every active aircraft, nearest first.
@@ -254,10 +274,18 @@ class IntruderDetector:
         dist = np.full((batch, n, k), np.inf)
         own, other = np.full((batch, n, k), np.nan), np.full((batch, n, k), np.nan)
         _detect_kernel(
-            np.ascontiguousarray(active, dtype=np.bool_), np.ascontiguousarray(route, np.int64),
-            np.ascontiguousarray(s_m, np.float64), np.ascontiguousarray(xy_m, np.float64),
-            self.points.own_m, self.points.other_m, self.range_m, self.mode == "forward",
-            index, dist, own, other,
+            np.ascontiguousarray(active, dtype=np.bool_),
+            np.ascontiguousarray(route, np.int64),
+            np.ascontiguousarray(s_m, np.float64),
+            np.ascontiguousarray(xy_m, np.float64),
+            self.points.own_m,
+            self.points.other_m,
+            self.range_m,
+            self.mode == "forward",
+            index,
+            dist,
+            own,
+            other,
         )
         mask = index >= 0
         slot = (np.arange(batch)[:, None, None], np.where(mask, index, 0))

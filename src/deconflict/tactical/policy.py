@@ -108,8 +108,12 @@ def observe(
 
 
 def advisory_targets(
-    advisories: np.ndarray, due: np.ndarray, target_mps: np.ndarray, cruise_mps: np.ndarray,
-    aircraft: AircraftPerformance, ceiling: str = "cruise",
+    advisories: np.ndarray,
+    due: np.ndarray,
+    target_mps: np.ndarray,
+    cruise_mps: np.ndarray,
+    aircraft: AircraftPerformance,
+    ceiling: str = "cruise",
 ) -> np.ndarray:
     """Commanded speeds for advisories; NaN (keep) for HOLD and for aircraft not due.
 
@@ -129,8 +133,11 @@ def advisory_targets(
     top = cruise_mps if ceiling == "cruise" else np.full_like(target_mps, aircraft.max_speed_mps)
     up = np.maximum(np.minimum(target_mps + dv, top), target_mps)
     new = np.select(
-        [advisories == Advisory.SLOW_DOWN, advisories == Advisory.SPEED_UP,
-         advisories == Advisory.MINIMUM],
+        [
+            advisories == Advisory.SLOW_DOWN,
+            advisories == Advisory.SPEED_UP,
+            advisories == Advisory.MINIMUM,
+        ],
         [np.maximum(target_mps - dv, v_min), up, np.full_like(target_mps, v_min)],
         default=np.nan,
     )
@@ -141,7 +148,10 @@ class PolicyHook:
     """A :class:`~deconflict.sim.state.DecisionHook` that asks a policy for advisories."""
 
     def __init__(
-        self, policy: TacticalPolicy, detector: IntruderDetector, aircraft: AircraftPerformance,
+        self,
+        policy: TacticalPolicy,
+        detector: IntruderDetector,
+        aircraft: AircraftPerformance,
         ceiling: str = "cruise",
     ) -> None:
         """Wrap ``policy``.
@@ -153,8 +163,9 @@ class PolicyHook:
             ceiling: one of :data:`SPEED_CEILINGS` (see :func:`advisory_targets`).
         """
         if ceiling not in SPEED_CEILINGS:
-            raise InputError(f"unknown speed ceiling '{ceiling}': use one of "
-                             f"{', '.join(SPEED_CEILINGS)}")
+            raise InputError(
+                f"unknown speed ceiling '{ceiling}': use one of {', '.join(SPEED_CEILINGS)}"
+            )
         self.policy, self.detector = policy, detector
         self.aircraft, self.ceiling = aircraft, ceiling
 
@@ -165,10 +176,12 @@ class PolicyHook:
         obs = observe(t_s, state, self.detector.routes, self.detector)
         advisories = np.asarray(self.policy.act(obs))
         if advisories.shape != obs.due.shape:
-            raise ValueError(f"policy returned advisories of shape {advisories.shape}, "
-                             f"expected {obs.due.shape}")
-        targets = advisory_targets(advisories, obs.due, state.target_mps, state.cruise_mps,
-                                   self.aircraft, self.ceiling)
+            raise ValueError(
+                f"policy returned advisories of shape {advisories.shape}, expected {obs.due.shape}"
+            )
+        targets = advisory_targets(
+            advisories, obs.due, state.target_mps, state.cruise_mps, self.aircraft, self.ceiling
+        )
         # A policy that issues several commands per decision (the authors' rule) counts them
         # itself; otherwise the simulator counts one per target that differs from the speed.
         count = getattr(self.policy, "commands", None)

@@ -72,8 +72,9 @@ class RuleConfig:
                 f"({self.d_ls_m:g} m) <= d_hs ({self.d_hs_m:g} m)"
             )
         if self.ceiling not in SPEED_CEILINGS:
-            raise InputError(f"unknown speed ceiling '{self.ceiling}': use one of "
-                             f"{', '.join(SPEED_CEILINGS)}")
+            raise InputError(
+                f"unknown speed ceiling '{self.ceiling}': use one of {', '.join(SPEED_CEILINGS)}"
+            )
 
     @property
     def hysteresis_m(self) -> float:
