@@ -1,4 +1,17 @@
-"""deconflict: integrated conflict management for Urban Air Mobility."""
+"""deconflict: integrated conflict management for Urban Air Mobility.
+
+Layers, lowest first; a module imports only from its own package or from the layers before
+it, never from a later one nor from a sibling in braces:
+
+    airspace → demand → sim → {strategic, tactical, metrics} → rl → {methods, plots}
+    → experiments → cli
+
+Beneath them all are the top-level modules the chain does not name (``units``, ``errors``,
+``threads``, ``_lazy``) and this file. :mod:`deconflict.methods` (the tactical methods by
+name) sits above ``rl`` because it names the learned policy next to the rule-based one.
+Imports inside functions and under ``TYPE_CHECKING`` count too, and no imports go round in
+a cycle: ``tests/test_layers.py`` checks both, reading the chain from this docstring.
+"""
 
 from importlib.metadata import PackageNotFoundError, version
 

@@ -6,6 +6,8 @@ import dataclasses
 import json
 import re
 import shutil
+import subprocess
+import sys
 
 import pandas as pd
 import pytest
@@ -83,6 +85,14 @@ def test_reproduction_writes_every_result(reproduction):
             spread[["tls_meets", "tls_fails", "tls_undecided"]].sum(axis=1) == len(SHIPPED_MODELS)
         ).all()
     assert json.loads((folder / "reproduce.json").read_text())["spec"]["runs"] == SPEC.runs
+    # the report needs the training of every shipped policy without loading it (no torch)
+    policies = meta["shipped_policies"]
+    assert [p["name"] for p in policies] == list(SHIPPED_MODELS)
+    assert {k: policies[0][k] for k in meta["model_training"]} == meta["model_training"]
+    assert (
+        json.loads((folder / "episodes.models.json").read_text())["default"]
+        == (policies[0]["sha256"])
+    )
 
 
 def test_report_builds_with_every_section_and_figure(reproduction):
@@ -100,6 +110,67 @@ def test_report_builds_with_every_section_and_figure(reproduction):
     assert "Quick run" in text
     assert "### MARL rows over every shipped policy" in text
     assert "| `marl-c10-s2` |" in text  # the per-policy table names every shipped policy
+
+
+NO_TORCH_PROBE = """
+import json, sys
+from deconflict.cli import main
+try:
+    main(["reproduce", "--out", sys.argv[1], "--report-only"])
+except SystemExit as exc:
+    assert not exc.code, exc.code
+print("PROBE" + json.dumps(sorted({m.split(".")[0] for m in sys.modules})))
+"""
+
+
+def test_report_only_loads_no_model(reproduction, tmp_path):
+    # `reproduce --report-only` reads the policies' training from reproduce.json: no model
+    # file is loaded, so torch is never imported (a fresh interpreter's sys.modules).
+    folder, _, _ = reproduction
+    copy = tmp_path / "copy"
+    shutil.copytree(folder, copy)
+    (copy / "report.md").unlink(missing_ok=True)
+    out = subprocess.run(
+        [sys.executable, "-c", NO_TORCH_PROBE, str(copy)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    line = [x for x in out.stdout.splitlines() if x.startswith("PROBE")]
+    assert line, (out.stdout, out.stderr)
+    assert "torch" not in json.loads(line[-1][len("PROBE") :])
+    text = (copy / "report.md").read_text(encoding="utf-8")
+    # the shipped policies' training, from reproduce.json
+    assert "| `marl-c10` | heuristic C = 10, paper's reward |" in text
+    assert "| `marl-c7` (default) | milp C = 7, delay term η_d = 0.05 |" in text
+
+
+def test_report_names_the_runs_manifest_not_the_checkout(reproduction, tmp_path):
+    from deconflict.experiments.rundir import git_sha
+
+    folder, _, _ = reproduction
+    copy = tmp_path / "copy"
+    shutil.copytree(folder, copy)
+    text = build_report(copy).read_text(encoding="utf-8")
+    assert "No `manifest.json` in the folder" in text
+    current = git_sha()
+    assert current is None or current not in text
+    manifest = {"version": "9.8.7", "git_sha": "abc123def", "created_utc": "2020-01-02T03:04:05"}
+    (copy / "manifest.json").write_text(json.dumps(manifest), encoding="utf-8")
+    first = build_report(copy).read_text(encoding="utf-8")
+    assert "deconflict 9.8.7 (git abc123def)" in first and "2020-01-02T03:04:05" in first
+    assert build_report(copy).read_text(encoding="utf-8") == first  # no clock in the report
+
+
+def test_report_of_an_older_reproduction_says_how_to_record_the_policies(reproduction, tmp_path):
+    folder, _, _ = reproduction
+    copy = tmp_path / "old"
+    shutil.copytree(folder, copy)
+    meta = json.loads((copy / "reproduce.json").read_text())
+    del meta["shipped_policies"]
+    (copy / "reproduce.json").write_text(json.dumps(meta), encoding="utf-8")
+    with pytest.raises(InputError, match="no training record of the shipped policies"):
+        build_report(copy)
 
 
 def test_report_needs_a_finished_reproduction(tmp_path):

@@ -91,7 +91,14 @@ def test_trained_model_evaluates_through_simulate(tmp_path, capsys):
         capsys,
     )
     assert res.code == 0, res.err
-    assert json.loads(res.out)["alerts_per_flight"] >= 0
+    summary = json.loads(res.out)
+    # it flew the trained file, every flight, to finite numbers
+    config = json.loads((tmp_path / "eval" / "config.json").read_text())
+    assert config["tactical"]["method"] == "marl"
+    assert config["tactical"]["model"] == str(run / "best.pt")
+    assert summary["runs"] == 2 and summary["flights"] == 30
+    assert summary["unfinished_flights"] == 0
+    assert all(summary[k] == summary[k] for k in ("alerts_per_flight", "airborne_delay_s"))
 
 
 def test_resume_without_run_and_existing_run(tmp_path, capsys):

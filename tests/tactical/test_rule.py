@@ -7,8 +7,9 @@ import pytest
 
 from deconflict.airspace import Network
 from deconflict.errors import InputError
+from deconflict.methods import make_hook_factory
 from deconflict.sim import SimConfig
-from deconflict.tactical import TacticalOptions, make_hook_factory
+from deconflict.tactical import TacticalOptions
 from deconflict.tactical.detection import IntruderDetector
 from deconflict.tactical.policy import Advisory, HoldPolicy, PolicyHook, advisory_targets, observe
 from deconflict.tactical.rule import RULE_PRESETS, RuleBasedPolicy, RuleConfig, resolve_rule_config

@@ -10,9 +10,10 @@ import pytest
 
 from deconflict.airspace import Network
 from deconflict.experiments.montecarlo import MonteCarloSpec, build_episode, episode_seeds
+from deconflict.methods import make_hook_factory
 from deconflict.sim import SimConfig, SimResult, Simulator, TrafficState
 from deconflict.sim.state import Controls, DecisionHook
-from deconflict.tactical import TacticalOptions, make_hook_factory
+from deconflict.tactical import TacticalOptions
 from deconflict.tactical.detection import IntruderDetector
 from deconflict.tactical.policy import PolicyHookFactory
 from deconflict.tactical.rule import RULE_PRESETS, RuleBasedPolicy, RuleConfig

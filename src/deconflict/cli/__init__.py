@@ -42,6 +42,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "deconflict.cli.simulate",
         "Simulate Monte Carlo episodes; report every safety and efficiency metric (mean, 95 % CI).",
     ),
+    "run": (
+        "deconflict.cli.run",
+        "Run the experiment an experiment.toml describes, exactly as simulate ran it.",
+    ),
     "train": (
         "deconflict.cli.train",
         "Train the attention policy with PPO on DCB-conditioned schedule tables.",

@@ -18,7 +18,6 @@ from deconflict.experiments.paper import LEVELS
 from deconflict.metrics.basis import (
     ACAS_X_RISK_RATIO,
     PAPER_P_MAC_GIVEN_NMAC,
-    TLS_MAC_PER_100K_FH,
     Basis,
     MacModel,
     get_basis,
@@ -237,6 +236,43 @@ def save_meta(folder: Path, study: str, params: dict[str, Any], seed: int) -> No
     write_json(folder / "manifest.json", manifest(seed))
 
 
+def run_study(
+    study: Any,
+    folder: Path,
+    name: str,
+    params: dict[str, Any],
+    runs: int,
+    seed: int,
+    p_mac: str | None,
+    pmac_runs: int,
+    detection: str,
+    model_path: str | None,
+    basis: Basis,
+    on_mac: str | None,
+    grid: tuple[int | None, str, str | None, int],
+) -> tuple[StudyContext, dict[str, Any]]:
+    """Record the study's options, resolve P(MAC|NMAC) and run it into ``folder``."""
+    from deconflict.experiments.rundir import write_json
+
+    meta = {
+        **params,
+        "runs": runs,
+        "seed": seed,
+        "p_mac": p_mac,
+        "detection": detection,
+        "model": model_path,
+        "basis": basis.name,
+        "on_mac": on_mac or basis.on_mac,
+    }
+    save_meta(folder, name, meta, seed)
+    workers, backend, address, chunk = grid
+    with study_context(folder, seed, workers, backend, address, chunk) as ctx:
+        mac = resolve_p_mac(p_mac, ctx, pmac_runs, basis, folder)
+        write_json(folder / "p_mac.json", mac.config())
+        result = study.run(ctx, mac, folder)
+    return ctx, result
+
+
 # --------------------------------------------------------------------------- commands
 
 
@@ -261,8 +297,7 @@ def pmac_cmd(
     encounter, per decision interval, per 1 s sample and per decision-instant sample, each
     with a bootstrap 95 % CI. Pass the pmac.json it writes to --p-mac."""
     check_runs(runs)
-    from deconflict.experiments.rundir import write_json
-    from deconflict.experiments.studies import run_pmac
+    from deconflict.experiments.study import PmacStudy
 
     folder = out_dir(out, "pmac")
     params = {
@@ -274,8 +309,7 @@ def pmac_cmd(
     }
     save_meta(folder, "pmac", params, seed)
     with study_context(folder, seed, workers, backend, address, chunk) as ctx:
-        est = run_pmac(ctx, runs, level, on_mac, scenario_name)
-        write_json(folder / "pmac.json", est)
+        est = PmacStudy(runs, level, on_mac, scenario_name).run(ctx, MacModel(), folder)["pmac"]
     _print_pmac(est)
     console.print(f"results: {folder / 'pmac.json'}")
     report_failures(ctx, folder)
@@ -333,15 +367,9 @@ def sweep_cmd(
 ) -> None:
     """Estimated MACs against DCB capacity per tactical method, TLS verdicts with confidence,
     the largest capacity that meets the TLS."""
-    from deconflict.experiments.rundir import write_json
-    from deconflict.experiments.studies import (
-        parse_capacities,
-        parse_names,
-        run_sweep,
-        sweep_table,
-        tls_capacities,
-    )
-    from deconflict.tactical.registry import TACTICAL_METHODS
+    from deconflict.experiments.studies import parse_capacities, parse_names
+    from deconflict.experiments.study import SweepStudy
+    from deconflict.methods import TACTICAL_METHODS
 
     chosen = get_basis(basis)
     caps = parse_capacities(capacities)
@@ -349,44 +377,29 @@ def sweep_cmd(
     check_runs(runs)
     model_path = model_arg(model, detection)
     folder = out_dir(out, "capacity-sweep")
-    save_meta(
+    params = {"capacities": caps, "tactical": methods, "level": level}
+    study = SweepStudy(
+        tuple(caps), tuple(methods), runs, level, detection, model_path, chosen, on_mac
+    )
+    ctx, result = run_study(
+        study,
         folder,
         "capacity-sweep",
-        {
-            "capacities": caps,
-            "tactical": methods,
-            "runs": runs,
-            "level": level,
-            "seed": seed,
-            "p_mac": p_mac,
-            "detection": detection,
-            "model": model_path,
-            "basis": basis,
-            "on_mac": on_mac or chosen.on_mac,
-        },
+        params,
+        runs,
         seed,
+        p_mac,
+        pmac_runs,
+        detection,
+        model_path,
+        chosen,
+        on_mac,
+        (workers, backend, address, chunk),
     )
-    with study_context(folder, seed, workers, backend, address, chunk) as ctx:
-        mac = resolve_p_mac(p_mac, ctx, pmac_runs, chosen, folder)
-        summary = run_sweep(
-            ctx, caps, methods, runs, level, mac, detection, model_path, chosen, on_mac
-        )
-    if summary.empty:
+    if "table" not in result:
         report_failures(ctx, folder)
         return
-    table = sweep_table(summary)
-    tls = tls_capacities(summary)
-    table.to_csv(folder / "capacity_sweep.csv", index=False)
-    tls.to_csv(folder / "tls.csv", index=False)
-    write_json(folder / "p_mac.json", mac.config())
-    from deconflict.plots.studies import capacity_sweep_figure
-
-    capacity_sweep_figure(
-        table,
-        TLS_MAC_PER_100K_FH,
-        f"{level} demand, {runs} runs, {chosen.name} basis, P(MAC|NMAC) = "
-        f"{mac.require(chosen).value:.4g}",
-    ).savefig(folder / "capacity_sweep.png", dpi=130)
+    table, tls = result["table"], result["tls"]
     _print_sweep(table, tls)
     console.print(f"results: {folder}/capacity_sweep.csv, tls.csv, capacity_sweep.png")
     report_failures(ctx, folder)
@@ -452,45 +465,34 @@ def comparison_cmd(
 ) -> None:
     """The paper's six-method table (no intervention, rule, MARL, DCB C=1, rule+DCB C=4,
     MARL+DCB C=7) at each demand level, every metric with its 95 % CI beside the paper's."""
-    from deconflict.experiments.rundir import write_json
-    from deconflict.experiments.studies import comparison_table, parse_names, run_comparison
+    from deconflict.experiments.studies import parse_names
+    from deconflict.experiments.study import ComparisonStudy
 
     chosen = get_basis(basis)
     lv = parse_names(levels, LEVELS, "demand level")
     check_runs(runs)
     model_path = model_arg(model, detection)
     folder = out_dir(out, "comparison")
-    save_meta(
+    study = ComparisonStudy(runs, tuple(lv), detection, model_path, chosen, on_mac)
+    ctx, result = run_study(
+        study,
         folder,
         "comparison",
-        {
-            "levels": lv,
-            "runs": runs,
-            "seed": seed,
-            "p_mac": p_mac,
-            "detection": detection,
-            "model": model_path,
-            "basis": basis,
-            "on_mac": on_mac or chosen.on_mac,
-        },
+        {"levels": lv},
+        runs,
         seed,
+        p_mac,
+        pmac_runs,
+        detection,
+        model_path,
+        chosen,
+        on_mac,
+        (workers, backend, address, chunk),
     )
-    with study_context(folder, seed, workers, backend, address, chunk) as ctx:
-        mac = resolve_p_mac(p_mac, ctx, pmac_runs, chosen, folder)
-        summary = run_comparison(ctx, runs, lv, mac, detection, model_path, chosen, on_mac)
-    if summary.empty:
+    if "table" not in result:
         report_failures(ctx, folder)
         return
-    summary.to_csv(folder / "comparison_summary.csv", index=False)
-    table = comparison_table(summary)
-    table.to_csv(folder / "comparison.csv", index=False)
-    write_json(folder / "p_mac.json", mac.config())
-    from deconflict.experiments.studies import COMPARISON_ROWS
-    from deconflict.plots.studies import comparison_figure
-
-    comparison_figure(summary, [m for m, _ in COMPARISON_ROWS], lv).savefig(
-        folder / "comparison.png", dpi=130
-    )
+    table = result["table"]
     _print_comparison(table, lv)
     console.print(f"results: {folder}/comparison.csv, comparison_summary.csv, comparison.png")
     report_failures(ctx, folder)
@@ -544,7 +546,7 @@ def speed_cmd(
     limit_threads()
     if run < 0:
         raise InputError(f"--run must be >= 0 (got {run})")
-    from deconflict.experiments.studies import run_speed_curves
+    from deconflict.experiments.speed import run_speed_curves
 
     folder = out_dir(out, "speed-curves")
     t0 = time.perf_counter()

@@ -21,11 +21,8 @@ from deconflict.cli.common import (
     ScenarioOpt,
     SeedOpt,
     console,
-    interval,
     limit_threads,
-    mac_model,
     print_json,
-    scenario,
 )
 from deconflict.errors import InputError
 from deconflict.metrics.basis import ACAS_X_RISK_RATIO, TLS_MAC_PER_100K_FH, MacModel, get_basis
@@ -153,16 +150,60 @@ def simulate(
 ) -> None:
     """Simulate Monte Carlo episodes; report every safety and efficiency metric (mean, 95 % CI)."""
     limit_threads()
+    from deconflict.experiments.experiment import DemandConfig, ExperimentConfig, MetricsConfig
+    from deconflict.sim.config import SimConfig
+    from deconflict.strategic.options import StrategicOptions
+    from deconflict.tactical.options import TacticalOptions
+
     files = demand_files(demand or [])
-    if len(files) > 1:
-        if runs is not None and runs != str(len(files)):
-            raise InputError(
-                f"--runs {runs} with {len(files)} demand files: several files give one run "
-                "each; leave --runs out (or give one --demand file to fly it in every run)"
-            )
-        runs = str(len(files))
-    n_runs, looks = _runs_plan(runs or "30", max_runs, auto_step)
-    chosen = get_basis(basis)
+    if runs is None:
+        runs = str(len(files)) if len(files) > 1 else "30"
+    cfg = ExperimentConfig(
+        scenario=scenario_name,
+        demand=DemandConfig(
+            level=level or "high",
+            interval_s=interval_s,
+            generator=generator,
+            flights_per_route=flights_per_route,
+            files=tuple(str(f.resolve()) for f in files),
+        ),
+        strategic_method=strategic,
+        strategic=StrategicOptions(
+            capacity=capacity,
+            window_s=window_s,
+            separation_s=separation_s,
+            eta_mode=eta_mode,
+            time_limit_s=time_limit_s,
+        ),
+        tactical_method=tactical,
+        tactical=TacticalOptions(
+            detection=detection,
+            observation_range_m=obs_range_m,
+            preset=rule_preset,
+            d_ls_m=d_ls_m,
+            d_hs_m=d_hs_m,
+            model=model,
+        ),
+        sim=SimConfig(
+            dt_s=dt_s,
+            decision_interval_s=decision_interval_s,
+            record_trajectories=trajectories,
+            on_mac=on_mac or get_basis(basis).on_mac,
+        ),
+        metrics=MetricsConfig(basis=basis, p_mac=p_mac, beta=beta),
+        runs="auto" if runs == "auto" else _int_runs(runs),
+        max_runs=max_runs,
+        auto_step=auto_step,
+        seed=seed,
+        batch_size=batch_size,
+    )
+    execute(cfg, out, json_)
+
+
+def execute(cfg: Any, out: Path | None, json_: bool) -> None:
+    """Run one :class:`~deconflict.experiments.experiment.ExperimentConfig` into a run
+    directory (``experiment.toml``, ``config.json``, ``manifest.json``, the tables and
+    ``summary.json``), then print the table or the JSON object (``simulate`` and ``run``)."""
     # the heavy imports, after every option has parsed (see deconflict.cli)
     from rich.progress import (
         BarColumn,
@@ -172,95 +213,49 @@ def simulate(
         TimeRemainingColumn,
     )
 
-    from deconflict.demand import load_schedule
-    from deconflict.experiments.montecarlo import DemandSpec, MonteCarloSpec, run_monte_carlo
+    from deconflict.experiments.montecarlo import run_monte_carlo
     from deconflict.experiments.rundir import manifest, new_run_dir, save_batch, write_json
     from deconflict.metrics.summary import summarize
-    from deconflict.sim.simulator import SimConfig
-    from deconflict.strategic import StrategicOptions, make_planner
-    from deconflict.tactical.registry import TacticalOptions, make_hook_factory
 
-    net = scenario(scenario_name)
-    lam = interval(level, interval_s)
-    tables = tuple(load_schedule(f, net) for f in files)
-    demand_spec = DemandSpec(
-        generator=generator,
-        interval_s=lam,
-        flights_per_route=flights_per_route,
-        schedule=tables[0] if len(tables) == 1 else None,
-        schedules=tables if len(tables) > 1 else (),
-        sources=tuple(str(f) for f in files) if len(tables) > 1 else (),
-    )
-    mac = mac_model(p_mac, basis, scenario_name, net, beta)
-    sim = SimConfig(
-        dt_s=dt_s,
-        decision_interval_s=decision_interval_s,
-        record_trajectories=trajectories,
-        on_mac=on_mac or chosen.on_mac,
-    )
-    strategic_opts = StrategicOptions(
-        capacity=capacity,
-        window_s=window_s,
-        separation_s=separation_s,
-        eta_mode=eta_mode,
-        time_limit_s=time_limit_s,
-    )
-    if strategic == "separation" and capacity is not None:
-        raise InputError(
-            "--capacity needs a DCB method: add --strategic milp or --strategic heuristic"
-        )
-    planner = make_planner(strategic, strategic_opts)
-    tactical_opts = TacticalOptions(
-        detection=detection,
-        observation_range_m=obs_range_m,
-        preset=rule_preset,
-        d_ls_m=d_ls_m,
-        d_hs_m=d_hs_m,
-        model=model,
-    )
-    hooks = make_hook_factory(tactical, tactical_opts, net, sim)
-    spec = MonteCarloSpec(
-        network=net,
-        demand=demand_spec,
-        sim=sim,
-        planner=planner,
-        hooks=hooks,
-        runs=n_runs,
-        seed=seed,
-        batch_size=batch_size,
-    )
+    chosen = get_basis(cfg.metrics.basis)
+    net = cfg.load_network()
+    mac = cfg.mac_model(net)
+    spec = cfg.build(net)
+    looks = cfg.max_runs // cfg.auto_step if cfg.runs == "auto" else None
     run_dir = new_run_dir("runs", "simulate", out)
+    cfg.save(run_dir / "experiment.toml")
+    files = cfg.demand.files
     config = {
         "scenario": net.name,
-        "scenario_source": scenario_name,
+        "scenario_source": cfg.scenario,
         "demand": {
             "source": (
-                "generator"
-                if not files
-                else str(files[0])
-                if len(files) == 1
-                else "one file per run"
+                "generator" if not files else files[0] if len(files) == 1 else "one file per run"
             ),
-            "files": [str(f) for f in files],
-            "generator": None if files else generator,
-            "interval_s": None if files else lam,
-            "flights_per_route": None if files else flights_per_route,
+            "files": list(files),
+            "generator": None if files else cfg.demand.generator,
+            "interval_s": None if files else spec.demand.interval_s,
+            "flights_per_route": None if files else cfg.demand.flights_per_route,
         },
         "strategic": {
-            "method": strategic,
-            **dataclasses.asdict(strategic_opts),
-            "resolved_separation_s": strategic_opts.resolved_separation_s,
+            "method": cfg.strategic_method,
+            **dataclasses.asdict(cfg.strategic),
+            "resolved_separation_s": cfg.strategic.resolved_separation_s,
         },
-        "tactical": {"method": tactical, **dataclasses.asdict(tactical_opts)},
-        "sim": dataclasses.asdict(sim),
-        "metrics": {"basis": chosen.name, "basis_description": chosen.description, **mac.config()},
-        "runs": n_runs if looks is None else max_runs,
-        "runs_auto": None if looks is None else {"max_runs": max_runs, "step": auto_step},
-        "seed": seed,
-        "batch_size": batch_size,
+        "tactical": {"method": cfg.tactical_method, **dataclasses.asdict(cfg.tactical)},
+        "sim": dataclasses.asdict(cfg.sim),
+        "metrics": {
+            "basis": chosen.name,
+            "basis_description": chosen.description,
+            **mac.config(),
+        },
+        "runs": spec.runs if looks is None else cfg.max_runs,
+        "runs_auto": None if looks is None else {"max_runs": cfg.max_runs, "step": cfg.auto_step},
+        "seed": cfg.seed,
+        "batch_size": cfg.batch_size,
     }
     write_json(run_dir / "config.json", config)
-    write_json(run_dir / "manifest.json", manifest(seed))
+    write_json(run_dir / "manifest.json", manifest(cfg.seed))
 
     t0 = time.perf_counter()
     with Progress(
@@ -270,9 +265,9 @@ def simulate(
         TimeRemainingColumn(),
         console=console if not json_ else None,
         transient=True,
-        disable=json_ or (looks is None and n_runs <= batch_size),
+        disable=json_ or (looks is None and spec.runs <= cfg.batch_size),
     ) as progress:
-        task = progress.add_task("episodes", total=n_runs if looks is None else max_runs)
+        task = progress.add_task("episodes", total=spec.runs if looks is None else cfg.max_runs)
 
         def on_batch(batch: BatchOutput) -> None:
             save_batch(run_dir, batch)
@@ -282,7 +277,7 @@ def simulate(
             result = run_monte_carlo(spec, on_batch)
             summary = summarize(result.episodes, mac, chosen)
         else:
-            result, summary = _sequential(spec, mac, chosen, auto_step, looks, on_batch)
+            result, summary = _sequential(spec, mac, chosen, cfg.auto_step, looks, on_batch)
     wall = time.perf_counter() - t0
     summary["wall_time_s"] = wall
     summary["airborne_aircraft_steps"] = float(result.airborne_steps)
@@ -290,11 +285,12 @@ def simulate(
     if json_:
         print_json({**summary, "run_dir": str(run_dir)})
         return
-    dcb = f"{strategic} C={capacity}" if capacity is not None else strategic
+    capacity = cfg.strategic.capacity
+    dcb = f"{cfg.strategic_method} C={capacity}" if capacity is not None else cfg.strategic_method
     _print_table(
         summary,
-        title=f"{net.name}: {summary['runs']:.0f} runs, seed {seed}, strategic {dcb}, "
-        f"tactical {tactical}, {chosen.name} basis",
+        title=f"{net.name}: {summary['runs']:.0f} runs, seed {cfg.seed}, strategic {dcb}, "
+        f"tactical {cfg.tactical_method}, {chosen.name} basis",
     )
     if summary.get("runs_auto"):
         auto = summary["runs_auto"]
@@ -308,6 +304,7 @@ def simulate(
             "at the time limit[/]"
         )
     console.print(f"run directory: {run_dir}  ({wall:.1f} s)")
+    console.print(f"reproduce it with: deconflict run {run_dir / 'experiment.toml'}")
 
 
 def _print_table(summary: dict[str, float], title: str) -> None:
@@ -374,26 +371,12 @@ def demand_files(items: list[str]) -> list[Path]:
     return files
 
 
-def _runs_plan(runs: str, max_runs: int | None, step: int) -> tuple[int, int | None]:
-    """(runs of the first pass, number of looks or None) from --runs/--max-runs/--auto-step."""
-    if runs == "auto":
-        if max_runs is None:
-            raise InputError("--runs auto needs a cap: add --max-runs N (e.g. --max-runs 600)")
-        if step < 1:
-            raise InputError(f"--auto-step must be >= 1 (got {step})")
-        if max_runs < step:
-            raise InputError(
-                f"--max-runs {max_runs} is below one batch of --auto-step {step}: "
-                f"raise --max-runs to at least {step}"
-            )
-        return step, max_runs // step
+def _int_runs(runs: str) -> int:
+    """``--runs`` as a number (``auto`` is handled by the caller)."""
     try:
-        n = int(runs)
+        return int(runs)
     except ValueError:
         raise InputError(f"--runs '{runs}': give a number of runs or 'auto'") from None
-    if n < 1:
-        raise InputError(f"--runs must be >= 1 (got {n})")
-    return n, None
 
 
 def _sequential(

@@ -12,14 +12,18 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from deconflict.demand.schedule import DEMAND_LEVELS_S
-from deconflict.errors import InputError
-from deconflict.experiments.montecarlo import DemandSpec, MonteCarloSpec
-from deconflict.sim.simulator import SimConfig
-from deconflict.strategic.registry import PLANNERS, StrategicOptions, make_planner
-from deconflict.tactical.registry import TACTICAL_METHODS, TacticalOptions, make_hook_factory
+from deconflict.experiments.experiment import (
+    DemandConfig,
+    ExperimentConfig,
+    SimConfig,
+    StrategicOptions,
+    TacticalOptions,
+)
+
+if TYPE_CHECKING:
+    from deconflict.experiments.montecarlo import MonteCarloSpec
 
 
 @dataclass(frozen=True)
@@ -54,28 +58,9 @@ class RunConfig:
     """Record positions and speeds (speed curves); not part of the key."""
 
     def __post_init__(self) -> None:
-        if self.level not in DEMAND_LEVELS_S:
-            raise InputError(
-                f"unknown demand level '{self.level}': use one of {', '.join(DEMAND_LEVELS_S)}"
-            )
-        if self.strategic not in PLANNERS:
-            raise InputError(
-                f"unknown strategic method '{self.strategic}': "
-                f"use one of {', '.join(sorted(PLANNERS))}"
-            )
-        if self.tactical not in TACTICAL_METHODS:
-            raise InputError(
-                f"unknown tactical method '{self.tactical}': "
-                f"use one of {', '.join(sorted(TACTICAL_METHODS))}"
-            )
-        if self.strategic == "separation" and self.capacity is not None:
-            raise InputError(f"capacity {self.capacity} needs a DCB method (milp or heuristic)")
-        if self.capacity is not None and self.capacity < 1:
-            raise InputError(f"capacity must be >= 1 flight per window (got {self.capacity})")
-        # Validate the remaining options where they are defined, so the error is the same.
-        SimConfig(on_mac=self.on_mac)
-        TacticalOptions(detection=self.detection)
-        StrategicOptions(capacity=self.capacity, eta_mode=self.eta_mode)
+        # Every check lives in the experiment configuration, so the error is the same as
+        # `simulate`'s for the same options.
+        self.experiment(runs=1, seed=0)
 
     @property
     def dcb(self) -> bool:
@@ -111,36 +96,29 @@ class RunConfig:
                 out[f.name] = getattr(self, f.name)
         return out
 
+    def experiment(self, runs: int, seed: int, batch_size: int | None = None) -> ExperimentConfig:
+        """This configuration as an :class:`ExperimentConfig` of ``runs`` runs."""
+        return ExperimentConfig(
+            scenario=self.scenario,
+            demand=DemandConfig(
+                level=self.level, generator=self.generator, flights_per_route=self.flights_per_route
+            ),
+            strategic_method=self.strategic,
+            strategic=StrategicOptions(capacity=self.capacity, eta_mode=self.eta_mode),
+            tactical_method=self.tactical,
+            tactical=TacticalOptions(
+                detection=self.detection,
+                model=Path(self.model) if self.model else None,
+                preset=self.rule_preset,
+            ),
+            sim=SimConfig(record_trajectories=self.record_trajectories, on_mac=self.on_mac),
+            runs=runs,
+            seed=seed,
+            batch_size=batch_size or max(runs, 1),
+        )
+
     def spec(
         self, runs: int, seed: int, first_run: int = 0, batch_size: int | None = None
     ) -> MonteCarloSpec:
         """Runs ``first_run ..`` of this configuration (builds planner and policy here)."""
-        from deconflict.airspace import load_scenario
-
-        network = load_scenario(self.scenario)
-        sim = SimConfig(record_trajectories=self.record_trajectories, on_mac=self.on_mac)
-        planner = make_planner(
-            self.strategic, StrategicOptions(capacity=self.capacity, eta_mode=self.eta_mode)
-        )
-        options = TacticalOptions(
-            detection=self.detection,
-            model=Path(self.model) if self.model else None,
-            preset=self.rule_preset,
-        )
-        hooks = make_hook_factory(self.tactical, options, network, sim)
-        demand = DemandSpec(
-            generator=self.generator,
-            interval_s=DEMAND_LEVELS_S[self.level],
-            flights_per_route=self.flights_per_route,
-        )
-        return MonteCarloSpec(
-            network=network,
-            demand=demand,
-            sim=sim,
-            planner=planner,
-            hooks=hooks,
-            runs=runs,
-            seed=seed,
-            first_run=first_run,
-            batch_size=batch_size or max(runs, 1),
-        )
+        return self.experiment(runs, seed, batch_size).build(first_run=first_run)

@@ -17,8 +17,8 @@ from deconflict.airspace.network import Network
 from deconflict.demand.schedule import DEMAND_LEVELS_S, Schedule, generate_schedule
 from deconflict.errors import InputError
 from deconflict.metrics.tables import episode_table, event_table, flight_table, result_samples
-from deconflict.sim.simulator import Episode, SimConfig, SimResult, Simulator, Trajectories
-from deconflict.sim.state import HookFactory
+from deconflict.sim.simulator import SimConfig, SimResult, Simulator, Trajectories
+from deconflict.sim.state import Episode, HookFactory
 from deconflict.strategic.registry import Planner, StrategicOptions, make_planner
 
 

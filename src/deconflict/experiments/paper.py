@@ -6,6 +6,10 @@ marks a cell the paper leaves empty ("–").
 
 from __future__ import annotations
 
+# Defined where the code uses them, re-exported so the report reads every paper number here.
+from deconflict.metrics.basis import PAPER_P_MAC_GIVEN_NMAC as PAPER_P_MAC_GIVEN_NMAC
+from deconflict.metrics.basis import TLS_MAC_PER_100K_FH as TLS_MAC_PER_100K_FH
+
 LEVELS = ("high", "medium", "low")
 """Demand levels in the paper's column order."""
 
@@ -76,6 +80,22 @@ PAPER_SWEEP: dict[str, tuple[float, ...]] = {
 PAPER_P_MAC_RUNS = 200
 """Unmitigated runs the paper used to estimate P(MAC|NMAC)."""
 
+PAPER_TRAINING_EPISODES = 150_000
+"""Training episodes of the paper's MARL policy."""
+PAPER_TRAINING_HARDWARE = "two GPUs"
+"""What the paper's policy was trained on."""
+
+AUTHORS_MAC_M = 10.0
+"""The authors' code counts a MAC when a pair is closer than this [m], at every step of
+:data:`AUTHORS_STEP_S`."""
+AUTHORS_STEP_S = 1.0
+"""Time step of the authors' code [s]: it checks separation (the 1 s samples of the paper's
+P(MAC|NMAC)) and its rule-based method decides once per step."""
+
+# The authors' fixed ETAs are an input of the planner: ``strategic.problem.PAPER_ETA_S``; the
+# rule's single boundary of their code: ``tactical.rule.AUTHORS_SLOW_RANGE_M``. Both modules
+# load numpy, and the CLI imports this one at start-up, so the report reads them there.
+
 
 def paper_sweep(tactical: str, capacity: int) -> float | None:
     """The paper's sweep value at ``capacity`` (None outside C = 1..11 or for other methods)."""
@@ -83,6 +103,22 @@ def paper_sweep(tactical: str, capacity: int) -> float | None:
     if values is None or not 1 <= capacity <= len(values):
         return None
     return float(values[capacity - 1])
+
+
+def paper_value(method: str, metric: str, level: str) -> float | None:
+    """The paper's ``metric`` of ``method`` at demand ``level`` (None: an empty cell)."""
+    values = PAPER_COMPARISON.get(method, {}).get(metric)
+    if values is None or level not in LEVELS:
+        return None
+    value = values[LEVELS.index(level)]
+    return None if value is None else float(value)
+
+
+def paper_risk_ratio(method: str, level: str) -> float | None:
+    """The paper's estimated MACs of ``method`` ÷ those of no intervention at ``level``."""
+    mac = paper_value(method, "mac_est_per_100k_fh", level)
+    none = paper_value("no intervention", "mac_est_per_100k_fh", level)
+    return None if mac is None or not none else mac / none
 
 
 def paper_tls_capacity(tactical: str, tls: float) -> int | None:

@@ -17,25 +17,17 @@ import pandas as pd
 from deconflict.experiments.config import RunConfig
 from deconflict.experiments.paper import LEVELS
 from deconflict.experiments.rundir import file_sha256, write_json
-from deconflict.experiments.studies import (
-    COMPARISON_ROWS,
-    StudyContext,
-    comparison_table,
-    config_summary,
-    run_comparison,
-    run_pmac,
-    run_speed_curves,
-    sweep_configs,
-    sweep_table,
-    tls_capacities,
+from deconflict.experiments.speed import run_speed_curves
+from deconflict.experiments.studies import StudyContext
+from deconflict.experiments.study import (
+    ComparisonStudy,
+    GridStudy,
+    MarlSpreadStudy,
+    PmacStudy,
+    Study,
+    SweepStudy,
 )
-from deconflict.metrics.basis import (
-    BASES,
-    TLS_MAC_PER_100K_FH,
-    MacModel,
-    measured_p_values,
-    parse_p_mac,
-)
+from deconflict.metrics.basis import BASES, MacModel, measured_p_values, parse_p_mac
 
 
 @dataclass(frozen=True)
@@ -121,62 +113,6 @@ def policy_configs(spec: ReproduceSpec) -> list[RunConfig]:
     return configs
 
 
-def marl_spread_configs(spec: ReproduceSpec, on_mac: str) -> list[RunConfig]:
-    """The comparison's MARL rows with every shipped policy (three training seeds of the
-    paper's way among them), at every level; the default policy as ``model=None``, so its
-    episodes are shared with the comparison."""
-    from deconflict.rl.inference import SHIPPED_MODELS
-
-    configs = []
-    for level in spec.levels:
-        for _, fields in COMPARISON_ROWS:
-            if fields.get("tactical") != "marl":
-                continue
-            for k, name in enumerate(SHIPPED_MODELS):
-                configs.append(
-                    RunConfig(
-                        level=level,
-                        detection=spec.detection,
-                        on_mac=on_mac,
-                        model=None if k == 0 else name,
-                        **fields,
-                    )
-                )
-    return configs
-
-
-SPREAD_METRICS = ("mac_est_per_100k_fh", "lowc_per_fh", "airborne_delay_s", "alerts_per_flight")
-"""Metrics whose spread over the shipped policies is tabulated."""
-
-
-def marl_spread(summary: pd.DataFrame) -> pd.DataFrame:
-    """Per (level, method): the number of policies, min / median / max of each metric of
-    :data:`SPREAD_METRICS` over them, and how many policies meet, fail or leave undecided the
-    TLS."""
-    from deconflict.rl.inference import SHIPPED_MODELS
-
-    rows = []
-    for (level, method), group in summary.groupby(["level", "method"], sort=False):
-        row: dict[str, Any] = {
-            "basis": group["basis"].iloc[0],
-            "level": level,
-            "method": method,
-            "policies": len(group),
-            "models": " ".join(
-                str(m) if isinstance(m, str) else SHIPPED_MODELS[0] for m in group["model"]
-            ),
-        }
-        for metric in SPREAD_METRICS:
-            values = group[metric].astype(float)
-            row[f"{metric}_min"] = values.min()
-            row[f"{metric}_median"] = values.median()
-            row[f"{metric}_max"] = values.max()
-        for verdict in ("meets", "fails", "undecided"):
-            row[f"tls_{verdict}"] = int((group["tls_verdict"] == verdict).sum())
-        rows.append(row)
-    return pd.DataFrame(rows)
-
-
 def previous_invocations(path: Path) -> list[dict[str, Any]]:
     """Invocations recorded in an earlier ``reproduce.json`` of the folder (resumed runs)."""
     import json
@@ -210,90 +146,128 @@ def model_training(path: Path) -> dict[str, Any]:
     }
 
 
+def shipped_policy_training() -> list[dict[str, Any]]:
+    """Name, file SHA-256 and :func:`model_training` of every shipped policy, the default
+    first: saved in ``reproduce.json``, so the report needs no model file (nor torch)."""
+    from deconflict.rl.inference import SHIPPED_MODELS, shipped_model_path
+
+    out = []
+    for name in SHIPPED_MODELS:
+        path = shipped_model_path(name)
+        out.append({"name": name, "sha256": file_sha256(path), **model_training(path)})
+    return out
+
+
+def pmac_studies(spec: ReproduceSpec) -> list[tuple[str, Study, str]]:
+    """P(MAC|NMAC) with collisions ending both flights and, for the paper basis, with the
+    follower deleted: (timing key, study, sub-folder)."""
+    studies: list[tuple[str, Study, str]] = [("pmac", PmacStudy(spec.pmac_runs), "")]
+    if "paper" in spec.bases:
+        paper = PmacStudy(spec.pmac_runs, on_mac="remove-follower", file="pmac_paper.json")
+        studies.append(("pmac", paper, ""))
+    return studies
+
+
+def reproduction_studies(spec: ReproduceSpec, figures: Path) -> list[tuple[str, Study, str]]:
+    """Every study after P(MAC|NMAC), in order: (timing key, study, sub-folder of the
+    report folder it saves into)."""
+    studies: list[tuple[str, Study, str]] = []
+    for name in spec.bases:
+        basis = BASES[name]
+        sub = "" if name == "default" else "paper_basis"
+        suffix = "" if name == "default" else "_paper_basis"
+        studies += [
+            (
+                f"capacity_sweep_{name}",
+                SweepStudy(
+                    spec.capacities,
+                    spec.tacticals,
+                    spec.runs,
+                    "high",
+                    spec.detection,
+                    spec.model,
+                    basis,
+                    figure=figures / f"capacity_sweep{suffix}.png",
+                ),
+                sub,
+            ),
+            (
+                f"comparison_{name}",
+                ComparisonStudy(
+                    spec.runs,
+                    spec.levels,
+                    spec.detection,
+                    spec.model,
+                    basis,
+                    figure=figures / "comparison.png",
+                    draw=name == "default",
+                ),
+                sub,
+            ),
+            (
+                f"comparison_{name}",
+                MarlSpreadStudy(spec.runs, spec.levels, spec.detection, basis),
+                sub,
+            ),
+        ]
+    paper_eta = tuple(
+        RunConfig(level=lvl, strategic="milp", capacity=c, eta_mode="paper")
+        for lvl in spec.levels
+        for c in (1, 4, 7, 8)
+    )
+    studies += [
+        (
+            "sensitivity",
+            GridStudy(
+                tuple(sensitivity_configs(spec)), spec.runs, "sensitivity.csv", "ETA sensitivity"
+            ),
+            "",
+        ),
+        (
+            "sensitivity",
+            GridStudy(paper_eta, spec.runs, "dcb_paper_eta.csv", "DCB delays, authors' ETAs"),
+            "",
+        ),
+        (
+            "policies",
+            GridStudy(tuple(policy_configs(spec)), spec.runs, "policies.csv", "shipped policies"),
+            "",
+        ),
+    ]
+    return studies
+
+
+def _run_all(
+    ctx: StudyContext,
+    studies: list[tuple[str, Study, str]],
+    mac: MacModel,
+    out: Path,
+    timings: dict[str, float],
+) -> None:
+    for key, study, sub in studies:
+        folder = out / sub if sub else out
+        folder.mkdir(parents=True, exist_ok=True)
+        t = time.perf_counter()
+        study.run(ctx, mac, folder)
+        timings[key] = timings.get(key, 0.0) + time.perf_counter() - t
+
+
 def run_reproduction(
     ctx: StudyContext, spec: ReproduceSpec, out: Path, training_logs: dict[str, Path] | None = None
 ) -> dict[str, Any]:
     """Run every study into ``out``; return (and save as ``reproduce.json``) what was done."""
-    from deconflict.plots.studies import capacity_sweep_figure, comparison_figure
-
     figures = out / "figures"
     figures.mkdir(parents=True, exist_ok=True)
     timings: dict[str, float] = {}
 
-    t = time.perf_counter()
-    pmac = run_pmac(ctx, spec.pmac_runs)
-    write_json(out / "pmac.json", pmac)
-    # the paper basis' settings (follower deleted at a MAC), for the 1 s-basis comparison
-    if "paper" in spec.bases:
-        write_json(out / "pmac_paper.json", run_pmac(ctx, spec.pmac_runs, on_mac="remove-follower"))
-    timings["pmac"] = time.perf_counter() - t
+    _run_all(ctx, pmac_studies(spec), MacModel(), out, timings)
     mac = MacModel(tuple(measured_p_values(out / "pmac.json").values()))
     if spec.p_mac is not None:
         mac = mac.with_p(
             parse_p_mac(spec.p_mac, BASES["default"], "icm-paper-v1"), BASES["default"]
         )
     write_json(out / "p_mac.json", mac.config())
-
-    for basis in (BASES[name] for name in spec.bases):
-        folder = out if basis.name == "default" else out / "paper_basis"
-        folder.mkdir(parents=True, exist_ok=True)
-        t = time.perf_counter()
-        configs = sweep_configs(
-            spec.capacities,
-            spec.tacticals,
-            "high",
-            detection=spec.detection,
-            model=spec.model,
-            on_mac=basis.on_mac,
-        )
-        episodes = ctx.episodes(configs, spec.runs, f"capacity sweep ({basis.name})")
-        sweep = config_summary(episodes, configs, mac, basis)
-        timings[f"capacity_sweep_{basis.name}"] = time.perf_counter() - t
-        table = sweep_table(sweep)
-        table.to_csv(folder / "capacity_sweep.csv", index=False)
-        tls_capacities(sweep).to_csv(folder / "tls.csv", index=False)
-        capacity_sweep_figure(
-            table,
-            TLS_MAC_PER_100K_FH,
-            f"high demand, {spec.runs} runs per point, {basis.name} basis, P(MAC|NMAC) = "
-            f"{mac.require(basis).value:.4g}",
-        ).savefig(figures / f"capacity_sweep{'' if folder == out else '_paper_basis'}.png", dpi=130)
-
-        t = time.perf_counter()
-        comparison = run_comparison(
-            ctx, spec.runs, spec.levels, mac, spec.detection, spec.model, basis
-        )
-        comparison.to_csv(folder / "comparison_summary.csv", index=False)
-        comparison_table(comparison).to_csv(folder / "comparison.csv", index=False)
-        configs = marl_spread_configs(spec, basis.on_mac)
-        episodes = ctx.episodes(configs, spec.runs, f"MARL spread over policies ({basis.name})")
-        per_policy = config_summary(episodes, configs, mac, basis)
-        per_policy.to_csv(folder / "marl_policies.csv", index=False)
-        marl_spread(per_policy).to_csv(folder / "marl_spread.csv", index=False)
-        timings[f"comparison_{basis.name}"] = time.perf_counter() - t
-        if folder == out:
-            comparison_figure(comparison, [m for m, _ in COMPARISON_ROWS], spec.levels).savefig(
-                figures / "comparison.png", dpi=130
-            )
-
-    t = time.perf_counter()
-    configs = sensitivity_configs(spec)
-    episodes = ctx.episodes(configs, spec.runs, "ETA sensitivity")
-    config_summary(episodes, configs, mac).to_csv(out / "sensitivity.csv", index=False)
-    paper_eta = [
-        RunConfig(level=lvl, strategic="milp", capacity=c, eta_mode="paper")
-        for lvl in spec.levels
-        for c in (1, 4, 7, 8)
-    ]
-    episodes = ctx.episodes(paper_eta, spec.runs, "DCB delays, authors' ETAs")
-    config_summary(episodes, paper_eta, mac).to_csv(out / "dcb_paper_eta.csv", index=False)
-    timings["sensitivity"] = time.perf_counter() - t
-
-    t = time.perf_counter()
-    configs = policy_configs(spec)
-    episodes = ctx.episodes(configs, spec.runs, "shipped policies")
-    config_summary(episodes, configs, mac).to_csv(out / "policies.csv", index=False)
-    timings["policies"] = time.perf_counter() - t
+    _run_all(ctx, reproduction_studies(spec, figures), mac, out, timings)
 
     t = time.perf_counter()
     speed = run_speed_curves(out / "speed", ctx.seed, 0, "high", 8, spec.detection, spec.model)
@@ -315,6 +289,7 @@ def run_reproduction(
         "model": str(model) if spec.model else f"shipped ({model.name})",
         "model_sha256": file_sha256(model),
         "model_training": train,
+        "shipped_policies": shipped_policy_training(),
         "timings_s": timings,
         "computed_runs": ctx.computed_runs,
         "reused_runs": ctx.reused_runs,

@@ -9,10 +9,8 @@ the same configuration share its episodes (``reproduce`` runs the comparison's
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import pandas as pd
@@ -37,9 +35,6 @@ from deconflict.metrics.basis import (
     bootstrap_p,
 )
 from deconflict.metrics.summary import risk_ratio, summarize
-
-STUDIES = ("pmac", "capacity-sweep", "comparison", "speed-curves")
-"""Study names of ``deconflict experiment``."""
 
 ProgressHook = Callable[[str, int], Callable[[TaskResult], None]]
 """Given a description and the number of runs to compute, a callback for each finished task."""
@@ -304,31 +299,6 @@ def sweep_table(summary: pd.DataFrame) -> pd.DataFrame:
     return table
 
 
-def run_sweep(
-    ctx: StudyContext,
-    capacities: Sequence[int],
-    tacticals: Sequence[str],
-    runs: int = 30,
-    level: str = "high",
-    mac: MacModel | None = None,
-    detection: str = "forward",
-    model: str | None = None,
-    basis: Basis = BASES["default"],
-    on_mac: str | None = None,
-) -> pd.DataFrame:
-    """Summary of the capacity sweep on ``basis``, one row per (capacity, tactical)."""
-    configs = sweep_configs(
-        capacities,
-        tacticals,
-        level,
-        detection=detection,
-        model=model,
-        on_mac=on_mac or basis.on_mac,
-    )
-    episodes = ctx.episodes(configs, runs, f"capacity sweep ({basis.name})")
-    return config_summary(episodes, configs, mac or MacModel(), basis)
-
-
 # --------------------------------------------------------------------------- comparison
 
 
@@ -377,23 +347,6 @@ def add_risk_ratio(summary: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def run_comparison(
-    ctx: StudyContext,
-    runs: int = 30,
-    levels: Sequence[str] = LEVELS,
-    mac: MacModel | None = None,
-    detection: str = "forward",
-    model: str | None = None,
-    basis: Basis = BASES["default"],
-    on_mac: str | None = None,
-) -> pd.DataFrame:
-    """Summary of the comparison on ``basis``: one row per (level, method), with the risk
-    ratio."""
-    configs = comparison_configs(levels, detection, model, on_mac or basis.on_mac)
-    episodes = ctx.episodes(configs, runs, f"comparison ({basis.name})")
-    return add_risk_ratio(config_summary(episodes, configs, mac or MacModel(), basis))
-
-
 def comparison_table(summary: pd.DataFrame) -> pd.DataFrame:
     """Tidy rows (method, level, metric): ours, its CI, the paper's, difference and ratio."""
     rows = []
@@ -428,78 +381,3 @@ def comparison_table(summary: pd.DataFrame) -> pd.DataFrame:
                 }
             )
     return pd.DataFrame(rows)
-
-
-# --------------------------------------------------------------------------- speed curves
-
-
-SPEED_METHODS: tuple[tuple[str, dict[str, Any]], ...] = (
-    ("rule", {"tactical": "rule"}),
-    ("rule-paper", {"tactical": "rule", "rule_preset": "paper"}),
-    ("marl", {"tactical": "marl"}),
-)
-"""Runs of the speed-curve figure: rule-based (our hold band), the authors' single-boundary
-rule (it oscillates, as the paper shows) and MARL — same demand, no DCB."""
-
-
-def run_speed_curves(
-    out_dir: Path,
-    seed: int = 0,
-    run: int = 0,
-    level: str = "high",
-    aircraft: int = 8,
-    detection: str = "forward",
-    model: str | None = None,
-) -> Path:
-    """Record run ``run`` once per method of :data:`SPEED_METHODS` and draw the speed curves.
-
-    Each recording is a run directory like ``deconflict simulate --trajectories``
-    writes (``out_dir/<method>/``), so ``deconflict replay`` and ``plot
-    speed-curves`` work on it too. Returns the figure's path.
-    """
-    from deconflict.experiments.montecarlo import iter_batches
-    from deconflict.experiments.rundir import save_batch, write_json
-    from deconflict.plots.recorded import load_recorded_episode
-    from deconflict.plots.speed import speed_figure
-
-    records = []
-    for name, fields in SPEED_METHODS:
-        marl = fields.get("tactical") == "marl"
-        config = RunConfig(
-            level=level,
-            detection=detection,
-            record_trajectories=True,
-            model=model if marl else None,
-            **fields,
-        )
-        run_dir = Path(out_dir) / name
-        if run_dir.exists():
-            for old in run_dir.glob("*.csv"):
-                old.unlink()
-        run_dir.mkdir(parents=True, exist_ok=True)
-        spec = config.spec(1, seed, first_run=run)
-        write_json(
-            run_dir / "config.json",
-            {
-                "scenario": spec.network.name,
-                "scenario_source": config.scenario,
-                "tactical": {
-                    "method": config.tactical,
-                    "preset": config.rule_preset,
-                    "detection": config.detection,
-                    "model": config.model,
-                },
-                "strategic": {"method": config.strategic, "capacity": config.capacity},
-                "sim": dataclasses.asdict(spec.sim),
-                "level": level,
-                "runs": run + 1,
-                "seed": seed,
-            },
-        )
-        for batch in iter_batches(spec):
-            save_batch(run_dir, batch)
-        records.append(load_recorded_episode(run_dir, run))
-    fig, _ = speed_figure(records, aircraft)
-    path = Path(out_dir) / "speed_curves.png"
-    fig.savefig(path, dpi=120)
-    return path

@@ -1,13 +1,21 @@
 """A PettingZoo ``ParallelEnv`` of one episode, for plugging in other learners.
 
 Agents are the airborne flights (named by their slot, ``flight_00`` ...): an
-agent appears when its flight departs and terminates when it arrives; the
-episode is truncated at the simulator's time limit. Every ``step`` is one
-decision interval. Observations are dictionaries of the same normalised
-features the built-in learner uses (``own``, ``intruders``, ``mask``), actions
-are {0: −Δv, 1: hold, 2: +Δv}, rewards the paper's R(s) + R(t) + R(a) with the
-terms in ``infos[agent]["reward_terms"]``. Our own training does not go through
-this class: it steps whole batches of episodes at once (:mod:`deconflict.rl.train`).
+agent appears when its flight departs and terminates when it arrives (or, with
+``retire_overtime``, when its maximum flying time T passes); the episode is
+truncated at the simulator's time limit. Every ``step`` is one decision interval.
+Observations, actions and rewards are those our own training uses, from the same
+:class:`~deconflict.rl.mdp.DecisionProcess`: dictionaries of the normalised features
+(``own``, ``intruders``, ``mask``), actions {0: −Δv, 1: hold, 2: +Δv}, rewards the
+paper's R(s) + R(t) + R(a) with the terms in ``infos[agent]["reward_terms"]``.
+:meth:`DeconflictParallelEnv.state` is the global state (every flight's ownship
+features, position and status), for centralised critics.
+
+Seeding: ``reset(seed=s)`` re-seeds the schedule generator, the episode's only source of
+randomness (DCB planning and flight are deterministic), so the same seed and the same
+actions give the same episode, step for step; ``reset()`` draws the next schedule of
+that stream (of fresh OS entropy if the env was never seeded). Our training steps whole
+batches of episodes at once (:mod:`deconflict.rl.train`) rather than this class.
 """
 
 from __future__ import annotations
@@ -21,14 +29,16 @@ from pettingzoo import ParallelEnv
 
 from deconflict.airspace import load_scenario
 from deconflict.demand import generate_schedule, resolve_interval_s
-from deconflict.rl.observations import INTRUDER_FEATURES, OWN_FEATURES, Scales, build_features
-from deconflict.rl.rewards import RewardWeights, reward_terms, speed_ratio
-from deconflict.rl.rollout import nearest_airborne_m
-from deconflict.sim import ARRIVED, Episode, SimConfig, Simulator
-from deconflict.sim.state import Controls
+from deconflict.rl.mdp import Decision, DecisionProcess, nominal_time_s
+from deconflict.rl.observations import INTRUDER_FEATURES, OWN_FEATURES, Scales
+from deconflict.rl.rewards import RewardWeights
+from deconflict.sim import ARRIVED, WAITING, Episode, SimConfig, Simulator
 from deconflict.strategic import StrategicOptions, make_planner
 from deconflict.tactical.detection import IntruderDetector
-from deconflict.tactical.policy import Observation, advisory_targets, observe
+
+STATE_FEATURES = (*OWN_FEATURES, "x", "y", "waiting", "airborne", "arrived")
+"""Per-flight columns of :meth:`DeconflictParallelEnv.state`: the ownship features (zeros
+unless airborne), the position in the network frame over the longest route, the status."""
 
 
 class DeconflictParallelEnv(ParallelEnv):  # type: ignore[misc]
@@ -48,7 +58,18 @@ class DeconflictParallelEnv(ParallelEnv):  # type: ignore[misc]
         flights_per_route: int = 10,
         reward: RewardWeights | None = None,
         sim: SimConfig | None = None,
+        retire_overtime: bool = False,
     ) -> None:
+        """Build the env; the arguments are those of a training run (:class:`TrainConfig
+        <deconflict.rl.train.TrainConfig>`), except:
+
+        Args:
+            flights_per_route: flights of each route in every episode.
+            sim: simulator settings (default: fly on through a MAC, as training does).
+            retire_overtime: a flight past its maximum flying time T pays −1 and terminates
+                (it flies on at its last speed), as in training; False: it pays −1 once and
+                stays an agent until it arrives, as every flight does in evaluation.
+        """
         self.network = load_scenario(scenario)
         self.interval_s = resolve_interval_s(level, None)
         self.flights_per_route = flights_per_route
@@ -65,9 +86,13 @@ class DeconflictParallelEnv(ParallelEnv):  # type: ignore[misc]
         n = flights_per_route * len(self.network.routes)
         self.possible_agents = [f"flight_{k:02d}" for k in range(n)]
         self.agents: list[str] = []
+        self.state_space = spaces.Box(-np.inf, np.inf, (n, len(STATE_FEATURES)), np.float32)
+        self.retire_overtime = retire_overtime
         self._k_max = k_max
         self._rng = np.random.default_rng()
         self._batch: Any = None
+        self._process: DecisionProcess | None = None
+        self._decision: Decision | None = None
 
     @functools.cache  # noqa: B019 - PettingZoo requires the same object per agent
     def observation_space(self, agent: str) -> spaces.Space:
@@ -89,7 +114,7 @@ class DeconflictParallelEnv(ParallelEnv):  # type: ignore[misc]
 
     def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
         """Draw a new schedule (DCB-conditioned if a capacity was given) and fly to the first
-        decision with an airborne flight."""
+        decision with an agent; ``seed`` re-seeds the schedule stream (see the module)."""
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         sched = generate_schedule(
@@ -100,73 +125,82 @@ class DeconflictParallelEnv(ParallelEnv):  # type: ignore[misc]
         )
         episode = Episode(sched, self.planner(sched, self.network).release_s)
         self._batch = self.simulator.start([episode])
-        self._nominal = (
-            self.simulator.routes.length_m[self._batch.state.route] / self._batch.state.cruise_mps
-        )[0]
-        self._changed = np.zeros(len(self.possible_agents), dtype=bool)
-        self._overdue = np.zeros(len(self.possible_agents), dtype=bool)  # −1 already paid
-        self._advance_to_traffic()
-        obs = self._observe()
-        self.agents = self._airborne_names()
-        return self._agent_obs(obs, self.agents), {a: {} for a in self.agents}
+        self._process = DecisionProcess(
+            self.detector,
+            self.scales,
+            self.network.aircraft,
+            self.weights,
+            nominal_time_s(self.simulator.routes, self._batch.state),
+            retire_overtime=self.retire_overtime,
+        )
+        self._advance_to_traffic(self._process)
+        self._decision = self._process.observe(self._batch.t_s, self._batch.state)
+        self.agents = self._names(self._decision.due[0])
+        return self._agent_obs(self.agents), {a: {} for a in self.agents}
 
     def step(self, actions: dict[str, int]) -> tuple[dict, dict, dict, dict, dict]:
         """Apply one action per agent, fly one decision interval, and report."""
+        process, decision = self._started()
         state = self._batch.state
         acting = list(self.agents)
         codes = np.full(state.shape, 1, dtype=np.int64)
         for name, a in actions.items():
             codes[0, self.possible_agents.index(name)] = int(a)
-        due = state.airborne.copy()
-        targets = advisory_targets(
-            codes, due, state.target_mps, state.cruise_mps, self.network.aircraft, ceiling="max"
-        )
-        self._changed = (
-            due & ~np.isnan(targets) & (np.abs(np.nan_to_num(targets) - state.target_mps) > 1e-9)
-        )[0]
-        self._batch.apply(Controls(target_speed_mps=targets))
+        self._batch.apply(process.act(codes, decision.due, state).controls)
         self._batch.step_to_next_decision()
-        self._advance_to_traffic()
-        obs = self._observe()
-        status = self._batch.state.status[0]
-        t_air = self._batch.t_s - self._batch.state.depart_s[0]
-        over = (t_air > self.weights.max_time_factor * self._nominal) & ~self._overdue
-        over &= status != ARRIVED
-        self._overdue |= over  # the over-time penalty is paid once, when T passes
-        near = np.where(status == ARRIVED, np.inf, nearest_airborne_m(self._batch.state)[0])
-        ratio = speed_ratio(self._batch.state)[0]
-        terms = reward_terms(near, self._changed, over, self.weights, ratio)
-        total = np.sum(list(terms.values()), axis=0)
-        truncate = self._batch.done and bool(np.any(status != ARRIVED))
-        now = self._airborne_names()
+        self._advance_to_traffic(process)
+        self._decision = process.observe(self._batch.t_s, self._batch.state)
+        outcome = self._decision.outcome
+        total, ends = outcome.total[0], outcome.ends[0]
+        now = self._names(self._decision.due[0])
         rewards, terminated, truncated, infos = {}, {}, {}, {}
         for name in dict.fromkeys(acting + now):
             k = self.possible_agents.index(name)
             new = name not in acting
             rewards[name] = 0.0 if new else float(total[k])
-            terminated[name] = bool(status[k] == ARRIVED)
-            truncated[name] = bool(truncate and status[k] != ARRIVED)
+            terminated[name] = bool(ends[k])
+            truncated[name] = bool(self._batch.done and not ends[k])  # the time limit
             infos[name] = (
-                {} if new else {"reward_terms": {t: float(v[k]) for t, v in terms.items()}}
+                {}
+                if new
+                else {"reward_terms": {t: float(v[0, k]) for t, v in outcome.terms.items()}}
             )
-        observations = self._agent_obs(obs, list(rewards))
+        observations = self._agent_obs(list(rewards))
         self.agents = [a for a in now if not (terminated[a] or truncated[a])]
         return observations, rewards, terminated, truncated, infos
 
-    def _advance_to_traffic(self) -> None:
-        """Skip decision instants with nobody airborne."""
-        while not self._batch.done and not self._batch.state.airborne.any():
+    @property
+    def episode(self) -> Episode:
+        """The schedule and releases of the episode in progress."""
+        self._started()
+        return self._batch.episodes[0]
+
+    def state(self) -> np.ndarray:
+        """Global state: one row of :data:`STATE_FEATURES` per flight, (n_agents, 11) [float32]."""
+        _, decision = self._started()
+        st = self._batch.state
+        air = st.airborne[0]
+        own = np.where(air[:, None], decision.features.own[0], 0.0)
+        xy = np.where(air[:, None], st.xy_m[0] / self.scales.route_length_m, 0.0)
+        status = np.stack([st.status[0] == WAITING, air, st.status[0] == ARRIVED], axis=-1)
+        return np.concatenate([own, xy, status], axis=-1).astype(np.float32)
+
+    def _started(self) -> tuple[DecisionProcess, Decision]:
+        if self._process is None or self._decision is None:
+            raise RuntimeError("the environment has no episode: call reset() first")
+        return self._process, self._decision
+
+    def _advance_to_traffic(self, process: DecisionProcess) -> None:
+        """Skip decision instants without agents."""
+        while not self._batch.done and not process.agents(self._batch.state).any():
             self._batch.step_to_next_decision()
 
-    def _airborne_names(self) -> list[str]:
-        air = self._batch.state.airborne[0]
-        return [self.possible_agents[k] for k in np.flatnonzero(air)]
+    def _names(self, mask: np.ndarray) -> list[str]:
+        return [self.possible_agents[k] for k in np.flatnonzero(mask)]
 
-    def _observe(self) -> Observation:
-        return observe(self._batch.t_s, self._batch.state, self.detector.routes, self.detector)
-
-    def _agent_obs(self, obs: Observation, names: list[str]) -> dict[str, dict[str, np.ndarray]]:
-        feats = build_features(obs, self.scales)
+    def _agent_obs(self, names: list[str]) -> dict[str, dict[str, np.ndarray]]:
+        _, decision = self._started()
+        feats = decision.features
         out = {}
         for name in names:
             k = self.possible_agents.index(name)

@@ -45,6 +45,11 @@ class PolicySpec:
     """Feature normalisation."""
     network: NetworkConfig
     """Network sizes."""
+    decision_interval_s: float = 5.0
+    """Decision interval the policy was trained at [s] (files written before it was recorded
+    were all trained at the default, 5 s)."""
+    dt_s: float = 1.0
+    """Integration step of the training simulator [s] (likewise 1 s for older files)."""
 
 
 def save_model(
@@ -61,6 +66,8 @@ def save_model(
         "k_max": spec.k_max,
         "scales": dataclasses.asdict(spec.scales),
         "network": dataclasses.asdict(spec.network),
+        "decision_interval_s": spec.decision_interval_s,
+        "dt_s": spec.dt_s,
         "state_dict": {k: v.detach().clone() for k, v in net.state_dict().items()},
         "extra": extra or {},
     }
@@ -107,6 +114,8 @@ def load_model(path: Path) -> tuple[AttentionActorCritic, PolicySpec, dict[str, 
             k_max=int(data["k_max"]),
             scales=Scales(**data["scales"]),
             network=NetworkConfig(**data["network"]),
+            decision_interval_s=float(data.get("decision_interval_s", 5.0)),
+            dt_s=float(data.get("dt_s", 1.0)),
         )
         net = AttentionActorCritic(spec.network)
         net.load_state_dict(data["state_dict"])

@@ -4,8 +4,9 @@ policy for every airborne aircraft of a batch, and the dense buffers PPO learns 
 Samples are stored densely per decision instant over all slots of the batch,
 shape (decisions, batch · n_max), with a ``valid`` mask: each agent's decisions
 are consecutive, so GAE runs over the arrays without per-agent Python loops.
-The reward of the action taken at decision d is measured at decision d + 1
-(or when the flight arrives): nearest observed intruder, time, speed change.
+Observations, actions and rewards are those of the decision problem
+(:class:`~deconflict.rl.mdp.DecisionProcess`): the reward of the action taken at
+decision d is measured at decision d + 1 (or when the batch ends).
 """
 
 from __future__ import annotations
@@ -15,13 +16,10 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from deconflict.airspace.network import AircraftPerformance
+from deconflict.rl.mdp import DecisionProcess, Outcome
 from deconflict.rl.network import AttentionActorCritic
-from deconflict.rl.observations import Scales, build_features
-from deconflict.rl.rewards import REWARD_TERMS, RewardWeights, reward_terms, speed_ratio
-from deconflict.sim.state import ARRIVED, Controls, TrafficState
-from deconflict.tactical.detection import IntruderDetector
-from deconflict.tactical.policy import advisory_targets, observe
+from deconflict.rl.rewards import REWARD_TERMS
+from deconflict.sim.state import Controls, TrafficState
 
 
 @dataclass
@@ -52,53 +50,17 @@ class Rollout:
     """Agents (flights) that acted."""
 
 
-def nearest_airborne_m(state: TrafficState) -> np.ndarray:
-    """Distance from every aircraft to the nearest other airborne one, +inf if none, (batch, n).
-
-    The safety reward counts every neighbour, not only the observed (detected) ones: an
-    aircraft that slows down into the path of the one behind shares the penalty, so a
-    shared policy cannot buy its own safety by pushing conflicts onto its followers.
-    """
-    air = state.airborne
-    rel = state.xy_m[:, :, None, :] - state.xy_m[:, None, :, :]
-    dist = np.hypot(rel[..., 0], rel[..., 1])
-    both = air[:, :, None] & air[:, None, :]
-    np.einsum("bii->bi", both)[...] = False
-    return np.where(both, dist, np.inf).min(axis=-1)
-
-
 class TrainingHook:
     """Samples the shared policy at every decision instant and records what PPO needs."""
 
     def __init__(
-        self,
-        net: AttentionActorCritic,
-        detector: IntruderDetector,
-        scales: Scales,
-        aircraft: AircraftPerformance,
-        weights: RewardWeights,
-        nominal_time_s: np.ndarray,
-        generator: torch.Generator,
-        ceiling: str = "max",
-        retire_overtime: bool = True,
+        self, net: AttentionActorCritic, process: DecisionProcess, generator: torch.Generator
     ) -> None:
-        """Args: ``nominal_time_s`` is route length / cruise per slot, (batch, n_max) [s];
-        ``retire_overtime``: a flight past T ends its trajectory (−1, then no longer
-        controlled or learned from; it flies on at its last speed), else the −1 is paid
-        once and the flight stays controlled and learned from, as in evaluation."""
-        self.net, self.detector, self.scales = net, detector, scales
-        self.aircraft, self.weights, self.generator, self.ceiling = (
-            aircraft,
-            weights,
-            generator,
-            ceiling,
-        )
-        self.max_time_s = weights.max_time_factor * nominal_time_s.reshape(-1)
-        m = nominal_time_s.size
-        self.retire_overtime = retire_overtime
-        self.flagged = np.zeros(m, dtype=bool)  # past T: −1 paid (and retired if retiring)
+        """Args: ``process`` is the decision problem of the batch (its observations, actions
+        and rewards); ``generator`` draws the sampled actions."""
+        self.net, self.process, self.generator = net, process, generator
+        m = process.changed.size
         self.prev_valid = np.zeros(m, dtype=bool)
-        self.prev_changed = np.zeros(m, dtype=bool)
         self._cols: dict[str, list[np.ndarray]] = {
             k: [] for k in ("valid", "values", "rewards", "dones")
         }
@@ -109,23 +71,16 @@ class TrainingHook:
         self.acted = np.zeros(m, dtype=bool)
 
     def __call__(self, t_s: float, state: TrafficState) -> Controls:
-        obs = observe(t_s, state, self.detector.routes, self.detector)
-        due = obs.due.reshape(-1)
-        if self.retire_overtime:  # no longer controlled or learned from
-            due = due & ~self.flagged
-        over = due & ~self.flagged & (t_s - state.depart_s.reshape(-1) > self.max_time_s)
-        self._close_previous(nearest_airborne_m(state).reshape(-1), state, over)
-        self.flagged |= over
-        if self.retire_overtime:
-            due &= ~over
-        valid = due
-        values = np.zeros(due.size)
-        actions_full = np.full(due.size, 1, dtype=np.int64)
-        if due.any():
-            feats = build_features(obs, self.scales)
-            own = feats.own.reshape(-1, feats.own.shape[-1])[due]
-            intr = feats.intruders.reshape(-1, *feats.intruders.shape[-2:])[due]
-            mask = feats.mask.reshape(-1, feats.mask.shape[-1])[due]
+        decision = self.process.observe(t_s, state)
+        self._close_previous(decision.outcome)
+        valid = decision.due.reshape(-1)
+        values = np.zeros(valid.size)
+        actions_full = np.full(valid.size, 1, dtype=np.int64)
+        if valid.any():
+            feats = decision.features
+            own = feats.own.reshape(-1, feats.own.shape[-1])[valid]
+            intr = feats.intruders.reshape(-1, *feats.intruders.shape[-2:])[valid]
+            mask = feats.mask.reshape(-1, feats.mask.shape[-1])[valid]
             with torch.no_grad():
                 logits, value = self.net(
                     torch.from_numpy(own), torch.from_numpy(intr), torch.from_numpy(mask)
@@ -133,8 +88,8 @@ class TrainingHook:
                 probs = torch.softmax(logits, -1)
                 action = torch.multinomial(probs, 1, generator=self.generator)[:, 0]
                 logp = torch.log(probs.gather(1, action[:, None])[:, 0] + 1e-12)
-            actions_full[due] = action.numpy()
-            values[due] = value.numpy()
+            actions_full[valid] = action.numpy()
+            values[valid] = value.numpy()
             for key, arr in (
                 ("own", own),
                 ("intruders", intr),
@@ -146,44 +101,25 @@ class TrainingHook:
         self._cols["valid"].append(valid)
         self._cols["values"].append(values)
         self.acted |= valid
-        shape = state.shape
-        targets = advisory_targets(
-            actions_full.reshape(shape),
-            valid.reshape(shape),
-            state.target_mps,
-            state.cruise_mps,
-            self.aircraft,
-            self.ceiling,
-        )
-        flat_t = targets.reshape(-1)
-        self.prev_changed = (
-            valid & ~np.isnan(flat_t) & (np.abs(flat_t - state.target_mps.reshape(-1)) > 1e-9)
-        )
         self.prev_valid = valid
-        return Controls(target_speed_mps=targets)
+        return self.process.act(actions_full.reshape(state.shape), decision.due, state).controls
 
-    def _close_previous(self, nearest_m: np.ndarray, state: TrafficState, over: np.ndarray) -> None:
+    def _close_previous(self, outcome: Outcome) -> None:
         """Rewards and dones of the previous decision's samples, measured now."""
         if not self._cols["valid"]:
             return
         prev = self.prev_valid
-        arrived = state.status.reshape(-1) == ARRIVED
-        near = np.where(arrived, np.inf, nearest_m)
-        ratio = speed_ratio(state).reshape(-1)
-        terms = reward_terms(near, self.prev_changed, over, self.weights, ratio)
         total = np.zeros(prev.size)
-        for key, val in terms.items():
-            val = np.where(prev, val, 0.0)
+        for key, val in outcome.terms.items():
+            val = np.where(prev, val.reshape(-1), 0.0)
             self.terms[key] += float(val.sum())
             total += val
         self._cols["rewards"].append(total)
-        ends = arrived | over if self.retire_overtime else arrived
-        self._cols["dones"].append((prev & ends).astype(np.float64))
+        self._cols["dones"].append((prev & outcome.ends.reshape(-1)).astype(np.float64))
 
     def finish(self, state: TrafficState) -> Rollout:
         """Close the last decision (every flight has arrived or the time limit hit)."""
-        nearest = np.full(state.status.size, np.inf)
-        self._close_previous(nearest, state, np.zeros(state.status.size, dtype=bool))
+        self._close_previous(self.process.close(state))
         # Flights still airborne at the time limit are cut: treat them as ended.
         self._cols["dones"][-1] = self.prev_valid.astype(np.float64)
         cols = {k: np.stack(v) for k, v in self._cols.items()}

@@ -31,6 +31,7 @@ from deconflict.airspace import Network, load_scenario
 from deconflict.demand import generate_schedule, resolve_interval_s
 from deconflict.errors import InputError
 from deconflict.metrics import episode_table, event_table, flight_table
+from deconflict.rl.mdp import DecisionProcess, nominal_time_s
 from deconflict.rl.model import MarlPolicy, PolicySpec, save_model
 from deconflict.rl.network import AttentionActorCritic, NetworkConfig
 from deconflict.rl.observations import INTRUDER_FEATURES, OWN_FEATURES, Scales
@@ -151,6 +152,8 @@ def policy_spec(network: Network, cfg: TrainConfig, sim: SimConfig) -> PolicySpe
         k_max=cfg.k_max,
         scales=Scales.of(longest, cfg.range_m, sim.nmac_m, network.aircraft),
         network=NetworkConfig(len(OWN_FEATURES), len(INTRUDER_FEATURES), cfg.width),
+        decision_interval_s=sim.decision_interval_s,
+        dt_s=sim.dt_s,
     )
 
 
@@ -173,18 +176,15 @@ class RolloutRunner:
     ) -> tuple[Any, dict[str, float]]:
         """(rollout, separation counts) of ``episodes`` flown with ``net`` sampling actions."""
         batch = self.simulator.start(episodes)
-        st = batch.state
-        nominal = self.simulator.routes.length_m[st.route] / st.cruise_mps
-        hook = TrainingHook(
-            net,
+        process = DecisionProcess(
             self.detector,
             self.spec.scales,
             self.network.aircraft,
             self.cfg.reward,
-            nominal,
-            generator,
+            nominal_time_s(self.simulator.routes, batch.state),
             retire_overtime=self.cfg.retire_overtime,
         )
+        hook = TrainingHook(net, process, generator)
         while not batch.done:
             if batch.at_decision:
                 batch.apply(hook(batch.t_s, batch.state))

@@ -1,17 +1,16 @@
-"""Traffic state (struct of arrays) and the controls through which planners and policies act."""
+"""Traffic state (struct of arrays), the episodes it starts from, and the controls through
+which planners and policies act."""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from typing import Protocol
 
 import numpy as np
 
+from deconflict.demand.schedule import Schedule
 from deconflict.sim.kernel import AIRBORNE, ARRIVED, WAITING
-
-if TYPE_CHECKING:
-    from deconflict.sim.simulator import Episode
 
 __all__ = [
     "AIRBORNE",
@@ -19,9 +18,20 @@ __all__ = [
     "WAITING",
     "Controls",
     "DecisionHook",
+    "Episode",
     "HookFactory",
     "TrafficState",
 ]
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One episode's input: a schedule with cruise speeds and the release time of each flight."""
+
+    schedule: Schedule
+    """Flights; ``cruise_speed_mps`` must be set."""
+    release_s: np.ndarray
+    """Release time per flight, same order, shape (n,) [s]."""
 
 
 @dataclass
@@ -108,7 +118,7 @@ class DecisionHook(Protocol):
 
 
 HookFactory = Callable[
-    ["Sequence[Episode]", "Sequence[np.random.SeedSequence]"], Sequence[DecisionHook]
+    [Sequence[Episode], Sequence[np.random.SeedSequence]], Sequence[DecisionHook]
 ]
 """Builds the decision hooks for one batch of episodes, given the episodes and their seeds.
 

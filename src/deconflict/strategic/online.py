@@ -19,8 +19,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from deconflict.airspace.network import Network
-from deconflict.sim.simulator import Episode
-from deconflict.sim.state import WAITING, Controls, HookFactory, TrafficState
+from deconflict.sim.state import WAITING, Controls, Episode, HookFactory, TrafficState
 from deconflict.strategic.heuristic import DCBBook
 from deconflict.strategic.options import StrategicOptions
 from deconflict.strategic.problem import build_problem

@@ -43,9 +43,7 @@ import numpy as np
 from deconflict.airspace.network import Network
 from deconflict.errors import InputError
 from deconflict.sim.routes import RouteTable
-
-DETECTION_MODES = ("forward", "all")
-"""Intruder detection: ``forward`` (Stackelberg, aircraft ahead only) or ``all`` in range."""
+from deconflict.tactical.options import DETECTION_MODES
 
 _TIE_M = 1e-6
 """Remaining distances closer than this count as a tie, broken by slot index [m]."""

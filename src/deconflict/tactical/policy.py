@@ -13,18 +13,15 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import TYPE_CHECKING, Protocol
+from typing import Protocol
 
 import numpy as np
 
 from deconflict.airspace.network import AircraftPerformance
 from deconflict.errors import InputError
 from deconflict.sim.routes import RouteTable
-from deconflict.sim.state import Controls, DecisionHook, TrafficState
+from deconflict.sim.state import Controls, DecisionHook, Episode, TrafficState
 from deconflict.tactical.detection import IntruderDetector, Intruders
-
-if TYPE_CHECKING:
-    from deconflict.sim.simulator import Episode
 
 SPEED_CEILINGS = ("cruise", "max")
 """What +Δv speeds up toward: the flight's own cruise speed, or the envelope's maximum."""

@@ -37,7 +37,6 @@ for studies of the alternative.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -45,11 +44,9 @@ from deconflict.airspace.network import AircraftPerformance, Network
 from deconflict.errors import InputError
 from deconflict.sim.simulator import SimConfig
 from deconflict.tactical.detection import IntruderDetector
+from deconflict.tactical.options import TacticalOptions
 from deconflict.tactical.policy import SPEED_CEILINGS, Advisory, Observation, PolicyHookFactory
 from deconflict.units import KT_TO_MPS
-
-if TYPE_CHECKING:
-    from deconflict.tactical.registry import TacticalOptions
 
 
 @dataclass(frozen=True)
