@@ -83,7 +83,10 @@ def test_run_config_labels_and_keys():
         ({"strategic": "oracle"}, "unknown strategic method 'oracle'"),
         ({"tactical": "nope"}, "unknown tactical method 'nope'"),
         ({"capacity": 3}, "capacity 3 needs a DCB method"),
-        ({"strategic": "milp", "capacity": 0}, "capacity must be >= 1"),
+        (
+            {"strategic": "milp", "capacity": 0},
+            r"capacity \(--capacity, flights per window\) must be >= 1",
+        ),
         ({"detection": "psychic"}, "unknown detection mode 'psychic'"),
     ],
 )

@@ -79,7 +79,7 @@ def test_replay_without_trajectories_says_how_to_rerun(
     [
         (["--episode", "7"], "no episode 7"),
         (["--out", "replay.avi"], "use one of .gif, .html"),
-        (["--every", "0"], "--every > 0"),
+        (["--every", "0"], "--every must be in (0, 3600] s"),
     ],
 )
 def test_bad_replay_requests_exit_2(
@@ -100,3 +100,16 @@ def test_not_a_run_directory(tmp_path: Path) -> None:
         load_recorded_episode(tmp_path)
     with pytest.raises(InputError, match="does not exist"):
         load_recorded_episode(tmp_path / "missing")
+    (tmp_path / "flights.csv").write_text("x\n")
+    with pytest.raises(InputError, match="is a file: give the run directory"):
+        load_recorded_episode(tmp_path / "flights.csv")
+
+
+def test_html_player_escapes_the_file_name_in_its_title(
+    recorded: dict[str, Path], tmp_path: Path
+) -> None:
+    out = tmp_path / "<script>alert(1)<&.html"
+    save_replay(load_recorded_episode(recorded["default"], 0), out, every_s=600.0, labels=False)
+    page = out.read_text(encoding="utf-8")
+    assert "<title>&lt;script&gt;alert(1)&lt;&amp;</title>" in page
+    assert "<script>alert(1)" not in page

@@ -84,8 +84,8 @@ def test_bad_input_exits_2_with_one_paragraph(tmp_path, capsys):
     other = tmp_path / "other.csv"
     other.write_text("flight_id,route,scheduled_departure_s\nX1,R9,10\n")
     cases = [
-        (["--capacity", "0"], "capacity must be >= 1"),
-        (["--capacity", "3", "--window", "0"], "window must be > 0"),
+        (["--capacity", "0"], "--capacity must be >= 1"),
+        (["--capacity", "3", "--window", "0"], "--window must be in (0, "),
         (["--capacity", "3", "--resource-capacity", "Q_7=2"], "not on any route"),
         (["--capacity", "3", "--resource-capacity", "N_2"], "NAME=C"),
         (["--capacity", "3", "--demand", str(other)], "unknown route 'R9'"),
@@ -120,3 +120,30 @@ def test_simulate_uses_the_registered_dcb_planners(tmp_path, capsys):
         assert res.code == 0, res.err
         summary = json.loads(res.out)
         assert summary["ground_delay_s"] > 30  # DCB at C = 7 delays far more than Δ alone
+
+
+def test_formula_flight_ids_never_reach_plan_csv(tmp_path, capsys):
+    demand = tmp_path / "demand.csv"
+    demand.write_text(
+        'flight_id,route,scheduled_departure_s\nU1,U,0\n"=HYPERLINK(""http://x"")",D,5\n'
+    )
+    out = tmp_path / "plan.csv"
+    res = run_cli(
+        ["plan", "--demand", str(demand), "--method", "separation", "--out", str(out)], capsys
+    )
+    assert res.code == 2 and "Traceback" not in res.err
+    assert "line 3: flight_id '=HYPERLINK" in res.err and "starts with '='" in res.err
+    assert not out.exists()
+
+
+def test_plan_csv_writes_formula_like_cells_as_text(tmp_path):
+    from deconflict.strategic.table import write_plan_csv
+
+    table = pd.DataFrame(
+        {"flight_id": ["=1+1", "+A", "-B", "@C", "\tD", "ok"], "route": ["U"] * 6, "x": [0.5] * 6}
+    )
+    write_plan_csv(table, tmp_path / "plan.csv")
+    back = pd.read_csv(tmp_path / "plan.csv", keep_default_na=False)
+    assert list(back["flight_id"]) == ["'=1+1", "'+A", "'-B", "'@C", "'\tD", "ok"]
+    assert list(back["x"]) == [0.5] * 6
+    assert table["flight_id"][0] == "=1+1"  # the caller's table is left alone

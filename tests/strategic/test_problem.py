@@ -55,9 +55,9 @@ def test_a_capacity_at_any_waypoint_on_a_route_makes_it_a_resource():
 @pytest.mark.parametrize(
     ("options", "message"),
     [
-        ({"capacity": 0}, "capacity must be >= 1"),
-        ({"capacity": 2, "window_s": 0.0}, "window must be > 0"),
-        ({"capacity": 2, "window_s": -5.0}, "window must be > 0"),
+        ({"capacity": 0}, r"capacity \(--capacity.*must be >= 1"),
+        ({"capacity": 2, "window_s": 0.0}, r"--window\) must be in \(0, "),
+        ({"capacity": 2, "window_s": -5.0}, r"--window\) must be in \(0, "),
         ({"capacity": 2, "eta_mode": "fast"}, "unknown ETA mode"),
         ({"resource_capacity": {"N_2": 0}}, "integer >= 1"),
         ({"capacity": 2, "mip_gap": 1.5}, "gap"),

@@ -117,9 +117,9 @@ def test_bad_rule_settings_are_rejected(options: dict, message: str, paper_net: 
 def test_bad_tactical_options_are_rejected(paper_net: Network) -> None:
     with pytest.raises(InputError, match="smaller than d_hs"):
         TacticalOptions(d_ls_m=1000.0, d_hs_m=1000.0)
-    with pytest.raises(InputError, match="> 0"):
+    with pytest.raises(InputError, match=r"observation_range_m \(--obs-range\) must be in \(0, "):
         TacticalOptions(observation_range_m=-5.0)
-    with pytest.raises(InputError, match="> 0"):
+    with pytest.raises(InputError, match=r"d_ls_m \(--d-ls\) must be in \(0, "):
         TacticalOptions(d_ls_m=-5.0)
     with pytest.raises(InputError, match="unknown tactical method 'rules'"):
         make_hook_factory("rules", TacticalOptions(), paper_net, SimConfig())

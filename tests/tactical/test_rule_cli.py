@@ -47,7 +47,7 @@ def test_rule_runs_and_gives_alerts(
         (["--tactical", "rule", "--rule-preset", "gentle"], "unknown rule preset 'gentle'"),
         (["--tactical", "rule", "--d-ls", "1200", "--d-hs", "800"], "smaller than d_hs"),
         (["--tactical", "rule", "--d-ls", "1300"], "smaller than d_hs"),
-        (["--tactical", "rule", "--obs-range", "-10"], "observation range must be > 0"),
+        (["--tactical", "rule", "--obs-range", "-10"], "--obs-range must be in (0, "),
         (["--tactical", "rule", "--obs-range", "900"], "exceeds the observation range"),
         (["--tactical", "rule", "--detection", "behind"], "unknown detection mode"),
     ],

@@ -23,6 +23,12 @@ Format (all keys shown; ``description``, ``origin`` and a resource's
 
     [resources]                                # capacity-constrained waypoints
     M = { capacity = 4 }
+
+Besides the format, the file must be UTF-8 text (a byte-order mark is allowed), every
+number finite and inside the limits below, and every id a short printable name that
+cannot act as a spreadsheet formula (:func:`deconflict.airspace.textfile.check_id`).
+Numbers follow TOML (``4_200`` and ``0x10`` are TOML integers; ``inf`` and ``nan`` are
+rejected).
 """
 
 from __future__ import annotations
@@ -44,6 +50,7 @@ from deconflict.airspace.network import (
     Waypoint,
     project_latlon,
 )
+from deconflict.airspace.textfile import bad_character, check_id, read_text, shown
 from deconflict.errors import InputError
 from deconflict.units import KT_TO_MPS
 
@@ -59,6 +66,22 @@ _LATLON_KEYS = {"lat", "lon"}
 _XY_KEYS = {"x_m", "y_m"}
 _RESOURCE_KEYS = {"capacity"}
 
+SPEED_RANGE_KT = (1.0, 500.0)
+"""Cruise, minimum and maximum speeds a network may give [kt] (UAM: tens of knots)."""
+SPEED_STEP_RANGE_KT = (0.1, 500.0)
+"""Range of the advisory speed step Δv [kt]."""
+ACCELERATION_RANGE_MPS2 = (0.01, 50.0)
+"""Range of the longitudinal acceleration limit [m/s²] (50 m/s² is about 5 g)."""
+MAX_EXTENT_M = 1_000_000.0
+"""Largest |x| or |y| of a waypoint from the frame origin [m]; also bounds the
+equirectangular projection's error, which grows with distance from the origin."""
+MIN_LEG_M = 1.0
+"""Shortest leg a route may have [m]; a shorter one is two waypoints at one place."""
+MAX_CAPACITY = 10_000
+"""Largest capacity of a resource [flights per DCB window]."""
+MAX_NAME_CHARS = 200
+"""Longest network name [characters]."""
+
 
 def load_network(path: str | Path) -> Network:
     """Read a network TOML file.
@@ -68,12 +91,13 @@ def load_network(path: str | Path) -> Network:
             message names the file, the key and what to change.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read network file: {exc.strerror}", source=str(path)) from exc
+    text = read_text(path, "network file")
     try:
         data = tomllib.loads(text)
+    except RecursionError:
+        raise InputError(
+            "not a valid network file: arrays or tables are nested too deeply", source=str(path)
+        ) from None
     except tomllib.TOMLDecodeError as exc:
         hint = ""
         if "overwrite" in str(exc) or "declare" in str(exc):
@@ -91,9 +115,7 @@ def parse_network(data: Mapping[str, Any], source: str = "<network>") -> Network
     for key in ("name", "aircraft", "waypoints", "routes"):
         if key not in data:
             raise InputError(f"missing required key '{key}' (see the format in the README)", source)
-    name = data["name"]
-    if not isinstance(name, str) or not name:
-        raise InputError("'name' must be a non-empty string", source)
+    name = _parse_name(data["name"], source)
     aircraft = _parse_aircraft(_table(data, "aircraft", source), source)
     raw_wps = _table(data, "waypoints", source)
     origin = _parse_origin(data.get("origin"), source)
@@ -103,6 +125,9 @@ def parse_network(data: Mapping[str, Any], source: str = "<network>") -> Network
     description = data.get("description", "")
     if not isinstance(description, str):
         raise InputError("'description' must be a string", source)
+    bad = bad_character(description, allow="\n\t")
+    if bad is not None:
+        raise InputError(f"'description' contains {bad}: use printable text", source)
     return Network(
         name=name,
         waypoints=waypoints,
@@ -154,9 +179,21 @@ def _reject_unknown(data: Mapping[str, Any], allowed: set[str], where: str, sour
     if unknown:
         place = f"in [{where}] " if where else ""
         raise InputError(
-            f"unknown key '{unknown[0]}' {place}— allowed keys are {', '.join(sorted(allowed))}",
+            f"unknown key {shown(unknown[0])} {place}— allowed keys are "
+            f"{', '.join(sorted(allowed))}",
             source,
         )
+
+
+def _parse_name(name: Any, source: str) -> str:
+    if not isinstance(name, str) or not name.strip():
+        raise InputError("'name' must be a non-empty string", source)
+    if len(name) > MAX_NAME_CHARS:
+        raise InputError(f"'name' has {len(name)} characters; at most {MAX_NAME_CHARS}", source)
+    bad = bad_character(name)
+    if bad is not None:
+        raise InputError(f"'name' contains {bad}: use printable text", source)
+    return name
 
 
 def _table(data: Mapping[str, Any], key: str, source: str) -> Mapping[str, Any]:
@@ -166,10 +203,25 @@ def _table(data: Mapping[str, Any], key: str, source: str) -> Mapping[str, Any]:
     return value
 
 
-def _number(value: Any, key: str, source: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise InputError(f"'{key}' must be a finite number (got {value!r})", source)
-    return float(value)
+def _number(
+    value: Any, key: str, source: str, limits: tuple[float, float] | None = None, unit: str = ""
+) -> float:
+    """``value`` as a float; finite and, given ``limits``, within them (inclusive)."""
+    number = None
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        try:
+            number = float(value)
+        except OverflowError:  # an integer beyond float range
+            number = None
+    if number is None or not math.isfinite(number):
+        raise InputError(f"'{key}' must be a finite number (got {shown(value)})", source)
+    if limits is not None and not limits[0] <= number <= limits[1]:
+        raise InputError(
+            f"'{key}' must be between {limits[0]:.10g} and {limits[1]:.10g} {unit} "
+            f"(got {number:g})",
+            source,
+        )
+    return number
 
 
 def _parse_aircraft(raw: Mapping[str, Any], source: str) -> AircraftPerformance:
@@ -180,17 +232,22 @@ def _parse_aircraft(raw: Mapping[str, Any], source: str) -> AircraftPerformance:
     speeds = raw["cruise_speeds_kt"]
     if not isinstance(speeds, list) or not speeds:
         raise InputError("'aircraft.cruise_speeds_kt' must be a non-empty list of numbers", source)
+
+    def kt(key: str, value: Any, limits: tuple[float, float] = SPEED_RANGE_KT) -> float:
+        return _number(value, f"aircraft.{key}", source, limits, "kt") * KT_TO_MPS
+
     try:
         return AircraftPerformance(
-            cruise_speeds_mps=tuple(
-                _number(v, "aircraft.cruise_speeds_kt", source) * KT_TO_MPS for v in speeds
-            ),
-            min_speed_mps=_number(raw["min_speed_kt"], "aircraft.min_speed_kt", source) * KT_TO_MPS,
-            max_speed_mps=_number(raw["max_speed_kt"], "aircraft.max_speed_kt", source) * KT_TO_MPS,
-            speed_step_mps=_number(raw["speed_step_kt"], "aircraft.speed_step_kt", source)
-            * KT_TO_MPS,
+            cruise_speeds_mps=tuple(kt("cruise_speeds_kt", v) for v in speeds),
+            min_speed_mps=kt("min_speed_kt", raw["min_speed_kt"]),
+            max_speed_mps=kt("max_speed_kt", raw["max_speed_kt"]),
+            speed_step_mps=kt("speed_step_kt", raw["speed_step_kt"], SPEED_STEP_RANGE_KT),
             acceleration_mps2=_number(
-                raw["acceleration_mps2"], "aircraft.acceleration_mps2", source
+                raw["acceleration_mps2"],
+                "aircraft.acceleration_mps2",
+                source,
+                ACCELERATION_RANGE_MPS2,
+                "m/s²",
             ),
         )
     except InputError as exc:
@@ -207,7 +264,14 @@ def _parse_origin(raw: Any, source: str) -> tuple[float, float] | None:
     _reject_unknown(raw, _LATLON_KEYS, "origin", source)
     if set(raw) != _LATLON_KEYS:
         raise InputError("'origin' needs both 'lat' and 'lon'", source)
-    return (_number(raw["lat"], "origin.lat", source), _number(raw["lon"], "origin.lon", source))
+    return _latlon(raw, "origin", source)
+
+
+def _latlon(spec: Mapping[str, Any], where: str, source: str) -> tuple[float, float]:
+    return (
+        _number(spec["lat"], f"{where}.lat", source, (-90.0, 90.0), "deg"),
+        _number(spec["lon"], f"{where}.lon", source, (-180.0, 180.0), "deg"),
+    )
 
 
 def _parse_waypoints(
@@ -218,6 +282,7 @@ def _parse_waypoints(
     kinds: dict[str, str] = {}
     coords: dict[str, tuple[float, float]] = {}
     for wp_id, spec in raw.items():
+        check_id(wp_id, "waypoint id", source)
         where = f"waypoints.{wp_id}"
         if not isinstance(spec, Mapping):
             raise InputError(
@@ -226,15 +291,13 @@ def _parse_waypoints(
         keys = set(spec)
         if keys == _LATLON_KEYS:
             kinds[wp_id] = "latlon"
-            coords[wp_id] = (
-                _number(spec["lat"], f"{where}.lat", source),
-                _number(spec["lon"], f"{where}.lon", source),
-            )
+            coords[wp_id] = _latlon(spec, where, source)
         elif keys == _XY_KEYS:
             kinds[wp_id] = "xy"
+            limits = (-MAX_EXTENT_M, MAX_EXTENT_M)
             coords[wp_id] = (
-                _number(spec["x_m"], f"{where}.x_m", source),
-                _number(spec["y_m"], f"{where}.y_m", source),
+                _number(spec["x_m"], f"{where}.x_m", source, limits, "m"),
+                _number(spec["y_m"], f"{where}.y_m", source, limits, "m"),
             )
         else:
             extra = sorted(keys - _LATLON_KEYS - _XY_KEYS)
@@ -259,6 +322,15 @@ def _parse_waypoints(
     if origin is None:
         origin = (float(a.mean()), float(b.mean()))
     xy = project_latlon(a, b, *origin)
+    far = np.abs(xy).max(axis=1) > MAX_EXTENT_M
+    if far.any():
+        k = int(np.argmax(far))
+        raise InputError(
+            f"waypoint '{ids[k]}' lies {np.abs(xy[k]).max() / 1000:.0f} km from the projection "
+            f"origin ({origin[0]:g}, {origin[1]:g}); a network must fit within "
+            f"{MAX_EXTENT_M / 1000:.0f} km of it",
+            source,
+        )
     wps = {
         i: Waypoint(i, float(xy[k, 0]), float(xy[k, 1]), lat=float(a[k]), lon=float(b[k]))
         for k, i in enumerate(ids)
@@ -273,6 +345,7 @@ def _parse_routes(
         raise InputError("[routes] is empty: define at least one route", source)
     routes = []
     for route_id, seq in raw.items():
+        check_id(route_id, "route id", source)
         where = f"routes.{route_id}"
         if not isinstance(seq, list) or not all(isinstance(s, str) for s in seq):
             raise InputError(f"'{where}' must be a list of waypoint ids", source)
@@ -284,20 +357,32 @@ def _parse_routes(
         for wp in seq:
             if wp not in waypoints:
                 raise InputError(
-                    f"'{where}' goes through unknown waypoint '{wp}'; define it under [waypoints]",
+                    f"'{where}' goes through unknown waypoint {shown(wp)}; "
+                    "define it under [waypoints]",
                     source,
                 )
         xy = np.array([[waypoints[w].x_m, waypoints[w].y_m] for w in seq])
         legs = np.hypot(*np.diff(xy, axis=0).T)
-        if np.any(legs <= 0):
-            k = int(np.argmin(legs))
-            raise InputError(
-                f"'{where}' has a zero-length leg {seq[k]} -> {seq[k + 1]}: "
-                "remove the repeated waypoint",
-                source,
-            )
+        if np.any(legs < MIN_LEG_M):
+            raise InputError(_short_leg(route_id, seq, legs), source)
         routes.append(Route(route_id, tuple(seq), xy))
     return tuple(routes)
+
+
+def _short_leg(route_id: str, seq: list[str], legs: np.ndarray) -> str:
+    """The message for the first leg of ``route_id`` shorter than :data:`MIN_LEG_M`."""
+    k = int(np.argmax(legs < MIN_LEG_M))
+    a, b = seq[k], seq[k + 1]
+    if a == b:
+        what = f"lists waypoint '{a}' twice in a row (positions {k + 1} and {k + 2})"
+        fix = f"drop one '{a}' from the route"
+    else:
+        what = (
+            f"has a leg '{a}' -> '{b}' (positions {k + 1} and {k + 2}) only {legs[k]:.3g} m "
+            "long: the two waypoints are (nearly) at the same place"
+        )
+        fix = "move one of them under [waypoints] or drop one from the route"
+    return f"route '{route_id}' {what}; every leg must be at least {MIN_LEG_M:g} m long: {fix}"
 
 
 def _parse_resources(
@@ -307,6 +392,7 @@ def _parse_resources(
         raise InputError("'resources' must be a table ([resources])", source)
     out = []
     for res_id, spec in raw.items():
+        check_id(res_id, "resource id", source)
         where = f"resources.{res_id}"
         if not isinstance(spec, Mapping):
             raise InputError(f"'{where}' must be a table, e.g. {{}} or {{ capacity = 4 }}", source)
@@ -318,7 +404,13 @@ def _parse_resources(
         if not any(res_id in r.waypoint_ids for r in routes):
             raise InputError(f"resource '{res_id}' is not on any route", source)
         cap = spec.get("capacity")
-        if cap is not None and (isinstance(cap, bool) or not isinstance(cap, int) or cap < 1):
-            raise InputError(f"'{where}.capacity' must be an integer >= 1 (got {cap!r})", source)
+        if cap is not None and (
+            isinstance(cap, bool) or not isinstance(cap, int) or not 1 <= cap <= MAX_CAPACITY
+        ):
+            raise InputError(
+                f"'{where}.capacity' must be an integer from 1 to {MAX_CAPACITY} "
+                f"(got {shown(cap)})",
+                source,
+            )
         out.append(Resource(res_id, cap))
     return tuple(out)

@@ -11,7 +11,9 @@ an argument error import none of the heavy libraries.
 from __future__ import annotations
 
 import importlib
+import os
 import sys
+from pathlib import Path
 from typing import Any
 
 import typer
@@ -134,18 +136,108 @@ def register_all() -> None:
         importlib.import_module(module)
 
 
-def main(argv: Any = None) -> None:
-    """Entry point: run the app, turning an :class:`InputError` into one paragraph and exit 2.
+INTERRUPTED_CODE = 130
+"""Exit code after Ctrl-C (SIGINT), as shells report 128 + signal 2."""
+CRASH_CODE = 1
+"""Exit code after an unexpected error (a bug: its traceback is saved, not shown)."""
 
-    Usage errors (unknown option, bad value) are reported by typer itself, also with exit 2.
+
+def main(argv: Any = None) -> None:
+    """Entry point: run the app; no traceback ever reaches the user.
+
+    * :class:`InputError` (bad input): one paragraph on stderr, exit 2. Usage errors (unknown
+      option, a value of the wrong type) are reported by typer itself, also with exit 2.
+    * Ctrl-C: one line saying the command was interrupted, exit 130.
+    * Anything else (a bug): a short message naming the exception and the file its traceback
+      was saved to (:func:`save_traceback`), exit 1.
     """
     try:
         app(args=argv)
     except InputError as exc:
-        from rich.console import Console
-        from rich.markup import escape
-
-        Console(stderr=True).print(
-            f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True
-        )
+        _error(escape_markup(str(exc)))
         sys.exit(2)
+    except KeyboardInterrupt:
+        _interrupted()
+    except SystemExit as exc:
+        if exc.code == INTERRUPTED_CODE and _from_interrupt(exc):
+            _interrupted()
+        raise
+    except Exception as exc:  # a bug: keep the traceback for the report, show one paragraph
+        path = save_traceback(exc)
+        where = f"the traceback is saved in {path}" if path else "the traceback could not be saved"
+        _error(
+            escape_markup(
+                f"unexpected internal error ({type(exc).__name__}: {_first_line(exc)}); {where}. "
+                "Please report it with that file and the command line."
+            )
+        )
+        sys.exit(CRASH_CODE)
+
+
+def _from_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` comes from a KeyboardInterrupt (typer turns one into ``Exit(130)``)."""
+    seen: BaseException | None = exc
+    for _ in range(8):
+        if seen is None:
+            return False
+        if isinstance(seen, KeyboardInterrupt):
+            return True
+        seen = seen.__cause__ or seen.__context__
+    return False
+
+
+def _interrupted() -> None:
+    _error(
+        "interrupted (Ctrl-C): the command stopped. Files it had finished writing are kept; "
+        "simulate, experiment, reproduce and train resume from them when run again.",
+        label="interrupted",
+    )
+    sys.exit(INTERRUPTED_CODE)
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0][:200] if text else "no message"
+
+
+def escape_markup(text: str) -> str:
+    """``text`` with rich markup escaped (square brackets print as themselves)."""
+    from rich.markup import escape
+
+    return escape(text)
+
+
+def _error(message: str, label: str = "error") -> None:
+    from rich.console import Console
+
+    Console(stderr=True).print(f"[bold red]{label}:[/] {message}", highlight=False, soft_wrap=True)
+
+
+def crash_dir() -> Path:
+    """Folder of saved tracebacks: ``$XDG_CACHE_HOME/deconflict/crashes`` (default
+    ``~/.cache/deconflict/crashes``)."""
+    cache = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(cache) / "deconflict" / "crashes"
+
+
+def save_traceback(exc: BaseException) -> Path | None:
+    """Write the traceback of ``exc`` with the command line to a new, timestamped file in
+    :func:`crash_dir` (or the system temp folder if that is not writable); its path, or None
+    if neither could be written."""
+    import datetime as dt
+    import tempfile
+    import traceback
+
+    stamp = dt.datetime.now(dt.UTC).strftime("%Y%m%dT%H%M%S.%fZ")
+    text = f"command: {' '.join(sys.argv)}\ntime: {stamp}\n\n" + "".join(
+        traceback.format_exception(exc)
+    )
+    for folder in (crash_dir(), Path(tempfile.gettempdir()) / "deconflict-crashes"):
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            path = folder / f"traceback-{stamp}-{os.getpid()}.txt"
+            path.write_text(text, encoding="utf-8")
+            return path
+        except OSError:
+            continue
+    return None

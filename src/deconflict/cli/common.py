@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import json
+import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.console import Console
 
+from deconflict.checks import FLIGHTS_PER_ROUTE, INTERVAL_S, SEED, Range
 from deconflict.demand.levels import DEMAND_LEVELS_S, resolve_interval_s
 from deconflict.errors import InputError
 
@@ -16,6 +19,45 @@ if TYPE_CHECKING:
     from deconflict.airspace import Network
 
 console = Console()
+
+
+def option_name(param: Any) -> str:
+    """The long name of a click parameter (``--seed``), as messages name it."""
+    opts = list(getattr(param, "opts", None) or [])
+    return max(opts, key=len) if opts else f"--{param.name.replace('_', '-')}"
+
+
+def in_range(allowed: Range) -> Callable[..., Any]:
+    """A typer callback that refuses a value outside ``allowed`` with an :class:`InputError`
+    naming the option and the range (repeated options: every value)."""
+
+    def check(param: typer.CallbackParam, value: Any) -> Any:
+        for item in value if isinstance(value, list | tuple) else [value]:
+            allowed.check(option_name(param), item)
+        return value
+
+    return check
+
+
+def ranged(allowed: Range, help: str, *decls: str) -> Any:
+    """A numeric ``typer.Option`` whose help ends with its range and whose value is checked
+    against it at parse time (before anything heavy loads)."""
+    return typer.Option(*decls, help=f"{help} Range: {allowed}.", callback=in_range(allowed))
+
+
+def _exclusive(other: str) -> Callable[..., Any]:
+    """A callback refusing this option when ``other`` (a parameter name) is also given."""
+
+    def check(ctx: typer.Context, param: typer.CallbackParam, value: Any) -> Any:
+        if value is not None and ctx.params.get(other) is not None:
+            raise InputError(
+                "--interval and --level both set the departure rate (--interval would win "
+                "silently): give one of them"
+            )
+        return value
+
+    return check
+
 
 ScenarioOpt = Annotated[
     str,
@@ -26,20 +68,32 @@ ScenarioOpt = Annotated[
 LevelOpt = Annotated[
     str | None,
     typer.Option(
-        help=f"Demand level: {', '.join(f'{k} (λ={v:g} s)' for k, v in DEMAND_LEVELS_S.items())}."
+        help=f"Demand level: {', '.join(f'{k} (λ={v:g} s)' for k, v in DEMAND_LEVELS_S.items())}"
+        " (default high; not with --interval).",
+        callback=_exclusive("interval_s"),
     ),
 ]
+
+
+def _interval_check(ctx: typer.Context, param: typer.CallbackParam, value: Any) -> Any:
+    INTERVAL_S.check("--interval", value)
+    return _exclusive("level")(ctx, param, value)
+
+
 IntervalOpt = Annotated[
     float | None,
     typer.Option(
-        "--interval", help="Custom mean inter-departure time λ per route (s); overrides --level."
+        "--interval",
+        help=f"Custom mean inter-departure time λ per route (s), instead of --level. "
+        f"Range: {INTERVAL_S}.",
+        callback=_interval_check,
     ),
 ]
 GeneratorOpt = Annotated[
     str, typer.Option(help="Departure-time generator: beta (SPEC default), poisson, uniform.")
 ]
-FlightsOpt = Annotated[int, typer.Option(help="Flights per route and episode.")]
-SeedOpt = Annotated[int, typer.Option(help="Root random seed.")]
+FlightsOpt = Annotated[int, ranged(FLIGHTS_PER_ROUTE, "Flights per route and episode.")]
+SeedOpt = Annotated[int, ranged(SEED, "Root random seed.")]
 
 
 def scenario(name: str) -> Network:
@@ -50,7 +104,10 @@ def scenario(name: str) -> Network:
 
 
 def interval(level: str | None, interval_s: float | None) -> float:
-    """λ [s] from --level / --interval."""
+    """λ [s] from --level / --interval (not both)."""
+    if level is not None and interval_s is not None:
+        raise InputError("--interval and --level both set the departure rate: give one of them")
+    INTERVAL_S.check("--interval", interval_s)
     return resolve_interval_s(level, interval_s)
 
 
@@ -68,10 +125,77 @@ def limit_threads() -> None:
     threads.limit_threads()
 
 
-def output_path(path: Path | None, what: str) -> Path | None:
-    """Check that the folder of an output file exists."""
-    if path is not None and not path.parent.exists():
-        raise InputError(f"cannot write {what} '{path}': folder '{path.parent}' does not exist")
+IMAGE_FORMATS = (".png", ".pdf", ".svg", ".svgz", ".eps", ".ps", ".jpg", ".jpeg", ".tif")
+"""Figure file suffixes that matplotlib writes without extra backends."""
+
+
+def _writable_folder(folder: Path, option: str, path: Path) -> None:
+    """``folder`` (the nearest existing one) must be a folder we may create files in."""
+    if not folder.is_dir():
+        raise InputError(
+            f"cannot write {option} '{path}': '{folder}' is a file, not a folder: "
+            "choose a path in a folder"
+        )
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputError(
+            f"cannot write {option} '{path}': folder '{folder}' is not writable: "
+            "choose another folder"
+        )
+
+
+def output_path(
+    path: Path | None, what: str, suffixes: tuple[str, ...] = (), option: str = "--out"
+) -> Path | None:
+    """Check an output *file* before any work: its folder exists and is writable, the path is
+    not a folder, and (if ``suffixes`` are given) its suffix is one of them.
+
+    An existing file is overwritten (that is what naming it asks for).
+
+    Raises:
+        InputError: naming the option, the path and the fix.
+    """
+    if path is None:
+        return None
+    where = f"{what} ({option})"
+    if path.is_dir():
+        raise InputError(
+            f"cannot write {where} '{path}': it is a folder; give a file name, e.g. "
+            f"'{path / ('out' + (suffixes[0] if suffixes else ''))}'"
+        )
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise InputError(
+            f"cannot write {where} '{path}': unknown format '{path.suffix or path.name}', "
+            f"use one of {', '.join(suffixes)}"
+        )
+    if not path.parent.exists():
+        # nearest existing ancestor: a file there means the path can never exist
+        ancestor = next((p for p in path.parents if p.exists()), Path("."))
+        if not ancestor.is_dir():
+            _writable_folder(ancestor, where, path)
+        raise InputError(f"cannot write {where} '{path}': folder '{path.parent}' does not exist")
+    _writable_folder(path.parent, where, path)
+    if path.exists() and not os.access(path, os.W_OK):
+        raise InputError(f"cannot write {where} '{path}': the file is read-only")
+    return path
+
+
+def output_dir(path: Path, what: str, option: str = "--out") -> Path:
+    """Check an output *folder* before any work: it is a folder, or can be created (every
+    missing parent is made, as ``mkdir -p`` does); it is not made here.
+
+    Raises:
+        InputError: the path is a file, lies under a file, or its folder is not writable.
+    """
+    where = f"{what} ({option})"
+    if path.exists():
+        if not path.is_dir():
+            raise InputError(
+                f"cannot use {where} '{path}': it is a file, not a folder: give a folder name"
+            )
+        _writable_folder(path, where, path)
+        return path
+    ancestor = next((p for p in path.parents if p.exists()), Path("."))
+    _writable_folder(ancestor, where, path)
     return path
 
 

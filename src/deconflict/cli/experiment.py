@@ -11,8 +11,9 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from deconflict.checks import POSITIVE_INT, SEED, Range
 from deconflict.cli import app
-from deconflict.cli.common import BasisOpt, OnMacOpt, console, limit_threads
+from deconflict.cli.common import BasisOpt, OnMacOpt, console, limit_threads, output_dir, ranged
 from deconflict.errors import InputError
 from deconflict.experiments.paper import LEVELS
 from deconflict.metrics.basis import (
@@ -38,22 +39,23 @@ experiment_app = typer.Typer(
 )
 app.add_typer(experiment_app, name="experiment")
 
-RunsOpt = Annotated[int, typer.Option(help="Monte Carlo runs per configuration.")]
+RunsOpt = Annotated[int, ranged(POSITIVE_INT, "Monte Carlo runs per configuration.")]
 SeedOpt = Annotated[
     int,
-    typer.Option(
-        help="Root seed: run k of every configuration uses child "
-        "k of it (the same demand across methods)."
+    ranged(
+        SEED,
+        "Root seed: run k of every configuration uses child "
+        "k of it (the same demand across methods).",
     ),
 ]
-WorkersOpt = Annotated[int | None, typer.Option(help="Parallel workers (default: CPU cores).")]
+WorkersOpt = Annotated[int | None, ranged(POSITIVE_INT, "Parallel workers (default: CPU cores).")]
 BackendOpt = Annotated[str, typer.Option(help="Where tasks run: local (process pool) or ray.")]
 AddressOpt = Annotated[
     str | None,
     typer.Option(help="Ray cluster to join (host:port or auto); default: start a local one."),
 ]
 ChunkOpt = Annotated[
-    int, typer.Option(help="Runs simulated together per task (the unit of resume).")
+    int, ranged(POSITIVE_INT, "Runs simulated together per task (the unit of resume).")
 ]
 PMacOpt = Annotated[
     str | None,
@@ -64,7 +66,9 @@ PMacOpt = Annotated[
         "(VALUE or VALUE:BASIS), or a pmac.json.",
     ),
 ]
-PMacRunsOpt = Annotated[int, typer.Option(help="Unmitigated runs for --p-mac estimate.")]
+PMacRunsOpt = Annotated[
+    int, ranged(POSITIVE_INT, "Unmitigated runs for --p-mac estimate (only with it).")
+]
 ModelOpt = Annotated[
     Path | None,
     typer.Option(
@@ -77,9 +81,7 @@ DetectionOpt = Annotated[str, typer.Option(help="Intruder detection: forward or 
 
 def out_dir(out: Path | None, study: str) -> Path:
     """The study folder: ``--out`` or ``runs/<study>`` (fixed, so re-running resumes)."""
-    path = out if out is not None else Path("runs") / study
-    if path.exists() and not path.is_dir():
-        raise InputError(f"--out '{path}' is a file, not a folder")
+    path = output_dir(out if out is not None else Path("runs") / study, "the study folder")
     path.mkdir(parents=True, exist_ok=True)
     return path
 
@@ -107,6 +109,8 @@ def study_context(
     limit_threads()
     if chunk < 1:
         raise InputError(f"--chunk must be >= 1 (got {chunk})")
+    if address is not None and backend != "ray":
+        raise InputError(f"--address is for --backend ray (the backend is {backend})")
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -198,6 +202,15 @@ def resolve_p_mac(
         value = str(folder / "pmac.json")
     network = load_scenario("icm-paper-v1")
     return mac_model(value, basis.name, "icm-paper-v1", network, ACAS_X_RISK_RATIO)
+
+
+def check_pmac_runs(p_mac: str | None, pmac_runs: int) -> None:
+    """``--pmac-runs`` is used by ``--p-mac estimate`` only."""
+    if pmac_runs != 200 and p_mac != "estimate":
+        raise InputError(
+            f"--pmac-runs {pmac_runs} only applies to --p-mac estimate: add --p-mac estimate "
+            "or leave --pmac-runs out"
+        )
 
 
 def check_runs(runs: int, what: str = "--runs") -> int:
@@ -375,6 +388,7 @@ def sweep_cmd(
     caps = parse_capacities(capacities)
     methods = parse_names(tactical, sorted(TACTICAL_METHODS), "tactical method")
     check_runs(runs)
+    check_pmac_runs(p_mac, pmac_runs)
     model_path = model_arg(model, detection)
     folder = out_dir(out, "capacity-sweep")
     params = {"capacities": caps, "tactical": methods, "level": level}
@@ -471,6 +485,7 @@ def comparison_cmd(
     chosen = get_basis(basis)
     lv = parse_names(levels, LEVELS, "demand level")
     check_runs(runs)
+    check_pmac_runs(p_mac, pmac_runs)
     model_path = model_arg(model, detection)
     folder = out_dir(out, "comparison")
     study = ComparisonStudy(runs, tuple(lv), detection, model_path, chosen, on_mac)
@@ -532,10 +547,12 @@ def _print_comparison(table: pd.DataFrame, levels: list[str]) -> None:
 
 @experiment_app.command("speed-curves")
 def speed_cmd(
-    run: Annotated[int, typer.Option(help="Which run (episode) of the root seed to record.")] = 0,
+    run: Annotated[int, ranged(Range(0), "Which run (episode) of the root seed to record.")] = 0,
     seed: SeedOpt = 0,
     level: Annotated[str, typer.Option(help="Demand level.")] = "high",
-    aircraft: Annotated[int, typer.Option(help="Aircraft drawn, spread over the 30.")] = 8,
+    aircraft: Annotated[
+        int, ranged(Range(1, 1000), "Aircraft drawn, spread over the episode's flights.")
+    ] = 8,
     detection: DetectionOpt = "forward",
     model: ModelOpt = None,
     out: Annotated[

@@ -7,8 +7,10 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from deconflict.checks import POSITIVE_INT
 from deconflict.cli import app
 from deconflict.cli.common import (
+    IMAGE_FORMATS,
     FlightsOpt,
     GeneratorOpt,
     IntervalOpt,
@@ -20,9 +22,11 @@ from deconflict.cli.common import (
     limit_threads,
     output_path,
     print_json,
+    ranged,
     scenario,
 )
 from deconflict.errors import InputError
+from deconflict.strategic.options import MIP_GAP, SEPARATION_S, TIME_LIMIT_S, WINDOW_S
 
 if TYPE_CHECKING:
     from deconflict.airspace.network import Network
@@ -33,20 +37,21 @@ MethodOpt = Annotated[
     str, typer.Option(help="separation (Δ only), milp (optimal) or heuristic (online).")
 ]
 CapacityOpt = Annotated[
-    int | None, typer.Option(help="DCB capacity C: flights per window at every resource.")
+    int | None,
+    ranged(POSITIVE_INT, "DCB capacity C: flights per window at every resource (DCB only)."),
 ]
 ResourceCapacityOpt = Annotated[
     list[str] | None,
     typer.Option(
         "--resource-capacity",
-        help="Capacity of one resource (any waypoint on a route), NAME=C; repeatable; "
-        "overrides --capacity there.",
+        help="Capacity of one resource (any waypoint on a route), NAME=C with C >= 1; "
+        "repeatable; overrides --capacity there (DCB only).",
     ),
 ]
-WindowOpt = Annotated[float, typer.Option("--window", help="DCB window length W (s).")]
+WindowOpt = Annotated[float, ranged(WINDOW_S, "DCB window length W (s).", "--window")]
 SeparationOpt = Annotated[
     float | None,
-    typer.Option("--separation", help="Departure separation Δ (s) (default max(⌊W/C⌋, 20))."),
+    ranged(SEPARATION_S, "Departure separation Δ (s) (default max(⌊W/C⌋, 20)).", "--separation"),
 ]
 EtaModeOpt = Annotated[
     str,
@@ -54,10 +59,18 @@ EtaModeOpt = Annotated[
 ]
 TimeLimitOpt = Annotated[
     float | None,
-    typer.Option("--time-limit", help="MILP time limit (s); the best plan and its gap are shown."),
+    ranged(
+        TIME_LIMIT_S,
+        "MILP time limit (s); the best plan and its gap are shown (--method milp only).",
+        "--time-limit",
+    ),
 ]
 MipGapOpt = Annotated[
-    float, typer.Option(help="Relative gap at which the MILP may stop (0 = prove the optimum).")
+    float,
+    ranged(
+        MIP_GAP,
+        "Relative gap at which the MILP may stop (0 = prove the optimum; --method milp only).",
+    ),
 ]
 OutOpt = Annotated[Path | None, typer.Option(help="Write the plan as CSV (one row per flight).")]
 PlotOpt = Annotated[
@@ -206,12 +219,17 @@ def plan(
     import time
 
     from deconflict.strategic import PlanError, StrategicOptions, make_planner
-    from deconflict.strategic.table import occupancy_table, plan_table, resource_capacities
+    from deconflict.strategic.table import (
+        occupancy_table,
+        plan_table,
+        resource_capacities,
+        write_plan_csv,
+    )
 
     limit_threads()
     net = scenario(scenario_name)
     output_path(out, "the plan")
-    output_path(plot, "the figure")
+    output_path(plot, "the figure", IMAGE_FORMATS, "--plot")
     options = StrategicOptions(
         capacity=capacity,
         window_s=window_s,
@@ -223,6 +241,9 @@ def plan(
     )
     if method == "separation" and (capacity is not None or resource_capacity):
         raise InputError("a capacity needs a DCB method: add --method milp or --method heuristic")
+    for name, given in (("--time-limit", time_limit_s is not None), ("--mip-gap", mip_gap != 0)):
+        if given and method != "milp":
+            raise InputError(f"{name} only applies to --method milp (the method is {method})")
     planner = make_planner(method, options)
     schedule, note = _schedule(net, demand, level, interval_s, generator, flights_per_route, seed)
     capacities = resource_capacities(net, options)
@@ -237,7 +258,7 @@ def plan(
     occupancy = occupancy_table(table, capacities, window_s)
     summary = _summary(table, result.info, occupancy, method, wall)
     if out is not None:
-        table.to_csv(out, index=False, float_format="%.6f")
+        write_plan_csv(table, out)
     if plot is not None:
         _plot(table, capacities, window_s, plot)
     if json_:

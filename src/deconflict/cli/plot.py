@@ -7,8 +7,9 @@ from typing import Annotated
 
 import typer
 
+from deconflict.checks import Range
 from deconflict.cli import app
-from deconflict.cli.common import console, output_path
+from deconflict.cli.common import IMAGE_FORMATS, console, output_path, ranged
 from deconflict.errors import InputError
 
 plot_app = typer.Typer(help="Figures rebuilt from saved runs.", no_args_is_help=True)
@@ -19,7 +20,8 @@ RunsArg = Annotated[
     list[Path], typer.Argument(help="Run directories recorded with --trajectories, one panel each.")
 ]
 AircraftOpt = Annotated[
-    int, typer.Option(help="Number of aircraft, spread uniformly over the episode's flights.")
+    int,
+    ranged(Range(1, 1000), "Number of aircraft, spread uniformly over the episode's flights."),
 ]
 FlightsOpt = Annotated[
     str | None, typer.Option(help="Comma-separated flight ids to draw instead (e.g. U003,D007).")
@@ -31,14 +33,14 @@ def speed_curves_cmd(
     runs: RunsArg,
     aircraft: AircraftOpt = 8,
     flights: FlightsOpt = None,
-    episode: Annotated[int, typer.Option(help="Episode of each run.")] = 0,
+    episode: Annotated[int, ranged(Range(0), "Episode of each run.")] = 0,
     out: Annotated[Path, typer.Option(help="Figure file (PNG, PDF, SVG).")] = Path("speed.png"),
 ) -> None:
     """Speed (kt) against time of the same aircraft in several runs (the paper's Figure 8)."""
     from deconflict.plots.recorded import load_recorded_episode
     from deconflict.plots.speed import speed_figure
 
-    output_path(out, "the figure")
+    output_path(out, "the figure", IMAGE_FORMATS)
     records = [load_recorded_episode(r, episode) for r in runs]
     wanted = [f.strip() for f in flights.split(",") if f.strip()] if flights else None
     fig, ids = speed_figure(records, aircraft, wanted)
@@ -52,7 +54,7 @@ def speed_curves_cmd(
 @plot_app.command("learning-curves")
 def learning_curves_cmd(
     runs: Annotated[list[Path], typer.Argument(help="Training run directories (with log.csv).")],
-    window: Annotated[int, typer.Option(help="Moving-average window in updates.")] = 10,
+    window: Annotated[int, ranged(Range(1, 100_000), "Moving-average window in updates.")] = 10,
     out: Annotated[Path, typer.Option(help="Figure file (PNG, PDF, SVG).")] = Path("lc.png"),
 ) -> None:
     """Reward per aircraft by component, one panel per run, plus all totals together
@@ -61,7 +63,7 @@ def learning_curves_cmd(
 
     from deconflict.plots.learning import learning_figure
 
-    output_path(out, "the figure")
+    output_path(out, "the figure", IMAGE_FORMATS)
     logs = {}
     for run in runs:
         path = run / "log.csv"

@@ -9,8 +9,9 @@ from typing import Annotated
 
 import typer
 
+from deconflict.checks import POSITIVE_INT
 from deconflict.cli import app
-from deconflict.cli.common import console
+from deconflict.cli.common import console, ranged
 from deconflict.cli.experiment import (
     AddressOpt,
     BackendOpt,
@@ -38,7 +39,8 @@ def reproduce(
         bool, typer.Option(help="Same pipeline with 4 runs per configuration (< 2 min).")
     ] = False,
     runs: Annotated[
-        int | None, typer.Option(help="Runs per configuration (default 30, or 4 with --quick).")
+        int | None,
+        ranged(POSITIVE_INT, "Runs per configuration (default 30, or 4 with --quick)."),
     ] = None,
     seed: SeedOpt = 0,
     workers: WorkersOpt = None,

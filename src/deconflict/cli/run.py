@@ -21,10 +21,14 @@ def run(
     json_: Annotated[
         bool, typer.Option("--json", help="Print one JSON object on stdout instead of a table.")
     ] = False,
+    overwrite: Annotated[
+        bool,
+        typer.Option(help="Replace the run in --out (else: resume it, or refuse another one)."),
+    ] = False,
 ) -> None:
     """Run the experiment an experiment.toml describes, exactly as simulate ran it."""
     limit_threads()
     from deconflict.cli.simulate import execute
     from deconflict.experiments.experiment import ExperimentConfig
 
-    execute(ExperimentConfig.from_toml(file), out, json_)
+    execute(ExperimentConfig.from_toml(file), out, json_, overwrite)

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
+from deconflict.checks import BETA, POSITIVE_INT
 from deconflict.cli import app
 from deconflict.cli.common import (
     BasisOpt,
@@ -22,10 +23,15 @@ from deconflict.cli.common import (
     SeedOpt,
     console,
     limit_threads,
+    output_dir,
     print_json,
+    ranged,
 )
 from deconflict.errors import InputError
 from deconflict.metrics.basis import ACAS_X_RISK_RATIO, TLS_MAC_PER_100K_FH, MacModel, get_basis
+from deconflict.sim.config import DECISION_INTERVAL_S, DT_S
+from deconflict.strategic.options import SEPARATION_S, TIME_LIMIT_S, WINDOW_S
+from deconflict.tactical.options import BOUNDARY_M, OBSERVATION_RANGE_M
 
 if TYPE_CHECKING:
     from deconflict.experiments.montecarlo import BatchOutput, MonteCarloSpec
@@ -75,50 +81,60 @@ def simulate(
         ),
     ] = None,
     max_runs: Annotated[
-        int | None, typer.Option(help="Cap of --runs auto (required with it).")
+        int | None, ranged(POSITIVE_INT, "Cap of --runs auto (required with it, only with it).")
     ] = None,
     auto_step: Annotated[
-        int, typer.Option(help="Runs per look of --runs auto.")
+        int, ranged(POSITIVE_INT, "Runs per look of --runs auto (only with it).")
     ] = AUTO_LOOKS_DEFAULT,
     seed: SeedOpt = 0,
     strategic: Annotated[
         str, typer.Option(help="Strategic method: separation (Δ only), milp, heuristic.")
     ] = "separation",
     capacity: Annotated[
-        int | None, typer.Option(help="DCB capacity C: flights per window at each resource.")
+        int | None,
+        ranged(POSITIVE_INT, "DCB capacity C: flights per window at each resource (DCB only)."),
     ] = None,
-    window_s: Annotated[float, typer.Option("--window", help="DCB window length W (s).")] = 200.0,
+    window_s: Annotated[
+        float, ranged(WINDOW_S, "DCB window length W (s) (DCB only).", "--window")
+    ] = 200.0,
     separation_s: Annotated[
         float | None,
-        typer.Option(
+        ranged(
+            SEPARATION_S,
+            "Departure separation Δ (s) (default 20 s, or max(⌊W/C⌋, 20) with DCB).",
             "--separation",
-            help="Departure separation Δ (s) (default 20 s, or max(⌊W/C⌋, 20) with DCB).",
         ),
     ] = None,
     eta_mode: Annotated[
         str, typer.Option(help="DCB time-to-resource estimate: geometry or paper.")
     ] = "geometry",
     time_limit_s: Annotated[
-        float | None, typer.Option("--time-limit", help="MILP time limit per plan (s).")
+        float | None,
+        ranged(
+            TIME_LIMIT_S, "MILP time limit per plan (s) (--strategic milp only).", "--time-limit"
+        ),
     ] = None,
     tactical: Annotated[str, typer.Option(help="Tactical method: none, rule, marl.")] = "none",
     detection: Annotated[
         str, typer.Option(help="Intruder detection: forward (Stackelberg) or all.")
     ] = "forward",
     obs_range_m: Annotated[
-        float, typer.Option("--obs-range", help="Observation range (m).")
+        float, ranged(OBSERVATION_RANGE_M, "Observation range (m).", "--obs-range")
     ] = 1500.0,
     rule_preset: Annotated[
         str | None,
         typer.Option(
-            help="Rule-based preset: default (hold band 900-1100 m) or paper (one 1000 m boundary)."
+            help="Rule-based preset: default (hold band 900-1100 m) or paper (one 1000 m "
+            "boundary); --tactical rule only."
         ),
     ] = None,
     d_ls_m: Annotated[
-        float | None, typer.Option("--d-ls", help="Rule-based low-separation boundary (m).")
+        float | None,
+        ranged(BOUNDARY_M, "Rule-based low-separation boundary (m); rule only.", "--d-ls"),
     ] = None,
     d_hs_m: Annotated[
-        float | None, typer.Option("--d-hs", help="Rule-based high-separation boundary (m).")
+        float | None,
+        ranged(BOUNDARY_M, "Rule-based high-separation boundary (m); rule only.", "--d-hs"),
     ] = None,
     model: Annotated[
         Path | None,
@@ -127,25 +143,37 @@ def simulate(
             "(marl-c7, the default; marl-c7-paper; marl-c10, marl-c10-s1, marl-c10-s2)."
         ),
     ] = None,
-    dt_s: Annotated[float, typer.Option("--dt", help="Integration step (s).")] = 1.0,
+    dt_s: Annotated[float, ranged(DT_S, "Integration step (s).", "--dt")] = 1.0,
     decision_interval_s: Annotated[
-        float, typer.Option("--decision-interval", help="Decision interval (s).")
+        float,
+        ranged(
+            DECISION_INTERVAL_S,
+            "Decision interval (s), a whole multiple of --dt.",
+            "--decision-interval",
+        ),
     ] = 5.0,
     basis: BasisOpt = "default",
     on_mac: OnMacOpt = None,
     p_mac: PMacOpt = None,
-    beta: Annotated[float, typer.Option(help="ACAS X risk ratio β.")] = ACAS_X_RISK_RATIO,
+    beta: Annotated[float, ranged(BETA, "ACAS X risk ratio β.")] = ACAS_X_RISK_RATIO,
     trajectories: Annotated[
         bool, typer.Option(help="Record positions and speeds of every flight at every step.")
     ] = False,
     batch_size: Annotated[
-        int, typer.Option(help="Episodes simulated together (does not change results).")
+        int, ranged(POSITIVE_INT, "Episodes simulated together (does not change results).")
     ] = 256,
     out: Annotated[
         Path | None, typer.Option(help="Run directory (default runs/simulate/<UTC time>).")
     ] = None,
     json_: Annotated[
         bool, typer.Option("--json", help="Print one JSON object on stdout instead of a table.")
+    ] = False,
+    overwrite: Annotated[
+        bool,
+        typer.Option(
+            help="Replace the run in --out. Without it, the same experiment resumes (or is "
+            "reported complete) and a different one is refused."
+        ),
     ] = False,
 ) -> None:
     """Simulate Monte Carlo episodes; report every safety and efficiency metric (mean, 95 % CI)."""
@@ -197,10 +225,10 @@ def simulate(
         seed=seed,
         batch_size=batch_size,
     )
-    execute(cfg, out, json_)
+    execute(cfg, out, json_, overwrite)
 
 
-def execute(cfg: Any, out: Path | None, json_: bool) -> None:
+def execute(cfg: Any, out: Path | None, json_: bool, overwrite: bool = False) -> None:
     """Run one :class:`~deconflict.experiments.experiment.ExperimentConfig` into a run
     directory (``experiment.toml``, ``config.json``, ``manifest.json``, the tables and
     ``summary.json``), then print the table or the JSON object (``simulate`` and ``run``)."""
@@ -214,7 +242,7 @@ def execute(cfg: Any, out: Path | None, json_: bool) -> None:
     )
 
     from deconflict.experiments.montecarlo import run_monte_carlo
-    from deconflict.experiments.rundir import manifest, new_run_dir, save_batch, write_json
+    from deconflict.experiments.rundir import RunFolder, manifest, new_run_dir, write_json
     from deconflict.metrics.summary import summarize
 
     chosen = get_basis(cfg.metrics.basis)
@@ -222,8 +250,24 @@ def execute(cfg: Any, out: Path | None, json_: bool) -> None:
     mac = cfg.mac_model(net)
     spec = cfg.build(net)
     looks = cfg.max_runs // cfg.auto_step if cfg.runs == "auto" else None
-    run_dir = new_run_dir("runs", "simulate", out)
-    cfg.save(run_dir / "experiment.toml")
+    if out is not None:
+        output_dir(out, "the run folder")
+    folder = RunFolder(new_run_dir("runs", "simulate", out), cfg.to_toml(), overwrite)
+    run_dir = folder.path
+    if folder.state == "complete":
+        import json
+
+        summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
+        if json_:
+            print_json({**summary, "run_dir": str(run_dir)})
+            return
+        console.print(
+            f"{run_dir} already holds this experiment, complete: its summary follows "
+            "(--overwrite runs it again)"
+        )
+        _print_table(summary, title=f"{net.name}: {summary['runs']:.0f} runs (kept)")
+        console.print(verdict_line(summary))
+        return
     files = cfg.demand.files
     config = {
         "scenario": net.name,
@@ -255,7 +299,10 @@ def execute(cfg: Any, out: Path | None, json_: bool) -> None:
         "batch_size": cfg.batch_size,
     }
     write_json(run_dir / "config.json", config)
-    write_json(run_dir / "manifest.json", manifest(cfg.seed))
+    if folder.state == "new":
+        write_json(run_dir / "manifest.json", manifest(cfg.seed))
+    elif not json_:
+        console.print(f"resuming {run_dir}: {folder.kept_runs()} runs kept from before")
 
     t0 = time.perf_counter()
     with Progress(
@@ -270,18 +317,28 @@ def execute(cfg: Any, out: Path | None, json_: bool) -> None:
         task = progress.add_task("episodes", total=spec.runs if looks is None else cfg.max_runs)
 
         def on_batch(batch: BatchOutput) -> None:
-            save_batch(run_dir, batch)
+            folder.save(batch)
             progress.advance(task, len(batch.episodes))
 
-        if looks is None:
-            result = run_monte_carlo(spec, on_batch)
-            summary = summarize(result.episodes, mac, chosen)
-        else:
-            result, summary = _sequential(spec, mac, chosen, cfg.auto_step, looks, on_batch)
+        try:
+            if looks is None:
+                result = run_monte_carlo(spec, on_batch, folder.cached)
+                summary = summarize(result.episodes, mac, chosen)
+            else:
+                result, summary = _sequential(
+                    spec, mac, chosen, cfg.auto_step, looks, on_batch, folder.cached
+                )
+        except KeyboardInterrupt:
+            progress.stop()
+            console.print(
+                f"interrupted: {folder.kept_runs()} finished runs are kept in {run_dir}; run "
+                "the same command again to resume"
+            )
+            raise typer.Exit(130) from None
     wall = time.perf_counter() - t0
     summary["wall_time_s"] = wall
     summary["airborne_aircraft_steps"] = float(result.airborne_steps)
-    write_json(run_dir / "summary.json", summary)
+    folder.finish(summary)
     if json_:
         print_json({**summary, "run_dir": str(run_dir)})
         return
@@ -386,6 +443,7 @@ def _sequential(
     step: int,
     looks: int,
     on_batch: Any,
+    cache: Any = None,
 ) -> tuple[Any, dict[str, Any]]:
     """Sequential Monte Carlo: ``step`` runs at a time until the verdict is decided.
 
@@ -403,7 +461,7 @@ def _sequential(
     steps = 0
     for look in range(looks):
         chunk = dataclasses.replace(spec, runs=step, first_run=look * step)
-        result = run_monte_carlo(chunk, on_batch)
+        result = run_monte_carlo(chunk, on_batch, cache)
         parts.append(result.episodes)
         steps += result.airborne_steps
         summary = summarize(pd.concat(parts, ignore_index=True), mac, basis, alpha=alpha)

@@ -9,9 +9,15 @@ from typing import Annotated, Any
 
 import typer
 
+from deconflict.checks import POSITIVE_INT, SEED, Range
 from deconflict.cli import app
-from deconflict.cli.common import console, limit_threads
+from deconflict.cli.common import console, limit_threads, output_dir, ranged
 from deconflict.errors import InputError
+
+THREADS = Range(1, 1024)
+"""Allowed ``--threads``."""
+DEFAULT_EPISODES = 20000
+"""Training episodes of a new run without ``--episodes``."""
 
 
 def _one_capacity(text: str) -> int | None:
@@ -67,6 +73,35 @@ def _overrides(cls: type, items: list[str], option: str) -> dict[str, Any]:
     return out
 
 
+def _check_resume(resume: Path, reward: list[str] | None, ppo: list[str] | None) -> None:
+    """``--resume DIR`` names a training run folder and sets up nothing new."""
+    if reward or ppo:
+        raise InputError("--reward and --ppo set up a new run; a resumed run keeps its own")
+    if not (resume / "config.json").is_file():
+        raise InputError("not a training run directory (no config.json)", source=str(resume))
+
+
+def _resumed_config(resume: Path, config_cls: Any) -> Any:
+    """The :class:`~deconflict.rl.train.TrainConfig` saved in ``resume/config.json``."""
+    path = resume / "config.json"
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(
+            f"cannot read the run's configuration ({exc}): the folder is damaged; start a new "
+            "run with --out",
+            source=str(path),
+        ) from None
+    if not isinstance(data, dict) or not isinstance(data.get("train"), dict):
+        raise InputError("not a training run configuration (no 'train' table)", source=str(path))
+    try:
+        return config_cls.from_json(data["train"])
+    except InputError as exc:
+        raise InputError(
+            f"{exc}; the folder is damaged or from another version", source=str(path)
+        ) from None
+
+
 @app.command("train")
 def train(
     scenario: Annotated[str, typer.Option(help="Scenario name or network file.")] = "icm-paper-v1",
@@ -86,18 +121,23 @@ def train(
     ] = "forward",
     episodes: Annotated[
         int | None,
-        typer.Option(
-            help="Training episodes in total (default 20000; with --resume, a new total)."
+        ranged(
+            Range(1, 1_000_000_000),
+            "Training episodes in total (default 20000; with --resume, a new total).",
         ),
     ] = None,
-    episodes_per_update: Annotated[int, typer.Option(help="Episodes per PPO update.")] = 32,
-    pool_size: Annotated[int, typer.Option(help="Schedule tables in the training pool.")] = 100,
+    episodes_per_update: Annotated[int, ranged(Range(1, 100_000), "Episodes per PPO update.")] = 32,
+    pool_size: Annotated[
+        int, ranged(Range(1, 1_000_000), "Schedule tables in the training pool.")
+    ] = 100,
     eval_every: Annotated[
-        int, typer.Option(help="Updates between greedy evaluations (best model).")
+        int, ranged(POSITIVE_INT, "Updates between greedy evaluations (best model).")
     ] = 10,
-    eval_episodes: Annotated[int, typer.Option(help="Tables in the fixed evaluation set.")] = 32,
-    seed: Annotated[int, typer.Option(help="Root seed.")] = 0,
-    threads: Annotated[int, typer.Option(help="torch threads for the PPO update.")] = 1,
+    eval_episodes: Annotated[
+        int, ranged(Range(1, 100_000), "Tables in the fixed evaluation set.")
+    ] = 32,
+    seed: Annotated[int, ranged(SEED, "Root seed.")] = 0,
+    threads: Annotated[int, ranged(THREADS, "torch threads for the PPO update.")] = 1,
     anneal_lr: Annotated[
         bool, typer.Option(help="Decay the learning rate linearly to 0 over the run.")
     ] = False,
@@ -114,7 +154,8 @@ def train(
         typer.Option(
             help="Reward weight override NAME=VALUE, repeatable, for any field of "
             "deconflict.rl.rewards.RewardWeights (e.g. --reward delay_penalty=0 for the "
-            "paper's reward; an unknown NAME lists them all)."
+            "paper's reward; an unknown NAME lists them all). Range: penalties in [0, 1000], "
+            "max_time_factor in (0, 100], 0 < nmac_m < lowc_m <= 100000 m."
         ),
     ] = None,
     ppo: Annotated[
@@ -122,7 +163,9 @@ def train(
         typer.Option(
             help="PPO hyper-parameter override NAME=VALUE, repeatable, for any field of "
             "deconflict.rl.ppo.PPOConfig (e.g. --ppo learning_rate=5e-5; an unknown NAME "
-            "lists them all)."
+            "lists them all). Range: learning_rate in (0, 1], gamma and gae_lambda in [0, 1], "
+            "clip_coef in (0, 10], ent_coef in [0, 10], vf_coef in [0, 100], update_epochs in "
+            "[1, 1000], minibatch_size >= 1, max_grad_norm > 0, target_kl in (0, 10] or none."
         ),
     ] = None,
     pipeline: Annotated[
@@ -142,6 +185,14 @@ def train(
 ) -> None:
     """Train the attention policy with PPO on DCB-conditioned schedule tables."""
     limit_threads()
+    if resume is not None and out is not None:
+        raise InputError("give --out DIR for a new run or --resume DIR to continue one, not both")
+    if resume is not None:
+        _check_resume(resume, reward, ppo)
+    elif out is None:
+        raise InputError("give --out DIR for a new run, or --resume DIR to continue one")
+    else:
+        output_dir(out, "the training run")
     import torch
     from rich.progress import (
         BarColumn,
@@ -158,20 +209,14 @@ def train(
 
     torch.set_num_threads(max(1, threads))
     if resume is not None:
-        if reward or ppo:
-            raise InputError("--reward and --ppo set up a new run; a resumed run keeps its own")
-        cfg_path = resume / "config.json"
-        if not cfg_path.exists():
-            raise InputError("not a training run directory (no config.json)", source=str(resume))
-        cfg = TrainConfig.from_json(json.loads(cfg_path.read_text())["train"])
+        cfg = _resumed_config(resume, TrainConfig)
         if episodes is not None:  # an explicit --episodes sets a new total for the run
             cfg = dataclasses.replace(cfg, episodes=episodes)
         run_dir = resume
         trainer = Trainer(cfg, run_dir)
         trainer.load_checkpoint()
     else:
-        if out is None:
-            raise InputError("give --out DIR for a new run, or --resume DIR to continue one")
+        assert out is not None  # checked above
         if (out / "checkpoint.pt").exists():
             raise InputError(f"'{out}' already holds a training run: use --resume {out}")
         cfg = TrainConfig(
@@ -180,7 +225,7 @@ def train(
             dcb_method=dcb_method,
             level=level,
             detection=detection,
-            episodes=episodes or 20000,
+            episodes=DEFAULT_EPISODES if episodes is None else episodes,
             episodes_per_update=episodes_per_update,
             seed=seed,
             pool_size=pool_size,

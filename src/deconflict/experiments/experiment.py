@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from deconflict.checks import BETA, FLIGHTS_PER_ROUTE, INTERVAL_S, POSITIVE_INT, SEED
 from deconflict.demand.levels import DEMAND_LEVELS_S
 from deconflict.errors import InputError
 from deconflict.metrics.basis import ACAS_X_RISK_RATIO, BASES
@@ -82,8 +83,8 @@ class DemandConfig:
                 f"unknown demand level '{self.level}': use one of {', '.join(DEMAND_LEVELS_S)} "
                 "or give interval_s"
             )
-        if self.flights_per_route < 1:
-            raise InputError(f"flights_per_route must be >= 1 (got {self.flights_per_route})")
+        INTERVAL_S.check("interval_s (--interval)", self.interval_s)
+        FLIGHTS_PER_ROUTE.check("flights_per_route (--flights-per-route)", self.flights_per_route)
 
 
 @dataclass(frozen=True)
@@ -100,8 +101,7 @@ class MetricsConfig:
     def __post_init__(self) -> None:
         if self.basis not in BASES:
             raise InputError(f"unknown basis '{self.basis}': use one of {', '.join(BASES)}")
-        if not 0 < self.beta <= 1:
-            raise InputError(f"beta must be in (0, 1] (got {self.beta})")
+        BETA.check("beta (--beta)", self.beta)
 
 
 @dataclass(frozen=True)
@@ -150,6 +150,7 @@ class ExperimentConfig:
             raise InputError(
                 f"--model is for --tactical marl (the tactical method is {self.tactical_method})"
             )
+        self._check_unused_options()
         if isinstance(self.runs, str):
             if self.runs != "auto":
                 raise InputError(f"runs '{self.runs}': give a number of runs or 'auto'")
@@ -164,7 +165,7 @@ class ExperimentConfig:
                 )
             if len(self.demand.files) > 1:
                 raise InputError("runs auto cannot be used with several demand files")
-        elif isinstance(self.runs, bool) or self.runs < 1:
+        elif isinstance(self.runs, bool) or not POSITIVE_INT.contains(self.runs):
             raise InputError(f"--runs must be >= 1 (got {self.runs})")
         elif len(self.demand.files) > 1 and self.runs != len(self.demand.files):
             raise InputError(
@@ -172,10 +173,65 @@ class ExperimentConfig:
                 "give one run each; leave --runs out (or give one --demand file to fly it in "
                 "every run)"
             )
-        if self.seed < 0:
-            raise InputError(f"--seed must be >= 0 (got {self.seed})")
-        if self.batch_size < 1:
-            raise InputError(f"--batch-size must be >= 1 (got {self.batch_size})")
+        SEED.check("--seed", self.seed)
+        POSITIVE_INT.check("--batch-size", self.batch_size)
+        if self.max_runs is not None:
+            POSITIVE_INT.check("--max-runs", self.max_runs)
+
+    def _check_unused_options(self) -> None:
+        """Options that would do nothing with the chosen methods are refused, naming the
+        option and the method it needs (a silently ignored option reads as a result)."""
+        t, s, plain = self.tactical, self.strategic, StrategicOptions()
+        if self.tactical_method != "rule":
+            named = [
+                name
+                for name, value in (
+                    ("--rule-preset", t.preset),
+                    ("--d-ls", t.d_ls_m),
+                    ("--d-hs", t.d_hs_m),
+                )
+                if value is not None
+            ]
+            if named:
+                raise InputError(
+                    f"{', '.join(named)}: only for --tactical rule (the tactical method is "
+                    f"{self.tactical_method}); add --tactical rule or leave "
+                    f"{'them' if len(named) > 1 else 'it'} out"
+                )
+        if self.strategic_method != "milp":
+            milp_only: tuple[tuple[str, object, object], ...] = (
+                ("--time-limit", s.time_limit_s, None),
+                ("--mip-gap", s.mip_gap, plain.mip_gap),
+                ("milp_max_binaries", s.milp_max_binaries, plain.milp_max_binaries),
+            )
+            for name, value, default in milp_only:
+                if value != default:
+                    raise InputError(
+                        f"{name} only applies to --strategic milp (the strategic method is "
+                        f"{self.strategic_method}): add --strategic milp or leave it out"
+                    )
+        if self.strategic_method == "separation":
+            unused: tuple[tuple[str, object, object], ...] = (
+                ("--window", s.window_s, plain.window_s),
+                ("--eta-mode", s.eta_mode, plain.eta_mode),
+            )
+            for name, value, default in unused:
+                if value != default:
+                    raise InputError(
+                        f"{name} only applies to DCB (--strategic milp or heuristic); with "
+                        "--strategic separation it would change nothing: leave it out"
+                    )
+        if self.runs != "auto":
+            if self.max_runs is not None:
+                raise InputError(
+                    f"--max-runs {self.max_runs} only applies to --runs auto (runs is "
+                    f"{self.runs}): add --runs auto or leave --max-runs out"
+                )
+            if self.auto_step != 30:
+                raise InputError(
+                    f"--auto-step {self.auto_step} only applies to --runs auto (runs is "
+                    f"{self.runs}): add --runs auto or leave --auto-step out"
+                )
 
     # ------------------------------------------------------------------ building
 

@@ -112,10 +112,20 @@ class BatchOutput:
     """Tables of one batch of episodes, numbered globally."""
 
     first_episode: int
-    result: SimResult
+    result: SimResult | None
+    """The simulator's result; None for a batch read back from a run folder."""
     flights: pd.DataFrame
     events: pd.DataFrame
     episodes: pd.DataFrame
+    airborne_steps: int = 0
+    """Aircraft-steps simulated for this batch."""
+    cached: bool = False
+    """Read back from a run folder rather than simulated (nothing to save again)."""
+
+
+BatchCache = Callable[[int, int], "BatchOutput | None"]
+"""Given a batch's first episode and size, its tables from an earlier, interrupted run (or
+None to simulate it)."""
 
 
 def episode_seeds(seed: int, runs: int, first: int = 0) -> list[np.random.SeedSequence]:
@@ -136,14 +146,19 @@ def build_episode(spec: MonteCarloSpec, seq: np.random.SeedSequence) -> Episode:
     return Episode(schedule, plan.release_s)
 
 
-def iter_batches(spec: MonteCarloSpec) -> Iterator[BatchOutput]:
-    """Simulate the study batch by batch, yielding each batch's tables as it finishes."""
+def iter_batches(spec: MonteCarloSpec, cache: BatchCache | None = None) -> Iterator[BatchOutput]:
+    """Simulate the study batch by batch, yielding each batch's tables as it finishes
+    (batches that ``cache`` has are yielded from it instead)."""
     seeds = episode_seeds(spec.seed, spec.runs, spec.first_run)
     simulator = Simulator(spec.network, spec.sim)
     spd = spec.sim.steps_per_decision
     for offset in range(0, spec.runs, spec.batch_size):
         batch_seeds = seeds[offset : offset + spec.batch_size]
         start = spec.first_run + offset
+        kept = cache(start, len(batch_seeds)) if cache is not None else None
+        if kept is not None:
+            yield kept
+            continue
         episodes = [build_episode(spec, s) for s in batch_seeds]
         hooks = spec.hooks(episodes, batch_seeds) if spec.hooks else ()
         result = simulator.run(episodes, hooks)
@@ -163,23 +178,26 @@ def iter_batches(spec: MonteCarloSpec) -> Iterator[BatchOutput]:
             table.insert(
                 3, "demand_source", [spec.demand.sources[s.spawn_key[-1]] for s in batch_seeds]
             )
-        yield BatchOutput(start, result, flights, events, table)
+        yield BatchOutput(start, result, flights, events, table, result.airborne_steps)
 
 
 def run_monte_carlo(
-    spec: MonteCarloSpec, on_batch: Callable[[BatchOutput], None] | None = None
+    spec: MonteCarloSpec,
+    on_batch: Callable[[BatchOutput], None] | None = None,
+    cache: BatchCache | None = None,
 ) -> MonteCarloResult:
-    """Run the whole study; ``on_batch`` sees every batch as it finishes (saving, progress)."""
+    """Run the whole study; ``on_batch`` sees every batch as it finishes (saving, progress);
+    batches that ``cache`` has are read from it, not simulated."""
     flights, events, episodes, trajectories = [], [], [], []
     steps = 0
-    for out in iter_batches(spec):
+    for out in iter_batches(spec, cache):
         if on_batch is not None:
             on_batch(out)
         flights.append(out.flights)
         events.append(out.events)
         episodes.append(out.episodes)
-        steps += out.result.airborne_steps
-        if out.result.trajectories is not None:
+        steps += out.airborne_steps
+        if out.result is not None and out.result.trajectories is not None:
             trajectories.append(out.result.trajectories)
     return MonteCarloResult(
         flights=pd.concat(flights, ignore_index=True),

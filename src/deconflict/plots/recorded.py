@@ -64,6 +64,11 @@ def read_run_config(run_dir: Path) -> dict[str, Any]:
         InputError: the folder is missing or was not written by ``deconflict simulate``.
     """
     path = Path(run_dir) / "config.json"
+    if Path(run_dir).is_file():
+        raise InputError(
+            f"'{run_dir}' is a file: give the run directory that holds it "
+            f"('{Path(run_dir).parent}', written by `deconflict simulate --trajectories`)"
+        )
     if not Path(run_dir).is_dir():
         raise InputError(f"run directory '{run_dir}' does not exist")
     if not path.is_file():

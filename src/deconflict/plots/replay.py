@@ -12,6 +12,7 @@ an order of magnitude faster than redrawing the figure.
 from __future__ import annotations
 
 import base64
+import html
 import io
 import json
 from collections.abc import Iterator
@@ -258,7 +259,8 @@ def _html_player(images: Iterator[Image.Image], times: list[float], fps: int, ti
         image.save(buf, format="PNG", optimize=True)
         data.append(base64.b64encode(buf.getvalue()).decode("ascii"))
     return _PLAYER.format(
-        title=title,
+        # The title is the output file's name, which a user picks: escape it for HTML.
+        title=html.escape(title),
         n=len(data) - 1,
         frames=json.dumps(data),
         times=json.dumps(times),

@@ -10,6 +10,8 @@ was not trained on.
 from __future__ import annotations
 
 import dataclasses
+import pickle
+import re
 from pathlib import Path
 from typing import Any
 
@@ -85,12 +87,7 @@ def load_model(path: Path) -> tuple[AttentionActorCritic, PolicySpec, dict[str, 
     path = Path(path)
     if not path.is_file():
         raise InputError("model file not found", source=str(path))
-    try:
-        data = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # torch raises many types for a corrupt file
-        raise InputError(
-            f"not a readable model file ({type(exc).__name__}: {exc})", source=str(path)
-        ) from exc
+    data = read_torch_file(path, "model file")
     if not isinstance(data, dict) or data.get("format") != MODEL_FORMAT:
         raise InputError(
             f"not a deconflict model file (expected format '{MODEL_FORMAT}')", source=str(path)
@@ -123,8 +120,70 @@ def load_model(path: Path) -> tuple[AttentionActorCritic, PolicySpec, dict[str, 
         raise InputError(
             f"model file is incomplete or inconsistent: {exc}", source=str(path)
         ) from exc
+    check_finite(data["state_dict"], path)
     net.eval()
     return net, spec, dict(data.get("extra", {}))
+
+
+def read_torch_file(path: Path, what: str) -> Any:
+    """``torch.load`` of a file of plain values and tensors, never running pickled code.
+
+    Raises:
+        InputError: one line saying why the file cannot be read (corrupt, truncated, or
+            holding pickled objects other than tensors, which are refused and never run).
+    """
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        found = re.search(r"GLOBAL ([\w.]+)", str(exc))
+        if found is None:  # torch's text is advice about weights_only; keep only the detail
+            detail = [
+                line.strip()
+                for line in str(exc).splitlines()
+                if line.strip()
+                and not line.startswith(("Weights only load failed", "Please file", "Check the"))
+            ]
+            raise InputError(
+                f"not a readable {what}, corrupt or truncated "
+                f"({detail[0][:200] if detail else 'unpickling failed'})",
+                source=str(path),
+            ) from None
+        what_is = f" ({found.group(1)})" if found else ""
+        raise InputError(
+            f"refused: this {what} holds pickled Python objects{what_is}, not only weights; "
+            "it was not loaded (nothing in it ran). Use a file written by deconflict",
+            source=str(path),
+        ) from None
+    except Exception as exc:  # torch raises many types for a corrupt file
+        raise InputError(
+            f"not a readable {what}, corrupt or truncated ({_first_line(exc)})", source=str(path)
+        ) from None
+
+
+def _first_line(exc: BaseException) -> str:
+    """``Type: first line of the message`` (torch's messages run to paragraphs)."""
+    lines = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {lines[0][:200] if lines else ''}"
+
+
+def check_finite(state: dict[str, Any], path: Path) -> None:
+    """Every floating tensor of ``state`` is finite (a NaN weight makes every action NaN).
+
+    Raises:
+        InputError: naming the first tensor with NaN or infinite entries.
+    """
+    for name, value in state.items():
+        if (
+            isinstance(value, torch.Tensor)
+            and value.is_floating_point()
+            and not bool(torch.isfinite(value).all())
+        ):
+            bad = int((~torch.isfinite(value)).sum())
+            raise InputError(
+                f"model weights '{name}' hold {bad} NaN or infinite value(s): the model is "
+                "broken (a diverged training run?); use another model file",
+                source=str(path),
+            )
 
 
 class MarlPolicy:

@@ -13,7 +13,22 @@ import numpy as np
 import torch
 from torch import nn
 
+from deconflict.checks import Range
 from deconflict.rl.network import AttentionActorCritic
+
+PPO_RANGES: dict[str, Range] = {
+    "learning_rate": Range(0, 1, lo_open=True),
+    "gamma": Range(0, 1),
+    "gae_lambda": Range(0, 1),
+    "clip_coef": Range(0, 10, lo_open=True),
+    "ent_coef": Range(0, 10),
+    "vf_coef": Range(0, 100),
+    "update_epochs": Range(1, 1000),
+    "minibatch_size": Range(1, 10_000_000),
+    "max_grad_norm": Range(0, 1e6, lo_open=True),
+    "target_kl": Range(0, 10, lo_open=True),
+}
+"""Allowed value of each numeric :class:`PPOConfig` field (``target_kl`` may also be None)."""
 
 
 @dataclass(frozen=True)
@@ -50,6 +65,10 @@ class PPOConfig:
     """Normalise advantages per minibatch."""
     target_kl: float | None = 0.02
     """Stop an update's epochs early once the approximate KL passes this (None = never)."""
+
+    def __post_init__(self) -> None:
+        for name, allowed in PPO_RANGES.items():
+            allowed.check(f"--ppo {name}", getattr(self, name))
 
 
 def compute_gae(

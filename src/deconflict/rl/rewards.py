@@ -14,7 +14,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from deconflict.checks import Range
+from deconflict.errors import InputError
 from deconflict.sim.state import ARRIVED, TrafficState
+
+_WEIGHT = Range(0, 1000)
+REWARD_RANGES: dict[str, Range] = {
+    "nmac_penalty": _WEIGHT,
+    "alpha": _WEIGHT,
+    "step_penalty": _WEIGHT,
+    "overtime_penalty": _WEIGHT,
+    "max_time_factor": Range(0, 100, lo_open=True),
+    "action_penalty": _WEIGHT,
+    "delay_penalty": _WEIGHT,
+    "nmac_m": Range(0, 100_000, lo_open=True, unit="m"),
+    "lowc_m": Range(0, 100_000, lo_open=True, unit="m"),
+}
+"""Allowed value of each :class:`RewardWeights` field (penalties are magnitudes, >= 0)."""
 
 REWARD_TERMS = ("safety_nmac", "safety_lowc", "time_step", "time_over", "time_delay", "action")
 """Names of the logged reward terms (R(s) split into its NMAC and LoWC parts)."""
@@ -43,6 +59,15 @@ class RewardWeights:
     """d_NMAC [m]."""
     lowc_m: float = 500.0
     """d_LoWC [m]."""
+
+    def __post_init__(self) -> None:
+        for name, allowed in REWARD_RANGES.items():
+            allowed.check(f"--reward {name}", getattr(self, name))
+        if not self.nmac_m < self.lowc_m:
+            raise InputError(
+                f"--reward nmac_m ({self.nmac_m:g} m) must be smaller than lowc_m "
+                f"({self.lowc_m:g} m)"
+            )
 
     @property
     def delta(self) -> float:

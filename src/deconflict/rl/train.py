@@ -28,11 +28,12 @@ import pandas as pd
 import torch
 
 from deconflict.airspace import Network, load_scenario
+from deconflict.checks import POSITIVE_INT, SEED, Range
 from deconflict.demand import generate_schedule, resolve_interval_s
 from deconflict.errors import InputError
 from deconflict.metrics import episode_table, event_table, flight_table
 from deconflict.rl.mdp import DecisionProcess, nominal_time_s
-from deconflict.rl.model import MarlPolicy, PolicySpec, save_model
+from deconflict.rl.model import MarlPolicy, PolicySpec, check_finite, read_torch_file, save_model
 from deconflict.rl.network import AttentionActorCritic, NetworkConfig
 from deconflict.rl.observations import INTRUDER_FEATURES, OWN_FEATURES, Scales
 from deconflict.rl.ppo import Batch, PPOConfig, compute_gae, ppo_update
@@ -45,6 +46,21 @@ from deconflict.tactical.policy import PolicyHook
 from deconflict.threads import limit_threads
 
 log = logging.getLogger(__name__)
+
+TRAIN_RANGES: dict[str, Range] = {
+    "episodes": Range(1, 1_000_000_000),
+    "episodes_per_update": Range(1, 100_000),
+    "pool_size": Range(1, 1_000_000),
+    "eval_every": POSITIVE_INT,
+    "eval_episodes": Range(1, 100_000),
+    "seed": SEED,
+    "range_m": Range(0, 100_000, lo_open=True, unit="m"),
+    "k_max": Range(1, 256),
+    "width": Range(1, 4096),
+}
+"""Allowed value of each numeric :class:`TrainConfig` field (CLI option ``--<name>``)."""
+TRAIN_DCB_METHODS = ("heuristic", "milp")
+"""Planners that may condition the training tables."""
 
 EVAL_COLUMNS = ("eval_nmac_per_fh", "eval_lowc_per_fh", "eval_airborne_delay_s", "eval_score")
 """Log columns filled at evaluation updates (NaN elsewhere)."""
@@ -98,8 +114,20 @@ class TrainConfig:
     """Reward weights."""
 
     def __post_init__(self) -> None:
-        if self.episodes < 1 or self.episodes_per_update < 1 or self.pool_size < 1:
-            raise InputError("episodes, episodes per update and pool size must be >= 1")
+        for name, allowed in TRAIN_RANGES.items():
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise InputError(f"{name} must be a number (got {value!r})")
+            allowed.check(f"--{name.replace('_', '-')}", value)
+        for cap in self.capacities:
+            if cap is not None and (isinstance(cap, bool) or not isinstance(cap, int) or cap < 1):
+                raise InputError(f"--capacity must be an integer >= 1 or none (got {cap!r})")
+        if self.dcb_method not in TRAIN_DCB_METHODS:
+            raise InputError(
+                f"--dcb-method '{self.dcb_method}': use one of {', '.join(TRAIN_DCB_METHODS)}"
+            )
+        if not isinstance(self.ppo, PPOConfig) or not isinstance(self.reward, RewardWeights):
+            raise InputError("ppo and reward must be a PPOConfig and a RewardWeights")
 
     @property
     def updates(self) -> int:
@@ -112,15 +140,26 @@ class TrainConfig:
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> TrainConfig:
-        """Inverse of :meth:`to_json`."""
-        data = dict(data)
-        data["ppo"] = PPOConfig(**data["ppo"])
-        # Runs saved before the delay term learnt the paper's reward.
-        data["reward"] = RewardWeights(**{"delay_penalty": 0.0, **data["reward"]})
-        data.setdefault("pipeline", False)  # runs saved before the option learnt sequentially
-        if isinstance(data.get("capacity"), list):
-            data["capacity"] = tuple(data["capacity"])
-        return cls(**data)
+        """Inverse of :meth:`to_json`.
+
+        Raises:
+            InputError: not a training configuration (a key missing or unknown, a bad value).
+        """
+        try:
+            data = dict(data)
+            data["ppo"] = PPOConfig(**data["ppo"])
+            # Runs saved before the delay term learnt the paper's reward.
+            data["reward"] = RewardWeights(**{"delay_penalty": 0.0, **data["reward"]})
+            data.setdefault("pipeline", False)  # runs saved before the option: sequential
+            if isinstance(data.get("capacity"), list):
+                data["capacity"] = tuple(data["capacity"])
+            return cls(**data)
+        except InputError:
+            raise
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError(
+                f"not a valid training configuration ({type(exc).__name__}: {exc})"
+            ) from None
 
     @property
     def capacities(self) -> tuple[int | None, ...]:
@@ -271,19 +310,30 @@ class Trainer:
         path = self.out / "checkpoint.pt"
         if not path.exists():
             raise InputError("no checkpoint.pt to resume from", source=str(self.out))
-        data = torch.load(path, map_location="cpu", weights_only=True)
-        self.update = int(data["update"])
-        self.best_score = float(data["best_score"])
-        self.net.load_state_dict(data["net"])
-        self.optimizer.load_state_dict(data["optimizer"])
-        self.rng.bit_generator.state = json.loads(data["rng"])
-        self.torch_gen.set_state(data["torch_gen"])
-        if "pending_picks" in data:
-            self.pending = {
-                "picks": data["pending_picks"].numpy(),
-                "seed": int(data["pending_seed"]),
-                "weights": data["pending_weights"],
-            }
+        data = read_torch_file(path, "training checkpoint")
+        try:
+            check_finite(data["net"], path)
+            self.update = int(data["update"])
+            self.best_score = float(data["best_score"])
+            self.net.load_state_dict(data["net"])
+            self.optimizer.load_state_dict(data["optimizer"])
+            self.rng.bit_generator.state = json.loads(data["rng"])
+            self.torch_gen.set_state(data["torch_gen"])
+            if "pending_picks" in data:
+                self.pending = {
+                    "picks": data["pending_picks"].numpy(),
+                    "seed": int(data["pending_seed"]),
+                    "weights": data["pending_weights"],
+                }
+        except InputError:
+            raise
+        except Exception as exc:  # a key missing, a tensor of the wrong shape, a bad state
+            first = (str(exc).strip().splitlines() or [""])[0][:200]
+            raise InputError(
+                f"the checkpoint does not fit this run ({type(exc).__name__}: {first}): it is "
+                "damaged or from another configuration; start a new run with --out",
+                source=str(path),
+            ) from None
         log_path = self.out / "log.csv"
         if log_path.exists():  # drop rows of an update that did not reach its checkpoint
             rows = pd.read_csv(log_path)

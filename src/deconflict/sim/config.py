@@ -5,12 +5,24 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from deconflict.checks import Range
 from deconflict.errors import InputError
 
 ON_MAC_MODES = ("remove-both", "remove-follower", "continue")
 """What happens at a MAC (d < ``mac_m``): both aircraft leave the simulation at that instant
 (the default: a collision ends both flights), only the follower does (the authors' code), or
 both fly on through each other (the first releases of this package)."""
+
+DT_S = Range(0, 60, lo_open=True, unit="s")
+"""Allowed integration step [s]."""
+DECISION_INTERVAL_S = Range(0, 3600, lo_open=True, unit="s")
+"""Allowed decision interval [s] (also a whole multiple of the step)."""
+THRESHOLD_M = Range(0, 100_000, lo_open=True, unit="m")
+"""Allowed separation thresholds [m]."""
+MAX_DURATION_S = Range(0, 7 * 86400, lo_open=True, unit="s")
+"""Allowed episode time limit [s]."""
+MARGIN_M = Range(0, 100_000, unit="m")
+"""Allowed paper-basis flight-hours margin [m]."""
 
 
 @dataclass(frozen=True)
@@ -44,13 +56,19 @@ class SimConfig:
             raise InputError(
                 f"unknown on-MAC mode '{self.on_mac}': use one of {', '.join(ON_MAC_MODES)}"
             )
-        if not self.dt_s > 0:
-            raise InputError(f"dt_s must be > 0 (got {self.dt_s})")
+        DT_S.check("dt_s (--dt)", self.dt_s)
+        DECISION_INTERVAL_S.check(
+            "decision_interval_s (--decision-interval)", self.decision_interval_s
+        )
+        for name in ("lowc_m", "nmac_m", "mac_m"):
+            THRESHOLD_M.check(name, getattr(self, name))
+        MAX_DURATION_S.check("max_duration_s", self.max_duration_s)
+        MARGIN_M.check("paper_hours_margin_m", self.paper_hours_margin_m)
         ratio = self.decision_interval_s / self.dt_s
         if self.decision_interval_s <= 0 or abs(ratio - round(ratio)) > 1e-9:
             raise InputError(
-                f"decision_interval_s ({self.decision_interval_s}) must be a positive multiple "
-                f"of dt_s ({self.dt_s})"
+                f"decision_interval_s (--decision-interval, {self.decision_interval_s}) must be "
+                f"a positive multiple of dt_s (--dt, {self.dt_s})"
             )
         if not 0 < self.mac_m < self.nmac_m < self.lowc_m:
             raise InputError("thresholds must satisfy 0 < mac_m < nmac_m < lowc_m")

@@ -15,10 +15,12 @@ flown in the step.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
 
+from deconflict.errors import InputError
 from deconflict.sim.kernel import separation_kernel
 
 LEVELS = ("lowc", "nmac", "mac")
@@ -84,6 +86,57 @@ class StepPaths:
         )
 
 
+PAIR_MEMORY_LIMIT_GIB = 8.0
+"""Largest pair state a batch may allocate [GiB] (also at most half the physical memory);
+the environment variable ``DECONFLICT_PAIR_MEMORY_GIB`` sets another limit."""
+_BYTES_PER_PAIR = 16
+"""Pair index arrays: two int64 per pair [bytes]."""
+_BYTES_PER_PAIR_LEVEL = 1 + 8 + 8 + 8
+"""Pair state per episode and level: inside flag, first step, minimum distance, its time."""
+
+
+def pair_memory_bytes(batch: int, n_max: int, levels: int) -> int:
+    """Bytes of the O(batch × n_max²) pair state of :class:`SeparationMonitor`."""
+    pairs = n_max * (n_max - 1) // 2
+    return pairs * (_BYTES_PER_PAIR + batch * levels * _BYTES_PER_PAIR_LEVEL)
+
+
+def pair_memory_limit_bytes() -> int:
+    """The pair-state limit: :data:`PAIR_MEMORY_LIMIT_GIB` (or the environment's), and at most
+    half of the physical memory where the system reports it."""
+    text = os.environ.get("DECONFLICT_PAIR_MEMORY_GIB")
+    try:
+        gib = float(text) if text else PAIR_MEMORY_LIMIT_GIB
+    except ValueError:
+        raise InputError(
+            f"DECONFLICT_PAIR_MEMORY_GIB must be a number of GiB (got '{text}')"
+        ) from None
+    limit = int(gib * 2**30)
+    try:
+        physical = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):
+        physical = 0
+    return min(limit, physical // 2) if physical > 0 else limit
+
+
+def check_pair_memory(batch: int, n_max: int, levels: int) -> None:
+    """Refuse, before allocating, a batch whose pair state would not fit the memory limit.
+
+    Raises:
+        InputError: with the estimate, the limit and the way around it.
+    """
+    need, limit = pair_memory_bytes(batch, n_max, levels), pair_memory_limit_bytes()
+    if need > limit:
+        raise InputError(
+            f"{batch} episode(s) of up to {n_max:,} flights need about {need / 2**30:,.1f} GiB "
+            f"of pair state (it grows with flights²), above the limit of "
+            f"{limit / 2**30:.1f} GiB (min of {PAIR_MEMORY_LIMIT_GIB:g} GiB and half the "
+            "physical memory; DECONFLICT_PAIR_MEMORY_GIB sets another): fly fewer flights per "
+            "episode (--flights-per-route, or split the demand file) or fewer episodes "
+            "together (--batch-size)"
+        )
+
+
 class SeparationMonitor:
     """Finds every threshold encounter of every pair, exactly, and logs them.
 
@@ -115,6 +168,7 @@ class SeparationMonitor:
         """Pairs inside each threshold, summed over the whole-second instants, (batch, levels)."""
         self.samples_decision = np.zeros((batch, levels), dtype=np.int64)
         """Pairs inside each threshold, summed over the decision instants, (batch, levels)."""
+        check_pair_memory(batch, n_max, levels)
         self.pair_i, self.pair_j = np.triu_indices(n_max, k=1)  # (P,)
         shape = (batch, len(self.pair_i), len(self.thresholds_m))
         self._inside = np.zeros(shape, dtype=bool)  # inside at the end of the previous step

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from deconflict.checks import POSITIVE_INT, Range
 from deconflict.errors import InputError
 
 NO_DCB_SEPARATION_S = 20.0
@@ -12,6 +12,15 @@ NO_DCB_SEPARATION_S = 20.0
 
 ETA_MODES = ("geometry", "paper")
 """How the time from departure to each resource is estimated (see :mod:`.problem`)."""
+
+WINDOW_S = Range(0, 86_400, lo_open=True, unit="s")
+"""Allowed DCB window length W [s]."""
+SEPARATION_S = Range(0, 3600, unit="s")
+"""Allowed departure separation Δ [s] (an hour between departures is already no traffic)."""
+TIME_LIMIT_S = Range(0, 7 * 86_400, lo_open=True, unit="s")
+"""Allowed MILP time limit [s]."""
+MIP_GAP = Range(0, 1, hi_open=True)
+"""Allowed relative MILP gap."""
 
 
 @dataclass(frozen=True)
@@ -38,16 +47,10 @@ class StrategicOptions:
     would be larger, the plan is returned with its gap against the proven lower bound."""
 
     def __post_init__(self) -> None:
-        if self.capacity is not None and self.capacity < 1:
-            raise InputError(f"capacity must be >= 1 flight per window (got {self.capacity})")
-        if not (math.isfinite(self.window_s) and self.window_s > 0):
-            raise InputError(f"window must be > 0 s (got {self.window_s})")
-        if self.separation_s is not None and not (
-            math.isfinite(self.separation_s) and self.separation_s >= 0
-        ):
-            raise InputError(f"departure separation must be >= 0 s (got {self.separation_s})")
-        if self.time_limit_s is not None and not self.time_limit_s > 0:
-            raise InputError(f"time limit must be > 0 s (got {self.time_limit_s})")
+        POSITIVE_INT.check("capacity (--capacity, flights per window)", self.capacity)
+        WINDOW_S.check("window_s (--window)", self.window_s)
+        SEPARATION_S.check("separation_s (--separation)", self.separation_s)
+        TIME_LIMIT_S.check("time_limit_s (--time-limit)", self.time_limit_s)
         if self.eta_mode not in ETA_MODES:
             raise InputError(
                 f"unknown ETA mode '{self.eta_mode}': use one of {', '.join(ETA_MODES)}"
@@ -57,10 +60,8 @@ class StrategicOptions:
                 raise InputError(
                     f"capacity of resource '{name}' must be an integer >= 1 (got {cap!r})"
                 )
-        if not (math.isfinite(self.mip_gap) and 0 <= self.mip_gap < 1):
-            raise InputError(f"MILP gap must lie in [0, 1) (got {self.mip_gap})")
-        if self.milp_max_binaries < 1:
-            raise InputError(f"milp_max_binaries must be >= 1 (got {self.milp_max_binaries})")
+        MIP_GAP.check("mip_gap (--mip-gap)", self.mip_gap)
+        POSITIVE_INT.check("milp_max_binaries", self.milp_max_binaries)
 
     @property
     def resolved_separation_s(self) -> float:

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 
 from deconflict.airspace.network import Network
+from deconflict.airspace.textfile import FORMULA_PREFIXES
 from deconflict.demand.schedule import Schedule
 from deconflict.strategic.options import StrategicOptions
 from deconflict.strategic.plan import DelayPlan
@@ -38,6 +41,23 @@ def plan_table(
     for j, rid in enumerate(resources):
         table[f"eta_{rid}_s"] = eta[:, j]
     return table
+
+
+def write_plan_csv(table: pd.DataFrame, path: str | Path) -> None:
+    """Write :func:`plan_table` as CSV, text cells made safe to open in a spreadsheet.
+
+    Files reject ids starting with ``= + - @`` already; a schedule built in code may
+    still hold one, so such a cell is written with a leading ``'`` (OWASP's advice
+    against CSV formula injection) instead of as a formula.
+    """
+    out = table.copy()
+    for name in ("flight_id", "route"):
+        out[name] = [_inert(str(v)) for v in out[name]]
+    out.to_csv(path, index=False, float_format="%.6f")
+
+
+def _inert(text: str) -> str:
+    return "'" + text if text.startswith((*FORMULA_PREFIXES, "\t", "\r")) else text
 
 
 def resource_capacities(network: Network, options: StrategicOptions) -> dict[str, int | None]:

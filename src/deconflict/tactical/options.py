@@ -9,11 +9,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from deconflict.checks import Range
 from deconflict.errors import InputError
 
 DETECTION_MODES = ("forward", "all")
 """Intruder detection: ``forward`` (Stackelberg, aircraft ahead only) or ``all`` in range
 (see :mod:`deconflict.tactical.detection`)."""
+
+OBSERVATION_RANGE_M = Range(0, 100_000, lo_open=True, unit="m")
+"""Allowed observation range [m]."""
+BOUNDARY_M = Range(0, 100_000, lo_open=True, unit="m")
+"""Allowed rule-based separation boundaries d_ls, d_hs [m]."""
 
 
 @dataclass(frozen=True)
@@ -39,11 +45,9 @@ class TacticalOptions:
                 f"unknown detection mode '{self.detection}': "
                 f"use one of {', '.join(DETECTION_MODES)}"
             )
-        if not self.observation_range_m > 0:
-            raise InputError(f"observation range must be > 0 m (got {self.observation_range_m})")
-        for name, value in (("d_ls", self.d_ls_m), ("d_hs", self.d_hs_m)):
-            if value is not None and not value > 0:
-                raise InputError(f"{name} must be > 0 m (got {value})")
+        OBSERVATION_RANGE_M.check("observation_range_m (--obs-range)", self.observation_range_m)
+        BOUNDARY_M.check("d_ls_m (--d-ls)", self.d_ls_m)
+        BOUNDARY_M.check("d_hs_m (--d-hs)", self.d_hs_m)
         if self.d_ls_m is not None and self.d_hs_m is not None and self.d_ls_m >= self.d_hs_m:
             raise InputError(
                 f"d_ls ({self.d_ls_m:g} m) must be smaller than d_hs ({self.d_hs_m:g} m): "
