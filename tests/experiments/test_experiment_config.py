@@ -8,6 +8,7 @@ import json
 import pandas as pd
 import pytest
 
+from deconflict.demand.uncertainty import Uncertainty
 from deconflict.errors import InputError
 from deconflict.experiments.config import RunConfig
 from deconflict.experiments.experiment import (
@@ -32,6 +33,7 @@ CONFIGS = [
         tactical=TacticalOptions(preset="paper", d_ls_m=800.0, d_hs_m=1200.0),
         sim=SimConfig(decision_interval_s=10.0, on_mac="remove-follower"),
         metrics=MetricsConfig(basis="paper", p_mac="paper", beta=0.01),
+        uncertainty=Uncertainty("uniform", 5.0, 15.0, 0.03),
         runs="auto",
         max_runs=90,
         auto_step=30,

@@ -156,6 +156,21 @@ def simulate(
     on_mac: OnMacOpt = None,
     p_mac: PMacOpt = None,
     beta: Annotated[float, ranged(BETA, "ACAS X risk ratio β.")] = ACAS_X_RISK_RATIO,
+    departure_error: Annotated[
+        str | None,
+        typer.Option(
+            help="Departure-time error added to every planned release: DIST:SD or "
+            "DIST:MEAN:SD in seconds, DIST normal, uniform or lognormal (a delay), e.g. "
+            "normal:15. Off by default."
+        ),
+    ] = None,
+    speed_factor_sd: Annotated[
+        float,
+        typer.Option(
+            help="Spread of each flight's cruise-speed factor 1 + N(0, SD) (wind, "
+            "performance), e.g. 0.03. Range: 0 to 0.5. Off (0) by default."
+        ),
+    ] = 0.0,
     trajectories: Annotated[
         bool, typer.Option(help="Record positions and speeds of every flight at every step.")
     ] = False,
@@ -178,6 +193,7 @@ def simulate(
 ) -> None:
     """Simulate Monte Carlo episodes; report every safety and efficiency metric (mean, 95 % CI)."""
     limit_threads()
+    from deconflict.demand.uncertainty import Uncertainty, parse_departure_error
     from deconflict.experiments.experiment import DemandConfig, ExperimentConfig, MetricsConfig
     from deconflict.sim.config import SimConfig
     from deconflict.strategic.options import StrategicOptions
@@ -219,6 +235,7 @@ def simulate(
             on_mac=on_mac or get_basis(basis).on_mac,
         ),
         metrics=MetricsConfig(basis=basis, p_mac=p_mac, beta=beta),
+        uncertainty=Uncertainty(*parse_departure_error(departure_error), speed_factor_sd),
         runs="auto" if runs == "auto" else _int_runs(runs),
         max_runs=max_runs,
         auto_step=auto_step,
@@ -288,6 +305,7 @@ def execute(cfg: Any, out: Path | None, json_: bool, overwrite: bool = False) ->
         },
         "tactical": {"method": cfg.tactical_method, **dataclasses.asdict(cfg.tactical)},
         "sim": dataclasses.asdict(cfg.sim),
+        "uncertainty": dataclasses.asdict(cfg.uncertainty),
         "metrics": {
             "basis": chosen.name,
             "basis_description": chosen.description,

@@ -44,6 +44,7 @@ from typing import TYPE_CHECKING, Any
 
 from deconflict.checks import BETA, FLIGHTS_PER_ROUTE, INTERVAL_S, POSITIVE_INT, SEED
 from deconflict.demand.levels import DEMAND_LEVELS_S
+from deconflict.demand.uncertainty import Uncertainty
 from deconflict.errors import InputError
 from deconflict.metrics.basis import ACAS_X_RISK_RATIO, BASES
 from deconflict.sim.config import SimConfig
@@ -119,6 +120,8 @@ class ExperimentConfig:
     tactical: TacticalOptions = field(default_factory=TacticalOptions)
     sim: SimConfig = field(default_factory=SimConfig)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
+    uncertainty: Uncertainty = field(default_factory=Uncertainty)
+    """ETA uncertainty of the flown departures and speeds (off by default)."""
     runs: int | str = 30
     """Runs, or ``"auto"``: batches of ``auto_step`` until the TLS verdict is decided."""
     max_runs: int | None = None
@@ -275,6 +278,7 @@ class ExperimentConfig:
             seed=self.seed,
             first_run=first_run,
             batch_size=self.batch_size,
+            uncertainty=self.uncertainty,
         )
 
     def mac_model(self, network: Network) -> MacModel:
@@ -311,6 +315,7 @@ class ExperimentConfig:
             },
             "sim": dataclasses.asdict(self.sim),
             "metrics": dataclasses.asdict(self.metrics),
+            "uncertainty": dataclasses.asdict(self.uncertainty),
         }
         return _drop_none(top)
 
@@ -370,6 +375,7 @@ SECTIONS: dict[str, Any] = {
     "tactical": TacticalOptions,
     "sim": SimConfig,
     "metrics": MetricsConfig,
+    "uncertainty": Uncertainty,
 }
 """Sections of the file and the dataclass each one fills."""
 _TOP = ("scenario", "runs", "max_runs", "auto_step", "seed", "batch_size")
@@ -471,4 +477,7 @@ def _from_dict(cls: type[ExperimentConfig], data: dict[str, Any]) -> ExperimentC
     kwargs["tactical"] = TacticalOptions(**tactical)
     kwargs["sim"] = SimConfig(**_section("sim", SimConfig, data.get("sim", {})))
     kwargs["metrics"] = MetricsConfig(**_section("metrics", MetricsConfig, data.get("metrics", {})))
+    kwargs["uncertainty"] = Uncertainty(
+        **_section("uncertainty", Uncertainty, data.get("uncertainty", {}))
+    )
     return cls(**kwargs)

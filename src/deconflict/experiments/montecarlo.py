@@ -15,6 +15,7 @@ import pandas as pd
 
 from deconflict.airspace.network import Network
 from deconflict.demand.schedule import DEMAND_LEVELS_S, Schedule, generate_schedule
+from deconflict.demand.uncertainty import Uncertainty
 from deconflict.errors import InputError
 from deconflict.metrics.tables import episode_table, event_table, flight_table, result_samples
 from deconflict.sim.simulator import SimConfig, SimResult, Simulator, Trajectories
@@ -75,6 +76,8 @@ class MonteCarloSpec:
     ``first_run .. first_run + runs - 1``, each with its own child seed."""
     batch_size: int = 256
     """Episodes simulated together (memory/speed trade-off; results do not depend on it)."""
+    uncertainty: Uncertainty = field(default_factory=Uncertainty)
+    """How the flown departures and speeds differ from the planned ones (off by default)."""
 
     def __post_init__(self) -> None:
         if self.runs < 1:
@@ -143,7 +146,14 @@ def build_episode(spec: MonteCarloSpec, seq: np.random.SeedSequence) -> Episode:
     rng = np.random.default_rng(seq)
     schedule = spec.demand.draw(spec.network, rng, int(seq.spawn_key[-1]))
     plan = spec.planner(schedule, spec.network)
-    return Episode(schedule, plan.release_s)
+    if not spec.uncertainty.active:
+        return Episode(schedule, plan.release_s)
+    # its own stream (child 1 of the run's seed): the demand draws above stay the same
+    noise = np.random.default_rng(
+        np.random.SeedSequence(seq.entropy, spawn_key=(*seq.spawn_key, 1))
+    )
+    flown, release = spec.uncertainty.apply(schedule, plan.release_s, noise, spec.network.aircraft)
+    return Episode(flown, release)
 
 
 def iter_batches(spec: MonteCarloSpec, cache: BatchCache | None = None) -> Iterator[BatchOutput]:
