@@ -210,6 +210,14 @@ def plan(
     separation_s: SeparationOpt = None,
     eta_mode: EtaModeOpt = "geometry",
     time_limit_s: TimeLimitOpt = None,
+    min_spacing_s: Annotated[
+        float | None,
+        typer.Option(
+            "--min-spacing",
+            help="Minimum time between consecutive planned passages at every resource (s), "
+            "alongside --capacity or alone; heuristic only. Range: (0, 3600] s.",
+        ),
+    ] = None,
     mip_gap: MipGapOpt = 0.0,
     out: OutOpt = None,
     plot: PlotOpt = None,
@@ -238,7 +246,10 @@ def plan(
         time_limit_s=time_limit_s,
         resource_capacity=_parse_capacities(resource_capacity),
         mip_gap=mip_gap,
+        min_spacing_s=min_spacing_s,
     )
+    if method == "separation" and min_spacing_s is not None:
+        raise InputError("--min-spacing needs a DCB method: add --method heuristic")
     if method == "separation" and (capacity is not None or resource_capacity):
         raise InputError("a capacity needs a DCB method: add --method milp or --method heuristic")
     for name, given in (("--time-limit", time_limit_s is not None), ("--mip-gap", mip_gap != 0)):

@@ -94,6 +94,14 @@ def simulate(
         int | None,
         ranged(POSITIVE_INT, "DCB capacity C: flights per window at each resource (DCB only)."),
     ] = None,
+    min_spacing_s: Annotated[
+        float | None,
+        typer.Option(
+            "--min-spacing",
+            help="Minimum time between consecutive planned passages at every resource (s), "
+            "alongside --capacity or alone; heuristic DCB only. Range: (0, 3600] s.",
+        ),
+    ] = None,
     window_s: Annotated[
         float, ranged(WINDOW_S, "DCB window length W (s) (DCB only).", "--window")
     ] = 200.0,
@@ -218,6 +226,7 @@ def simulate(
             separation_s=separation_s,
             eta_mode=eta_mode,
             time_limit_s=time_limit_s,
+            min_spacing_s=min_spacing_s,
         ),
         tactical_method=tactical,
         tactical=TacticalOptions(

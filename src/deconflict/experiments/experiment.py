@@ -149,6 +149,11 @@ class ExperimentConfig:
                 f"capacity {self.strategic.capacity} needs a DCB method: add --strategic milp "
                 "or --strategic heuristic"
             )
+        if self.strategic_method == "separation" and self.strategic.min_spacing_s:
+            raise InputError(
+                "--min-spacing needs a DCB method: add --strategic heuristic (spacing alone, or "
+                "with --capacity)"
+            )
         if self.tactical.model is not None and self.tactical_method != "marl":
             raise InputError(
                 f"--model is for --tactical marl (the tactical method is {self.tactical_method})"

@@ -30,6 +30,8 @@ class DCBBook:
         self._counts: list[dict[int, int]] = [{} for _ in problem.resource_ids]
         self._booked: dict[int, list[float]] = {}  # origin -> sorted booked releases [s]
         self._resources = [np.flatnonzero(row) for row in problem.passes]
+        self._passages: list[list[float]] = [[] for _ in problem.resource_ids]
+        """Per resource, the booked passage times, sorted [s] (for the minimum spacing)."""
         self.release_s = np.full(len(problem), np.nan)
         """Booked release per flight, shape (n,) [s]; NaN = not booked yet."""
 
@@ -63,8 +65,21 @@ class DCBBook:
                 k = self._window(t + eta)
                 if self._counts[j].get(k, 0) >= p.capacity[j]:
                     t = max((k + 1) * w - eta, math.nextafter(t, math.inf))
+                if p.min_spacing_s > 0:
+                    t = self._spaced(int(j), t, eta)
             if t == start:
                 return t
+
+    def _spaced(self, resource: int, t: float, eta: float) -> float:
+        """The earliest release >= ``t`` whose passage at ``resource`` is at least the minimum
+        spacing from every booked passage there."""
+        s = self.problem.min_spacing_s
+        passages = self._passages[resource]
+        i = bisect.bisect_right(passages, t + eta - s + _SEP_TOLERANCE_S)
+        while i < len(passages) and passages[i] < t + eta + s - _SEP_TOLERANCE_S:
+            t = passages[i] + s - eta
+            i += 1
+        return t
 
     def book(self, flight: int, release_s: float) -> None:
         """Record ``flight`` as released at ``release_s`` [s] (unchecked: see ``verify_plan``)."""
@@ -76,6 +91,7 @@ class DCBBook:
         for j in self._resources[flight]:
             k = self._window(release_s + float(p.eta_s[flight, j]))
             self._counts[j][k] = self._counts[j].get(k, 0) + 1
+            bisect.insort(self._passages[j], release_s + float(p.eta_s[flight, j]))
 
     def admit(self, flight: int, now_s: float = -math.inf, *, fifo: bool = True) -> float:
         """Answer a departure request: the earliest admissible release [s], booked."""

@@ -16,6 +16,7 @@ ETA_MODES = ("geometry", "paper")
 WINDOW_S = Range(0, 86_400, lo_open=True, unit="s")
 """Allowed DCB window length W [s]."""
 SEPARATION_S = Range(0, 3600, unit="s")
+MIN_SPACING_S = Range(0, 3600, unit="s", lo_open=True)
 """Allowed departure separation Δ [s] (an hour between departures is already no traffic)."""
 TIME_LIMIT_S = Range(0, 7 * 86_400, lo_open=True, unit="s")
 """Allowed MILP time limit [s]."""
@@ -45,6 +46,10 @@ class StrategicOptions:
     milp_max_binaries: int = 20_000
     """Largest MILP (binaries) built at once, local or final; when the final (proof) model
     would be larger, the plan is returned with its gap against the proven lower bound."""
+    min_spacing_s: float | None = None
+    """Minimum time between consecutive planned passages at every constrained resource [s],
+    alongside the window capacity; None = none (the paper's window DCB only). With no capacity
+    given, spacing alone constrains the resources of the network."""
 
     def __post_init__(self) -> None:
         POSITIVE_INT.check("capacity (--capacity, flights per window)", self.capacity)
@@ -62,6 +67,7 @@ class StrategicOptions:
                 )
         MIP_GAP.check("mip_gap (--mip-gap)", self.mip_gap)
         POSITIVE_INT.check("milp_max_binaries", self.milp_max_binaries)
+        MIN_SPACING_S.check("min_spacing_s (--min-spacing)", self.min_spacing_s)
 
     @property
     def resolved_separation_s(self) -> float:

@@ -18,6 +18,8 @@ from deconflict.errors import InputError
 from deconflict.strategic.options import StrategicOptions
 from deconflict.strategic.plan import separate_departures
 
+NO_WINDOW_LIMIT = 1_000_000
+"""Window capacity of a resource constrained by spacing alone (no window limit)."""
 WINDOW_TOLERANCE = 1e-9
 """An arrival within this fraction of a window before a boundary counts in the later window
 (0.2 µs at W = 200 s), so a release placed on a boundary by float arithmetic lands there."""
@@ -61,6 +63,8 @@ class DCBProblem:
     """Window length W [s]."""
     separation_s: float
     """Departure separation Δ per origin [s]."""
+    min_spacing_s: float = 0.0
+    """Minimum time between consecutive passages at each resource [s]; 0 = none."""
 
     def __len__(self) -> int:
         return len(self.flight_id)
@@ -97,6 +101,9 @@ def resolve_capacities(
         cap = res.capacity if res.capacity is not None else options.capacity
         if cap is not None:
             caps[res.id] = cap
+    if not caps and options.min_spacing_s and options.capacity is None:
+        # spacing alone: every resource of the network, with no window limit
+        caps = {res.id: NO_WINDOW_LIMIT for res in network.resources}
     for name, cap in (options.resource_capacity or {}).items():
         if name not in on_routes:
             raise InputError(
@@ -176,4 +183,5 @@ def build_problem(schedule: Schedule, network: Network, options: StrategicOption
         capacity=capacity,
         window_s=float(options.window_s),
         separation_s=float(delta),
+        min_spacing_s=float(options.min_spacing_s or 0.0),
     )

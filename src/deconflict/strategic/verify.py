@@ -76,6 +76,20 @@ def plan_violations(problem: DCBProblem, release_s: np.ndarray, limit: int = 5) 
                 f"leave their origin {gap[k]:.3f} s apart (Δ = {problem.separation_s:g} s)"
             )
     out += gaps[:limit]
+    close: list[str] = []
+    if problem.min_spacing_s > 0:
+        for j, rid in enumerate(problem.resource_ids):
+            on = np.flatnonzero(problem.passes[:, j])
+            times = release[on] + problem.eta_s[on, j]
+            order = np.argsort(times, kind="stable")
+            gap = np.diff(times[order])
+            for k in np.flatnonzero(gap < problem.min_spacing_s - RELEASE_TOLERANCE_S):
+                a, b = on[order[k]], on[order[k + 1]]
+                close.append(
+                    f"flights {problem.flight_id[a]} and {problem.flight_id[b]} pass {rid} "
+                    f"{gap[k]:.3f} s apart (spacing {problem.min_spacing_s:g} s)"
+                )
+    out += close[:limit]
     over = [
         f"resource {occ.resource_id}: {int(c)} flights in window {occ.first_window + k} "
         f"(capacity {occ.capacity})"
@@ -87,7 +101,7 @@ def plan_violations(problem: DCBProblem, release_s: np.ndarray, limit: int = 5) 
 
 
 def verify_plan(problem: DCBProblem, release_s: np.ndarray, method: str) -> None:
-    """Raise :class:`PlanError` unless ``release_s`` keeps capacity, Δ and R ≥ S.
+    """Raise :class:`PlanError` unless ``release_s`` keeps capacity, spacing, Δ and R ≥ S.
 
     Args:
         problem: the DCB instance.
