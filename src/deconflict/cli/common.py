@@ -241,3 +241,19 @@ def mac_model(
         fallback=safety_constants_path("icm-paper-v1"),
         beta=beta,
     )
+
+
+RunOutOpt = Annotated[
+    Path | None, typer.Option(help="Run directory (default runs/simulate/<UTC time>).")
+]
+JsonOpt = Annotated[
+    bool, typer.Option("--json", help="Print one JSON object on stdout instead of a table.")
+]
+OverwriteOpt = Annotated[
+    bool,
+    typer.Option(
+        help="Replace the run in --out. Without it, the same experiment resumes (or is "
+        "reported complete) and a different one is refused."
+    ),
+]
+"""Options of the commands that write a run folder (``simulate``, ``run``)."""

@@ -12,7 +12,7 @@ import typer
 from deconflict.checks import POSITIVE_INT
 from deconflict.cli import app
 from deconflict.cli.common import console, ranged
-from deconflict.cli.experiment import (
+from deconflict.cli.grid import (
     AddressOpt,
     BackendOpt,
     ChunkOpt,
