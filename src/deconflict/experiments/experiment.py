@@ -46,6 +46,7 @@ from deconflict.checks import BETA, FLIGHTS_PER_ROUTE, INTERVAL_S, POSITIVE_INT,
 from deconflict.demand.levels import DEMAND_LEVELS_S
 from deconflict.demand.uncertainty import Uncertainty
 from deconflict.errors import InputError
+from deconflict.experiments.tomlfile import check_type, drop_none, relative_to, section
 from deconflict.metrics.basis import ACAS_X_RISK_RATIO, BASES
 from deconflict.sim.config import SimConfig
 from deconflict.strategic.options import StrategicOptions
@@ -322,7 +323,7 @@ class ExperimentConfig:
             "metrics": dataclasses.asdict(self.metrics),
             "uncertainty": dataclasses.asdict(self.uncertainty),
         }
-        return _drop_none(top)
+        return drop_none(top)
 
     def to_toml(self) -> str:
         """The TOML text that :meth:`from_toml` reads back to an equal configuration."""
@@ -362,7 +363,7 @@ class ExperimentConfig:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise InputError(f"not valid TOML: {exc}", source=str(path)) from None
-        return cls.from_dict(_relative_to(data, path.parent), source=str(path))
+        return cls.from_dict(relative_to(data, path.parent), source=str(path))
 
 
 __all__ = [
@@ -386,103 +387,34 @@ SECTIONS: dict[str, Any] = {
 _TOP = ("scenario", "runs", "max_runs", "auto_step", "seed", "batch_size")
 
 
-def _relative_to(data: dict[str, Any], folder: Path) -> dict[str, Any]:
-    """Relative file names of an experiment file (network, demand files, model) are relative
-    to the file's folder."""
-
-    def fix(name: Any) -> Any:
-        if isinstance(name, str) and not Path(name).is_absolute() and (folder / name).exists():
-            return str(folder / name)
-        return name
-
-    out = dict(data)
-    if isinstance(out.get("scenario"), str) and out["scenario"].endswith(".toml"):
-        out["scenario"] = fix(out["scenario"])
-    for section, key in (("demand", "files"), ("tactical", "model")):
-        table = out.get(section)
-        if isinstance(table, dict) and key in table:
-            value = table[key]
-            table = {
-                **table,
-                key: [fix(v) for v in value] if isinstance(value, list) else fix(value),
-            }
-            out[section] = table
-    return out
-
-
-def _drop_none(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _drop_none(v) for k, v in value.items() if v is not None}
-    return value
-
-
-def _section(name: str, cls: Any, data: Any, extra: tuple[str, ...] = ()) -> dict[str, Any]:
-    if not isinstance(data, dict):
-        raise InputError(f"[{name}] must be a table of keys (got {type(data).__name__})")
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    known = [*fields, *extra]
-    defaults = cls()
-    for key, value in data.items():
-        if key not in known:
-            raise InputError(
-                f"unknown key '{key}' in [{name}]: use one of {', '.join(sorted(known))}"
-            )
-        if key in fields:
-            default = getattr(defaults, key)
-            if default is None:  # judge by the annotation, e.g. "int | None"
-                kind = str(fields[key].type).split("|")[0].strip()
-                default = {"int": 0, "float": 0.0, "str": "", "Path": ""}.get(kind)
-            _check_type(f"[{name}] {key}", default, value)
-    return dict(data)
-
-
-def _check_type(where: str, default: Any, value: Any) -> None:
-    """A value of the default's kind (an int where a float is expected is fine)."""
-    if default is None or value is None:
-        return
-    kinds: tuple[type, ...]
-    if isinstance(default, bool):
-        kinds, word = (bool,), "true or false"
-    elif isinstance(default, int):
-        kinds, word = (int,), "an integer"
-    elif isinstance(default, float):
-        kinds, word = (int, float), "a number"
-    elif isinstance(default, str):
-        kinds, word = (str,), "a string"
-    else:
-        return
-    if not isinstance(value, kinds) or (isinstance(value, bool) and bool not in kinds):
-        raise InputError(f"{where} must be {word} (got {value!r})")
-
-
 def _from_dict(cls: type[ExperimentConfig], data: dict[str, Any]) -> ExperimentConfig:
     for key in data:
         if key not in _TOP and key not in SECTIONS:
             raise InputError(f"unknown key '{key}': use one of {', '.join([*_TOP, *SECTIONS])}")
     kwargs: dict[str, Any] = {k: data[k] for k in _TOP if k in data}
     for key in ("max_runs", "auto_step", "seed", "batch_size"):
-        _check_type(key, 0, kwargs.get(key))
-    _check_type("scenario", "", kwargs.get("scenario"))
+        check_type(key, 0, kwargs.get(key))
+    check_type("scenario", "", kwargs.get("scenario"))
     if isinstance(kwargs.get("runs"), bool) or not isinstance(kwargs.get("runs", 1), int | str):
         raise InputError(f"runs must be a number of runs or 'auto' (got {kwargs['runs']!r})")
-    demand = _section("demand", DemandConfig, data.get("demand", {}))
+    demand = section("demand", DemandConfig, data.get("demand", {}))
     if "files" in demand:
         files = demand["files"]
         if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
             raise InputError("[demand] files must be a list of file names")
         demand["files"] = tuple(files)
     kwargs["demand"] = DemandConfig(**demand)
-    strategic = _section("strategic", StrategicOptions, data.get("strategic", {}), ("method",))
+    strategic = section("strategic", StrategicOptions, data.get("strategic", {}), ("method",))
     kwargs["strategic_method"] = strategic.pop("method", "separation")
     kwargs["strategic"] = StrategicOptions(**strategic)
-    tactical = _section("tactical", TacticalOptions, data.get("tactical", {}), ("method",))
+    tactical = section("tactical", TacticalOptions, data.get("tactical", {}), ("method",))
     kwargs["tactical_method"] = tactical.pop("method", "none")
     if tactical.get("model") is not None:
         tactical["model"] = Path(tactical["model"])
     kwargs["tactical"] = TacticalOptions(**tactical)
-    kwargs["sim"] = SimConfig(**_section("sim", SimConfig, data.get("sim", {})))
-    kwargs["metrics"] = MetricsConfig(**_section("metrics", MetricsConfig, data.get("metrics", {})))
+    kwargs["sim"] = SimConfig(**section("sim", SimConfig, data.get("sim", {})))
+    kwargs["metrics"] = MetricsConfig(**section("metrics", MetricsConfig, data.get("metrics", {})))
     kwargs["uncertainty"] = Uncertainty(
-        **_section("uncertainty", Uncertainty, data.get("uncertainty", {}))
+        **section("uncertainty", Uncertainty, data.get("uncertainty", {}))
     )
     return cls(**kwargs)

@@ -1,0 +1,131 @@
+"""The configuration of a training run (:class:`TrainConfig`), checked when it is made."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+from deconflict.checks import POSITIVE_INT, SEED, Range
+from deconflict.errors import InputError
+from deconflict.rl.ppo import PPOConfig
+from deconflict.rl.rewards import RewardWeights
+
+TRAIN_RANGES: dict[str, Range] = {
+    "episodes": Range(1, 1_000_000_000),
+    "episodes_per_update": Range(1, 100_000),
+    "pool_size": Range(1, 1_000_000),
+    "eval_every": POSITIVE_INT,
+    "eval_episodes": Range(1, 100_000),
+    "seed": SEED,
+    "range_m": Range(0, 100_000, lo_open=True, unit="m"),
+    "k_max": Range(1, 256),
+    "width": Range(1, 4096),
+}
+"""Allowed value of each numeric :class:`TrainConfig` field (CLI option ``--<name>``)."""
+TRAIN_DCB_METHODS = ("heuristic", "milp")
+"""Planners that may condition the training tables."""
+
+EVAL_COLUMNS = ("eval_nmac_per_fh", "eval_lowc_per_fh", "eval_airborne_delay_s", "eval_score")
+"""Log columns filled at evaluation updates (NaN elsewhere)."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything that defines a training run (saved as ``config.json``)."""
+
+    scenario: str = "icm-paper-v1"
+    """Scenario name or network file."""
+    capacity: int | None | tuple[int | None, ...] = 10
+    """DCB capacity of the training tables; None = no DCB (Δ = 20 s only); a tuple mixes
+    capacities: table k of the pool (and of the evaluation set) uses entry k mod its length."""
+    dcb_method: str = "heuristic"
+    """Planner that conditions the tables (``milp`` or ``heuristic``)."""
+    level: str = "high"
+    """Demand level of the tables."""
+    pool_size: int = 100
+    """Schedule tables in the pool (paper: 100)."""
+    detection: str = "forward"
+    """Intruder detection (``forward`` Stackelberg, or ``all``)."""
+    range_m: float = 1500.0
+    """Observation range [m]."""
+    k_max: int = 8
+    """Intruders observed per ownship (nearest first)."""
+    episodes: int = 20000
+    """Training episodes in total."""
+    episodes_per_update: int = 32
+    """Episodes flown per PPO update."""
+    seed: int = 0
+    """Root seed (pool, sampling, initial weights)."""
+    width: int = 64
+    """Attention width (the lineage's 128 costs 3x the CPU time per update)."""
+    eval_every: int = 10
+    """Updates between greedy evaluations for best-model selection."""
+    eval_episodes: int = 32
+    """Tables in the fixed evaluation set."""
+    pipeline: bool = True
+    """Fly the next update's episodes in a second process while this update learns (both
+    cores busy). The episodes of update u are then flown with the weights before update
+    u − 1 (one update of policy lag; PPO's ratio is taken against the policy that flew
+    them). False: fly, then learn, in one process."""
+    retire_overtime: bool = True
+    """A training flight past its maximum flying time T pays −1 and is no longer controlled
+    or learned from (the paper removes it); False: it pays −1 once and stays controlled and
+    learned from, as every flight is in evaluation."""
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    """PPO hyper-parameters."""
+    reward: RewardWeights = field(default_factory=RewardWeights)
+    """Reward weights."""
+
+    def __post_init__(self) -> None:
+        for name, allowed in TRAIN_RANGES.items():
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise InputError(f"{name} must be a number (got {value!r})")
+            allowed.check(f"--{name.replace('_', '-')}", value)
+        for cap in self.capacities:
+            if cap is not None and (isinstance(cap, bool) or not isinstance(cap, int) or cap < 1):
+                raise InputError(f"--capacity must be an integer >= 1 or none (got {cap!r})")
+        if self.dcb_method not in TRAIN_DCB_METHODS:
+            raise InputError(
+                f"--dcb-method '{self.dcb_method}': use one of {', '.join(TRAIN_DCB_METHODS)}"
+            )
+        if not isinstance(self.ppo, PPOConfig) or not isinstance(self.reward, RewardWeights):
+            raise InputError("ppo and reward must be a PPOConfig and a RewardWeights")
+
+    @property
+    def updates(self) -> int:
+        """PPO updates in the run."""
+        return -(-self.episodes // self.episodes_per_update)
+
+    def to_json(self) -> dict[str, Any]:
+        """Plain-data form."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> TrainConfig:
+        """Inverse of :meth:`to_json`.
+
+        Raises:
+            InputError: not a training configuration (a key missing or unknown, a bad value).
+        """
+        try:
+            data = dict(data)
+            data["ppo"] = PPOConfig(**data["ppo"])
+            # Runs saved before the delay term learnt the paper's reward.
+            data["reward"] = RewardWeights(**{"delay_penalty": 0.0, **data["reward"]})
+            data.setdefault("pipeline", False)  # runs saved before the option: sequential
+            if isinstance(data.get("capacity"), list):
+                data["capacity"] = tuple(data["capacity"])
+            return cls(**data)
+        except InputError:
+            raise
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError(
+                f"not a valid training configuration ({type(exc).__name__}: {exc})"
+            ) from None
+
+    @property
+    def capacities(self) -> tuple[int | None, ...]:
+        """The training capacities as a tuple (one entry unless mixed)."""
+        return self.capacity if isinstance(self.capacity, tuple) else (self.capacity,)
