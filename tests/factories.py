@@ -51,3 +51,26 @@ def episode(
         cruise_speed_mps=np.asarray(speeds_mps, dtype=float),
     )
     return Episode(schedule, schedule.scheduled_departure_s.copy())
+
+
+def tiny_network_toml(name: str = "tiny", cruise_speeds_kt: str = "[60]") -> str:
+    """A two-route network with one merge M (a capacity-3 resource), in local metres."""
+    return f"""\
+name = "{name}"
+[aircraft]
+cruise_speeds_kt = {cruise_speeds_kt}
+min_speed_kt = 10
+max_speed_kt = 70
+speed_step_kt = 5
+acceleration_mps2 = 3.5
+[waypoints]
+A = {{ x_m = 0, y_m = 0 }}
+M = {{ x_m = 2000, y_m = 0 }}
+B = {{ x_m = 0, y_m = 2000 }}
+Z = {{ x_m = 4000, y_m = 0 }}
+[routes]
+R1 = ["A", "M", "Z"]
+R2 = ["B", "M", "Z"]
+[resources]
+M = {{ capacity = 3 }}
+"""

@@ -10,26 +10,9 @@ import pytest
 from deconflict.airspace import builtin_scenarios, load_network, load_scenario, save_network
 from deconflict.errors import InputError
 from tests.cli_helpers import run_cli
+from tests.factories import tiny_network_toml
 
-GOOD = """
-name = "tiny"
-[aircraft]
-cruise_speeds_kt = [60]
-min_speed_kt = 10
-max_speed_kt = 70
-speed_step_kt = 5
-acceleration_mps2 = 3.5
-[waypoints]
-A = { x_m = 0, y_m = 0 }
-M = { x_m = 2000, y_m = 0 }
-B = { x_m = 0, y_m = 2000 }
-Z = { x_m = 4000, y_m = 0 }
-[routes]
-R1 = ["A", "M", "Z"]
-R2 = ["B", "M", "Z"]
-[resources]
-M = { capacity = 3 }
-"""
+GOOD = "\n" + tiny_network_toml()
 
 
 def write(tmp_path: Path, text: str) -> Path:

@@ -23,6 +23,7 @@ from hypothesis import HealthCheck, example, given, note, settings
 from hypothesis import strategies as st
 
 from tests.cli_helpers import run_cli
+from tests.factories import tiny_network_toml
 
 FUZZ = settings(
     max_examples=50,
@@ -32,25 +33,7 @@ FUZZ = settings(
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
 
-NETWORK = """\
-name = "fuzz"
-[aircraft]
-cruise_speeds_kt = [60, 64]
-min_speed_kt = 10
-max_speed_kt = 70
-speed_step_kt = 5
-acceleration_mps2 = 3.5
-[waypoints]
-A = { x_m = 0, y_m = 0 }
-M = { x_m = 2000, y_m = 0 }
-B = { x_m = 0, y_m = 2000 }
-Z = { x_m = 4000, y_m = 0 }
-[routes]
-R1 = ["A", "M", "Z"]
-R2 = ["B", "M", "Z"]
-[resources]
-M = { capacity = 3 }
-"""
+NETWORK = tiny_network_toml("fuzz", "[60, 64]")
 LATLON = """\
 name = "fuzz-latlon"
 [aircraft]
