@@ -264,6 +264,33 @@ def _path_at(
 
 
 @_jit
+def _flight_at(
+    tq: float,
+    b: int,
+    n: int,
+    t_start: np.ndarray,
+    t_kink: np.ndarray,
+    t_end: np.ndarray,
+    p_start: np.ndarray,
+    p_kink: np.ndarray,
+    p_end: np.ndarray,
+) -> tuple[float, float]:
+    """Point at time ``tq`` of flight (episode ``b``, slot ``n``)'s step path."""
+    return _path_at(
+        tq,
+        t_start[b, n],
+        t_kink[b, n],
+        t_end[b, n],
+        p_start[b, n, 0],
+        p_start[b, n, 1],
+        p_kink[b, n, 0],
+        p_kink[b, n, 1],
+        p_end[b, n, 0],
+        p_end[b, n, 1],
+    )
+
+
+@_jit
 def pair_closest(
     b: int,
     i: int,
@@ -294,30 +321,8 @@ def pair_closest(
     ry_prev = 0.0
     for k in range(4):
         tq = knots[k]
-        xi, yi = _path_at(
-            tq,
-            t_start[b, i],
-            t_kink[b, i],
-            t_end[b, i],
-            p_start[b, i, 0],
-            p_start[b, i, 1],
-            p_kink[b, i, 0],
-            p_kink[b, i, 1],
-            p_end[b, i, 0],
-            p_end[b, i, 1],
-        )
-        xj, yj = _path_at(
-            tq,
-            t_start[b, j],
-            t_kink[b, j],
-            t_end[b, j],
-            p_start[b, j, 0],
-            p_start[b, j, 1],
-            p_kink[b, j, 0],
-            p_kink[b, j, 1],
-            p_end[b, j, 0],
-            p_end[b, j, 1],
-        )
+        xi, yi = _flight_at(tq, b, i, t_start, t_kink, t_end, p_start, p_kink, p_end)
+        xj, yj = _flight_at(tq, b, j, t_start, t_kink, t_end, p_start, p_kink, p_end)
         rx = xi - xj
         ry = yi - yj
         if k > 0:
@@ -491,18 +496,7 @@ def truncate_paths(
         b = rows[k, 0]
         n = rows[k, 1]
         tc = min(max(t_cut[k], t_start[b, n]), t_end[b, n])
-        x, y = _path_at(
-            tc,
-            t_start[b, n],
-            t_kink[b, n],
-            t_end[b, n],
-            p_start[b, n, 0],
-            p_start[b, n, 1],
-            p_kink[b, n, 0],
-            p_kink[b, n, 1],
-            p_end[b, n, 0],
-            p_end[b, n, 1],
-        )
+        x, y = _flight_at(tc, b, n, t_start, t_kink, t_end, p_start, p_kink, p_end)
         if t_kink[b, n] > tc:
             t_kink[b, n] = tc
             p_kink[b, n, 0] = x
