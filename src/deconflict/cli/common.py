@@ -226,23 +226,6 @@ PMacOpt = Annotated[
 ]
 
 
-def mac_model(
-    p_mac: str | None, basis_name: str, scenario_source: str, network: Network, beta: float
-) -> Any:
-    """The MAC model of a command: the scenario's stored P values and ``--p-mac`` on top."""
-    from deconflict.airspace.scenarios import safety_constants_path
-    from deconflict.metrics.basis import get_basis, resolve_mac_model
-
-    return resolve_mac_model(
-        p_mac,
-        get_basis(basis_name),
-        network.name,
-        safety_constants_path(scenario_source),
-        fallback=safety_constants_path("icm-paper-v1"),
-        beta=beta,
-    )
-
-
 RunOutOpt = Annotated[
     Path | None, typer.Option(help="Run directory (default runs/simulate/<UTC time>).")
 ]

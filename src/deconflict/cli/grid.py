@@ -14,7 +14,7 @@ import typer
 from deconflict.checks import POSITIVE_INT, SEED
 from deconflict.cli.common import console, limit_threads, output_dir, ranged
 from deconflict.errors import InputError
-from deconflict.metrics.basis import ACAS_X_RISK_RATIO, Basis, MacModel
+from deconflict.metrics.basis import Basis, MacModel
 
 if TYPE_CHECKING:
     from deconflict.experiments.runner import TaskResult
@@ -173,8 +173,7 @@ def resolve_p_mac(
     value: str | None, ctx: StudyContext, runs: int, basis: Basis, folder: Path
 ) -> MacModel:
     """The MAC model of ``--p-mac`` on ``basis`` (``estimate`` runs ``pmac`` into ``folder``)."""
-    from deconflict.airspace import load_scenario
-    from deconflict.cli.common import mac_model
+    from deconflict.experiments.experiment import ExperimentConfig, MetricsConfig
     from deconflict.experiments.rundir import write_json
     from deconflict.experiments.studies import run_pmac
 
@@ -182,8 +181,8 @@ def resolve_p_mac(
         est = run_pmac(ctx, runs, on_mac=basis.on_mac)
         write_json(folder / "pmac.json", est)
         value = str(folder / "pmac.json")
-    network = load_scenario("icm-paper-v1")
-    return mac_model(value, basis.name, "icm-paper-v1", network, ACAS_X_RISK_RATIO)
+    cfg = ExperimentConfig(metrics=MetricsConfig(basis=basis.name, p_mac=value))
+    return cfg.mac_model(cfg.load_network())  # the studies fly icm-paper-v1
 
 
 def check_pmac_runs(p_mac: str | None, pmac_runs: int) -> None:

@@ -80,8 +80,10 @@ class Uncertainty:
     @property
     def active(self) -> bool:
         """Whether anything differs from the plan."""
-        departs = self.departure != "none" and (self.departure_sd_s > 0 or self.departure_mean_s)
-        return bool(departs) or self.speed_factor_sd > 0
+        departs = self.departure != "none" and (
+            self.departure_sd_s > 0 or self.departure_mean_s != 0
+        )
+        return departs or self.speed_factor_sd > 0
 
     def departure_errors(self, rng: np.random.Generator, n: int) -> np.ndarray:
         """n departure errors [s]."""
