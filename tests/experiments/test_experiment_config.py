@@ -63,7 +63,7 @@ def test_toml_round_trip_gives_an_equal_configuration(cfg, tmp_path):
         ({"sim": {"dt_s": True}}, "[sim] dt_s must be a number"),
         ({"seed": 1.5}, "seed must be an integer"),
         ({"demand": "high"}, "[demand] must be a table"),
-        ({"strategic": {"capacity": 7}}, "needs a DCB method"),
+        ({"strategic": {"capacity": 7}}, "--capacity does nothing"),
         ({"tactical": {"method": "rule", "model": "x.pt"}}, "--model is for --tactical marl"),
         ({"runs": "auto"}, "needs a cap"),
         ({"runs": 0}, "--runs must be >= 1"),
@@ -100,7 +100,7 @@ def test_run_config_builds_through_the_experiment_configuration():
     spec = config.spec(runs=3, seed=5, first_run=2)
     assert (spec.runs, spec.seed, spec.first_run) == (3, 5, 2)
     assert spec.demand.interval_s == 120.0
-    with pytest.raises(InputError, match="needs a DCB method"):
+    with pytest.raises(InputError, match="--capacity does nothing"):
         RunConfig(capacity=4)
 
 

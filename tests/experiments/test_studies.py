@@ -82,7 +82,7 @@ def test_run_config_labels_and_keys():
         ({"level": "extreme"}, "unknown demand level 'extreme'"),
         ({"strategic": "oracle"}, "unknown strategic method 'oracle'"),
         ({"tactical": "nope"}, "unknown tactical method 'nope'"),
-        ({"capacity": 3}, "capacity 3 needs a DCB method"),
+        ({"capacity": 3}, "--capacity does nothing with --strategic separation"),
         (
             {"strategic": "milp", "capacity": 0},
             r"capacity \(--capacity, flights per window\) must be >= 1",

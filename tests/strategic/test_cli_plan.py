@@ -90,7 +90,7 @@ def test_bad_input_exits_2_with_one_paragraph(tmp_path, capsys):
         (["--capacity", "3", "--resource-capacity", "N_2"], "NAME=C"),
         (["--capacity", "3", "--demand", str(other)], "unknown route 'R9'"),
         (["--method", "milp"], "DCB needs a capacity"),
-        (["--method", "separation", "--capacity", "3"], "needs a DCB method"),
+        (["--method", "separation", "--capacity", "3"], "--capacity does nothing with"),
         (["--method", "magic", "--capacity", "3"], "unknown strategic method"),
         (["--capacity", "3", "--eta-mode", "exact"], "unknown ETA mode"),
     ]

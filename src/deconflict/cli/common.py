@@ -14,6 +14,7 @@ from rich.console import Console
 from deconflict.checks import FLIGHTS_PER_ROUTE, INTERVAL_S, SEED, Range
 from deconflict.demand.levels import DEMAND_LEVELS_S, resolve_interval_s
 from deconflict.errors import InputError
+from deconflict.strategic.options import MIN_DISTANCE_M
 
 if TYPE_CHECKING:
     from deconflict.airspace import Network
@@ -59,6 +60,15 @@ def _exclusive(other: str) -> Callable[..., Any]:
     return check
 
 
+MinDistanceOpt = Annotated[
+    float | None,
+    ranged(
+        MIN_DISTANCE_M,
+        "Separation D that a conflict-free plan keeps between every pair of nominal "
+        "trajectories (m) (default 500, the well-clear distance; conflict-free methods only).",
+        "--min-distance",
+    ),
+]
 ScenarioOpt = Annotated[
     str,
     typer.Option(

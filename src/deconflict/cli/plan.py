@@ -15,6 +15,7 @@ from deconflict.cli.common import (
     GeneratorOpt,
     IntervalOpt,
     LevelOpt,
+    MinDistanceOpt,
     ScenarioOpt,
     SeedOpt,
     console,
@@ -34,7 +35,12 @@ if TYPE_CHECKING:
 
 DemandOpt = Annotated[Path | None, typer.Option(help="Demand CSV to plan (default: draw one).")]
 MethodOpt = Annotated[
-    str, typer.Option(help="separation (Δ only), milp (optimal) or heuristic (online).")
+    str,
+    typer.Option(
+        help="separation (Δ only), milp (optimal window DCB), heuristic (online window DCB), "
+        "conflict-free (optimal, nominal trajectories kept --min-distance apart) or "
+        "conflict-free-online (first come, first served)."
+    ),
 ]
 CapacityOpt = Annotated[
     int | None,
@@ -61,7 +67,8 @@ TimeLimitOpt = Annotated[
     float | None,
     ranged(
         TIME_LIMIT_S,
-        "MILP time limit (s); the best plan and its gap are shown (--method milp only).",
+        "MILP time limit (s); the best plan and its gap are shown (--method milp, or "
+        "conflict-free: default 10 s).",
         "--time-limit",
     ),
 ]
@@ -69,7 +76,8 @@ MipGapOpt = Annotated[
     float,
     ranged(
         MIP_GAP,
-        "Relative gap at which the MILP may stop (0 = prove the optimum; --method milp only).",
+        "Relative gap at which the MILP may stop (0 = prove the optimum; --method milp or "
+        "conflict-free).",
     ),
 ]
 OutOpt = Annotated[Path | None, typer.Option(help="Write the plan as CSV (one row per flight).")]
@@ -139,7 +147,8 @@ def _summary(
         "total_ground_delay_s": float(delay.sum()),
         "solve_time_s": float(info.get("solve_time_s", wall_s)),
     }
-    for key in ("status", "gap", "lower_bound_s", "separation_s", "binaries", "heuristic_s"):
+    keys = ("status", "gap", "lower_bound_s", "separation_s", "binaries", "heuristic_s")
+    for key in (*keys, "min_distance_m", "pairs_checked", "rounds", "first_come_delay_s"):
         if key in info:
             out[key] = info[key]
     out["resources"] = occupancy.to_dict(orient="records")
@@ -153,10 +162,16 @@ def _print(summary: dict[str, Any], note: str, capacity_note: str) -> None:
     head = Table(show_header=False)
     head.add_row("mean ground delay", f"{summary['mean_ground_delay_s']:.1f} s")
     head.add_row("max ground delay", f"{summary['max_ground_delay_s']:.1f} s")
-    head.add_row("departure separation Δ", f"{summary.get('separation_s', float('nan')):g} s")
+    if "min_distance_m" in summary:
+        head.add_row(
+            "nominal trajectories apart by",
+            f"≥ {summary['min_distance_m']:g} m ({summary['pairs_checked']:.0f} pairs checked)",
+        )
+    else:
+        head.add_row("departure separation Δ", f"{summary.get('separation_s', float('nan')):g} s")
     head.add_row("solve time", f"{summary['solve_time_s']:.3f} s")
     if "gap" in summary:
-        milp = summary["method"] == "milp"
+        milp = summary["method"] in ("milp", "conflict-free")
         label = "optimality gap" if milp else "gap to lower bound (≥ true gap)"
         status = f" ({summary['status']})" if milp else ""
         head.add_row(label, f"{100 * float(summary['gap']):.3f} %{status}")
@@ -219,6 +234,7 @@ def plan(
         ),
     ] = None,
     mip_gap: MipGapOpt = 0.0,
+    min_distance_m: MinDistanceOpt = None,
     out: OutOpt = None,
     plot: PlotOpt = None,
     json_: JsonOpt = False,
@@ -227,6 +243,7 @@ def plan(
     import time
 
     from deconflict.strategic import PlanError, StrategicOptions, make_planner
+    from deconflict.strategic.registry import check_method_options
     from deconflict.strategic.table import (
         occupancy_table,
         plan_table,
@@ -247,14 +264,9 @@ def plan(
         resource_capacity=_parse_capacities(resource_capacity),
         mip_gap=mip_gap,
         min_spacing_s=min_spacing_s,
+        min_distance_m=min_distance_m,
     )
-    if method == "separation" and min_spacing_s is not None:
-        raise InputError("--min-spacing needs a DCB method: add --method heuristic")
-    if method == "separation" and (capacity is not None or resource_capacity):
-        raise InputError("a capacity needs a DCB method: add --method milp or --method heuristic")
-    for name, given in (("--time-limit", time_limit_s is not None), ("--mip-gap", mip_gap != 0)):
-        if given and method != "milp":
-            raise InputError(f"{name} only applies to --method milp (the method is {method})")
+    check_method_options(method, options, "--method")
     planner = make_planner(method, options)
     schedule, note = _schedule(net, demand, level, interval_s, generator, flights_per_route, seed)
     capacities = resource_capacities(net, options)

@@ -16,6 +16,7 @@ from deconflict.cli.common import (
     IntervalOpt,
     JsonOpt,
     LevelOpt,
+    MinDistanceOpt,
     OnMacOpt,
     OverwriteOpt,
     PMacOpt,
@@ -66,7 +67,11 @@ def simulate(
     ] = AUTO_LOOKS_DEFAULT,
     seed: SeedOpt = 0,
     strategic: Annotated[
-        str, typer.Option(help="Strategic method: separation (Δ only), milp, heuristic.")
+        str,
+        typer.Option(
+            help="Strategic method: separation (Δ only), milp, heuristic (window DCB), "
+            "conflict-free, conflict-free-online (nominal trajectories --min-distance apart)."
+        ),
     ] = "separation",
     capacity: Annotated[
         int | None,
@@ -80,6 +85,7 @@ def simulate(
             "alongside --capacity or alone; heuristic DCB only. Range: (0, 3600] s.",
         ),
     ] = None,
+    min_distance_m: MinDistanceOpt = None,
     window_s: Annotated[
         float, ranged(WINDOW_S, "DCB window length W (s) (DCB only).", "--window")
     ] = 200.0,
@@ -97,7 +103,9 @@ def simulate(
     time_limit_s: Annotated[
         float | None,
         ranged(
-            TIME_LIMIT_S, "MILP time limit per plan (s) (--strategic milp only).", "--time-limit"
+            TIME_LIMIT_S,
+            "MILP time limit per plan (s) (--strategic milp, or conflict-free: default 10 s).",
+            "--time-limit",
         ),
     ] = None,
     tactical: Annotated[str, typer.Option(help="Tactical method: none, rule, marl.")] = "none",
@@ -195,6 +203,7 @@ def simulate(
             eta_mode=eta_mode,
             time_limit_s=time_limit_s,
             min_spacing_s=min_spacing_s,
+            min_distance_m=min_distance_m,
         ),
         tactical_method=tactical,
         tactical=TacticalOptions(

@@ -50,6 +50,7 @@ from deconflict.experiments.tomlfile import check_type, drop_none, relative_to, 
 from deconflict.metrics.basis import ACAS_X_RISK_RATIO, BASES
 from deconflict.sim.config import SimConfig
 from deconflict.strategic.options import StrategicOptions
+from deconflict.strategic.registry import check_method_options
 from deconflict.tactical.options import TacticalOptions
 
 if TYPE_CHECKING:
@@ -57,7 +58,13 @@ if TYPE_CHECKING:
     from deconflict.experiments.montecarlo import MonteCarloSpec
     from deconflict.metrics.basis import MacModel
 
-STRATEGIC_METHODS = ("separation", "milp", "heuristic")
+STRATEGIC_METHODS = (
+    "separation",
+    "milp",
+    "heuristic",
+    "conflict-free",
+    "conflict-free-online",
+)
 """Strategic methods (the planner registry's names; checked against it in the tests)."""
 TACTICAL_METHOD_NAMES = ("none", "rule", "marl")
 """Tactical methods (the method registry's names; checked against it in the tests)."""
@@ -145,16 +152,6 @@ class ExperimentConfig:
                 f"unknown tactical method '{self.tactical_method}': "
                 f"use one of {', '.join(TACTICAL_METHOD_NAMES)}"
             )
-        if self.strategic_method == "separation" and self.strategic.capacity is not None:
-            raise InputError(
-                f"capacity {self.strategic.capacity} needs a DCB method: add --strategic milp "
-                "or --strategic heuristic"
-            )
-        if self.strategic_method == "separation" and self.strategic.min_spacing_s:
-            raise InputError(
-                "--min-spacing needs a DCB method: add --strategic heuristic (spacing alone, or "
-                "with --capacity)"
-            )
         if self.tactical.model is not None and self.tactical_method != "marl":
             raise InputError(
                 f"--model is for --tactical marl (the tactical method is {self.tactical_method})"
@@ -190,7 +187,7 @@ class ExperimentConfig:
     def _check_unused_options(self) -> None:
         """Options that would do nothing with the chosen methods are refused, naming the
         option and the method it needs (a silently ignored option reads as a result)."""
-        t, s, plain = self.tactical, self.strategic, StrategicOptions()
+        t, s = self.tactical, self.strategic
         if self.tactical_method != "rule":
             named = [
                 name
@@ -207,29 +204,7 @@ class ExperimentConfig:
                     f"{self.tactical_method}); add --tactical rule or leave "
                     f"{'them' if len(named) > 1 else 'it'} out"
                 )
-        if self.strategic_method != "milp":
-            milp_only: tuple[tuple[str, object, object], ...] = (
-                ("--time-limit", s.time_limit_s, None),
-                ("--mip-gap", s.mip_gap, plain.mip_gap),
-                ("milp_max_binaries", s.milp_max_binaries, plain.milp_max_binaries),
-            )
-            for name, value, default in milp_only:
-                if value != default:
-                    raise InputError(
-                        f"{name} only applies to --strategic milp (the strategic method is "
-                        f"{self.strategic_method}): add --strategic milp or leave it out"
-                    )
-        if self.strategic_method == "separation":
-            unused: tuple[tuple[str, object, object], ...] = (
-                ("--window", s.window_s, plain.window_s),
-                ("--eta-mode", s.eta_mode, plain.eta_mode),
-            )
-            for name, value, default in unused:
-                if value != default:
-                    raise InputError(
-                        f"{name} only applies to DCB (--strategic milp or heuristic); with "
-                        "--strategic separation it would change nothing: leave it out"
-                    )
+        check_method_options(self.strategic_method, s)
         if self.runs != "auto":
             if self.max_runs is not None:
                 raise InputError(

@@ -122,6 +122,7 @@ def solve_model(
     mip_gap: float = 0.0,
     relax: bool = False,
     target: float = -math.inf,
+    presolve: bool = False,
 ) -> HighsResult:
     """Minimise ``model`` with HiGHS on one thread, from an optional feasible ``start``.
 
@@ -135,7 +136,7 @@ def solve_model(
     h.setOptionValue("threads", 1)
     h.setOptionValue("mip_rel_gap", float(mip_gap))
     h.setOptionValue("mip_abs_gap", 1e-6)
-    h.setOptionValue("presolve", "off")
+    h.setOptionValue("presolve", "on" if presolve else "off")
     if time_limit_s is not None:
         h.setOptionValue("time_limit", float(time_limit_s))
     if math.isfinite(target):
@@ -175,6 +176,20 @@ def solve_model(
         )
     has_x = info.primal_solution_status == highspy.SolutionStatus.kSolutionStatusFeasible
     x = np.array(h.getSolution().col_value) if has_x else None
+    if x is not None and start is not None:
+        # With presolve on, a MIP solved from a given start can report the optimum's objective
+        # while getSolution() still returns the start (seen with highspy 1.x): solve again
+        # without the start rather than hand back a solution that is not the one reported.
+        value = float(model.cost @ x) + model.offset
+        if abs(value - info.objective_function_value) > 1e-6 * max(1.0, abs(value)):
+            return solve_model(
+                model,
+                None,
+                time_limit_s=time_limit_s,
+                mip_gap=mip_gap,
+                target=target,
+                presolve=presolve,
+            )
     bound = float(info.mip_dual_bound) if math.isfinite(info.mip_dual_bound) else -math.inf
     return HighsResult(
         status=status,

@@ -20,6 +20,15 @@ MIN_SPACING_S = Range(0, 3600, unit="s", lo_open=True)
 """Allowed departure separation Δ [s] (an hour between departures is already no traffic)."""
 TIME_LIMIT_S = Range(0, 7 * 86_400, lo_open=True, unit="s")
 """Allowed MILP time limit [s]."""
+MIN_DISTANCE_M = Range(0, 100_000, lo_open=True, unit="m")
+"""Allowed separation distance D of a conflict-free plan [m]."""
+DEFAULT_MIN_DISTANCE_M = 500.0
+"""D of a conflict-free plan when none is given: the well-clear distance (SPEC §3), so that a
+conflict-free plan is one in which no nominal trajectory loses well clear, as a UTM strategic
+deconfliction service defines a conflict."""
+CONFLICT_FREE_TIME_LIMIT_S = 10.0
+"""Time limit of the optimal conflict-free plan when none is given [s] (its big-M model rarely
+proves optimality at 30 flights; the plan returned reports its gap)."""
 MIP_GAP = Range(0, 1, hi_open=True)
 """Allowed relative MILP gap."""
 
@@ -50,6 +59,9 @@ class StrategicOptions:
     """Minimum time between consecutive planned passages at every constrained resource [s],
     alongside the window capacity; None = none (the paper's window DCB only). With no capacity
     given, spacing alone constrains the resources of the network."""
+    min_distance_m: float | None = None
+    """Separation distance D that a conflict-free plan keeps between every pair of nominal
+    trajectories [m]; None = :data:`DEFAULT_MIN_DISTANCE_M` (conflict-free methods only)."""
 
     def __post_init__(self) -> None:
         POSITIVE_INT.check("capacity (--capacity, flights per window)", self.capacity)
@@ -68,6 +80,12 @@ class StrategicOptions:
         MIP_GAP.check("mip_gap (--mip-gap)", self.mip_gap)
         POSITIVE_INT.check("milp_max_binaries", self.milp_max_binaries)
         MIN_SPACING_S.check("min_spacing_s (--min-spacing)", self.min_spacing_s)
+        MIN_DISTANCE_M.check("min_distance_m (--min-distance)", self.min_distance_m)
+
+    @property
+    def resolved_min_distance_m(self) -> float:
+        """D actually kept by a conflict-free plan [m]."""
+        return self.min_distance_m if self.min_distance_m is not None else DEFAULT_MIN_DISTANCE_M
 
     @property
     def resolved_separation_s(self) -> float:

@@ -3,11 +3,13 @@
 Every planner is a callable ``(schedule, network) -> DelayPlan``; the runner
 and the CLI ask :func:`make_planner` for one by name and never look inside.
 Every DCB plan passes :func:`~deconflict.strategic.verify.verify_plan` before it
-is returned.
+is returned, and every conflict-free plan
+:func:`~deconflict.strategic.conflictfree.verify_conflict_free`.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 
 import numpy as np
@@ -15,7 +17,11 @@ import numpy as np
 from deconflict.airspace.network import Network
 from deconflict.demand.schedule import Schedule
 from deconflict.errors import InputError
-from deconflict.strategic.options import NO_DCB_SEPARATION_S, StrategicOptions
+from deconflict.strategic.options import (
+    CONFLICT_FREE_TIME_LIMIT_S,
+    NO_DCB_SEPARATION_S,
+    StrategicOptions,
+)
 from deconflict.strategic.plan import DelayPlan, separate_departures
 from deconflict.strategic.problem import DCBProblem, build_problem
 from deconflict.strategic.verify import verify_plan
@@ -78,10 +84,41 @@ def _heuristic(options: StrategicOptions) -> Planner:
     return _dcb("heuristic", options, solve)
 
 
+def _conflict_free(method: str, options: StrategicOptions) -> Planner:
+    """A conflict-free planner (:mod:`.conflictfree`): optimal or first come, first served."""
+    distance = options.resolved_min_distance_m
+
+    def plan(schedule: Schedule, network: Network) -> DelayPlan:
+        from deconflict.strategic.conflictfree import (
+            first_come_releases,
+            solve_conflict_free_milp,
+            verify_conflict_free,
+        )
+        from deconflict.strategic.pairs import Trajectories
+
+        traj = Trajectories.of(schedule, network)
+        if method == "conflict-free":
+            limit = options.time_limit_s or CONFLICT_FREE_TIME_LIMIT_S
+            release, info = solve_conflict_free_milp(
+                traj, distance, time_limit_s=limit, mip_gap=options.mip_gap
+            )
+        else:
+            t0 = time.perf_counter()
+            release = first_come_releases(traj, distance)
+            info = {"solve_time_s": time.perf_counter() - t0}
+        pairs = verify_conflict_free(traj, release, distance)
+        info = {**info, "min_distance_m": distance, "pairs_checked": float(pairs)}
+        return DelayPlan(release, method, info)
+
+    return plan
+
+
 PLANNERS: dict[str, Callable[[StrategicOptions], Planner]] = {
     "separation": _separation,
     "milp": _milp,
     "heuristic": _heuristic,
+    "conflict-free": lambda options: _conflict_free("conflict-free", options),
+    "conflict-free-online": lambda options: _conflict_free("conflict-free-online", options),
 }
 """Planner factories by method name."""
 
@@ -93,3 +130,35 @@ def make_planner(method: str, options: StrategicOptions | None = None) -> Planne
             f"unknown strategic method '{method}': use one of {', '.join(sorted(PLANNERS))}"
         )
     return PLANNERS[method](options or StrategicOptions())
+
+
+_APPLIES: tuple[tuple[str, str, frozenset[str]], ...] = (
+    ("--capacity", "capacity", frozenset({"milp", "heuristic"})),
+    ("--resource-capacity", "resource_capacity", frozenset({"milp", "heuristic"})),
+    ("--min-spacing", "min_spacing_s", frozenset({"milp", "heuristic"})),
+    ("--window", "window_s", frozenset({"milp", "heuristic"})),
+    ("--eta-mode", "eta_mode", frozenset({"milp", "heuristic"})),
+    ("--separation", "separation_s", frozenset({"separation", "milp", "heuristic"})),
+    ("--min-distance", "min_distance_m", frozenset({"conflict-free", "conflict-free-online"})),
+    ("--time-limit", "time_limit_s", frozenset({"milp", "conflict-free"})),
+    ("--mip-gap", "mip_gap", frozenset({"milp", "conflict-free"})),
+    ("milp_max_binaries", "milp_max_binaries", frozenset({"milp"})),
+)
+"""Which strategic option each method uses: (option, field, methods)."""
+
+
+def check_method_options(method: str, options: StrategicOptions, flag: str = "--strategic") -> None:
+    """Refuse an option that ``method`` would ignore, naming the option and the methods that
+    use it (a silently ignored option reads as a result)."""
+    if method not in PLANNERS:
+        raise InputError(
+            f"unknown strategic method '{method}': use one of {', '.join(sorted(PLANNERS))}"
+        )
+    plain = StrategicOptions()
+    for name, attr, methods in _APPLIES:
+        if method not in methods and getattr(options, attr) != getattr(plain, attr):
+            uses = " or ".join(f"{flag} {m}" for m in sorted(methods))
+            raise InputError(
+                f"{name} does nothing with {flag} {method}: it applies to {uses}; "
+                "leave it out or change the method"
+            )
