@@ -17,8 +17,8 @@ import numpy as np
 import pandas as pd
 
 import deconflict
-from deconflict.errors import InputError
 from deconflict.experiments.montecarlo import BatchOutput
+from deconflict.folders import OwnedFolder, atomic_write_text
 
 
 def file_sha256(path: Path) -> str:
@@ -74,9 +74,9 @@ def manifest(seed: int | None, argv: list[str] | None = None) -> dict[str, Any]:
 
 
 def write_json(path: Path, data: Any) -> None:
-    """Write ``data`` as indented JSON (NaN written as null)."""
+    """Write ``data`` as indented JSON (NaN written as null), atomically."""
     text = json.dumps(to_jsonable(data), indent=2, sort_keys=False)
-    path.write_text(text + "\n", encoding="utf-8")
+    atomic_write_text(path, text + "\n")
 
 
 def append_csv(path: Path, table: pd.DataFrame) -> None:
@@ -110,13 +110,6 @@ def save_trajectories(run_dir: Path, batch: BatchOutput) -> None:
     os.replace(tmp, path)
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` so that a kill leaves the old file or the new one, never half."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
 TABLES = ("flights", "events", "episodes")
 """The tables of a run folder, one CSV each."""
 RUN_FILES = ("experiment.toml", "config.json", "manifest.json", "summary.json") + tuple(
@@ -125,9 +118,10 @@ RUN_FILES = ("experiment.toml", "config.json", "manifest.json", "summary.json") 
 """Files a run folder may hold (besides ``parts/`` and ``trajectories_*.npz``)."""
 
 
-class RunFolder:
-    """The one owner of a ``simulate`` / ``run`` folder: it decides whether a folder is new,
-    resumed or complete, writes every finished batch atomically, and assembles the tables.
+class RunFolder(OwnedFolder):
+    """The ``simulate`` / ``run`` folder (an :class:`~deconflict.folders.OwnedFolder` whose
+    configuration is ``experiment.toml``): it writes every finished batch atomically and
+    assembles the tables.
 
     - A batch is written as ``parts/<first episode>.{flights,events,episodes}.csv``, each
       renamed into place, then ``parts/<first episode>.json``, the mark that the batch is
@@ -142,51 +136,18 @@ class RunFolder:
       refused.
     """
 
+    kind = "experiment"
+    config_name = "experiment.toml"
+    run_files = RUN_FILES[1:]
+    run_globs = ("trajectories_*.npz",)
+    run_dirs = ("parts",)
+
     def __init__(self, path: Path, experiment_toml: str, overwrite: bool = False) -> None:
-        self.path = Path(path)
-        self.parts = self.path / "parts"
-        self.state = self._open(experiment_toml, overwrite)
+        self.parts = Path(path) / "parts"
+        super().__init__(path, experiment_toml, overwrite)
 
-    def _open(self, toml: str, overwrite: bool) -> str:
-        path = self.path
-        if path.exists() and not path.is_dir():
-            raise InputError(f"--out '{path}' is a file, not a folder")
-        path.mkdir(parents=True, exist_ok=True)
-        own = path / "experiment.toml"
-        for stale in path.glob("*.tmp"):  # a write that a kill interrupted
-            stale.unlink()
-        entries = [p.name for p in path.iterdir()]
-        if overwrite and own.is_file():
-            self.clear()
-            entries = []
-        elif overwrite and entries:
-            raise InputError(
-                f"--out '{path}' is not a run folder (no experiment.toml): --overwrite deletes "
-                "only run folders; choose an empty or new folder"
-            )
-        if not entries:
-            atomic_write_text(own, toml)
-            return "new"
-        if not own.is_file():
-            raise InputError(
-                f"--out '{path}' holds other files and no experiment.toml: it is not a run "
-                "folder; choose an empty or new folder"
-            )
-        old = own.read_text(encoding="utf-8")
-        if old != toml:
-            raise InputError(
-                f"--out '{path}' holds a different experiment ({_first_difference(old, toml)}): "
-                "run it into another folder, or add --overwrite to replace it"
-            )
-        return "complete" if (path / "summary.json").is_file() else "resume"
-
-    def clear(self) -> None:
-        """Delete the run files (and only those) of the folder."""
-        for name in RUN_FILES:
-            (self.path / name).unlink(missing_ok=True)
-        for old in self.path.glob("trajectories_*.npz"):
-            old.unlink()
-        shutil.rmtree(self.parts, ignore_errors=True)
+    def is_complete(self) -> bool:
+        return (self.path / "summary.json").is_file()
 
     def kept_batches(self) -> list[int]:
         """First episodes of the whole batches kept so far."""
@@ -240,20 +201,8 @@ class RunFolder:
                 text = (self.parts / f"{first:06d}.{name}.csv").read_text(encoding="utf-8")
                 chunks.append(text if k == 0 else text.split("\n", 1)[1])
             atomic_write_text(self.path / f"{name}.csv", "".join(chunks))
-        tmp = self.path / "summary.json.tmp"
-        write_json(tmp, summary)
-        os.replace(tmp, self.path / "summary.json")
+        write_json(self.path / "summary.json", summary)
         shutil.rmtree(self.parts, ignore_errors=True)
-
-
-def _first_difference(old: str, new: str) -> str:
-    """The first line in which two experiment files differ, as 'was X, now Y'."""
-    a = [line for line in old.splitlines() if not line.startswith("#")]
-    b = [line for line in new.splitlines() if not line.startswith("#")]
-    for x, y in zip(a, b, strict=False):
-        if x != y:
-            return f"it has `{x}`, this run `{y}`"
-    return "the files differ in length"
 
 
 def to_jsonable(value: Any) -> Any:
