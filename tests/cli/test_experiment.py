@@ -65,11 +65,18 @@ def test_capacity_sweep_end_to_end_and_rerun_computes_nothing(tmp_path, capsys):
     assert (out / "episodes.csv").read_bytes() == before
     assert (out / "capacity_sweep.csv").read_bytes() == sweep
 
-    # More runs: only the new run of each configuration is simulated.
-    more = run_cli([*SWEEP[:-4], "--runs", "3", "--workers", "1", "--out", str(out)], capsys)
-    assert more.code == 0, more.err + more.out
+    # Other options are another study: refused, naming the difference, and nothing touched;
+    # --overwrite replaces it. --workers and --chunk are not options of the study.
+    more = [*SWEEP[:-4], "--runs", "3", "--workers", "1", "--out", str(out)]
+    refused = run_cli(more, capsys)
+    assert refused.code == 2 and '`"runs": 2,`, this run `"runs": 3,`' in flat(refused.err)
+    assert (out / "episodes.csv").read_bytes() == before
+    same = run_cli([*SWEEP[:-2], "--workers", "2", "--chunk", "1", "--out", str(out)], capsys)
+    assert same.code == 0, same.err + same.out
+    assert (out / "capacity_sweep.csv").read_bytes() == sweep
+    replaced = run_cli([*more, "--overwrite"], capsys)
+    assert replaced.code == 0, replaced.err + replaced.out
     assert lines(out / "episodes.csv") == 1 + 2 * 2 * 3
-    assert (out / "episodes.csv").read_bytes().startswith(before)
 
 
 def test_failed_task_is_named_and_the_rest_kept(tmp_path, capsys, monkeypatch):

@@ -10,7 +10,14 @@ import typer
 
 from deconflict.checks import Range
 from deconflict.cli import app
-from deconflict.cli.common import BasisOpt, OnMacOpt, console, limit_threads, ranged
+from deconflict.cli.common import (
+    BasisOpt,
+    OnMacOpt,
+    OverwriteOpt,
+    console,
+    limit_threads,
+    ranged,
+)
 from deconflict.cli.grid import (
     AddressOpt,
     BackendOpt,
@@ -25,10 +32,10 @@ from deconflict.cli.grid import (
     check_pmac_runs,
     check_runs,
     model_arg,
+    open_study,
     out_dir,
     report_failures,
     run_study,
-    save_meta,
     study_context,
 )
 from deconflict.errors import InputError
@@ -71,6 +78,7 @@ def pmac_cmd(
         str, typer.Option("--on-mac", help="At a MAC: remove-both, remove-follower, continue.")
     ] = "remove-both",
     out: Annotated[Path | None, typer.Option(help="Study folder (default runs/pmac).")] = None,
+    overwrite: OverwriteOpt = False,
 ) -> None:
     """Estimate P(MAC|NMAC) from unmitigated traffic on every basis: MACs ÷ NMAC counts per
     encounter, per decision interval, per 1 s sample and per decision-instant sample, each
@@ -78,7 +86,6 @@ def pmac_cmd(
     check_runs(runs)
     from deconflict.experiments.study import PmacStudy
 
-    folder = out_dir(out, "pmac")
     params = {
         "runs": runs,
         "level": level,
@@ -86,12 +93,13 @@ def pmac_cmd(
         "scenario": scenario_name,
         "on_mac": on_mac,
     }
-    save_meta(folder, "pmac", params, seed)
+    folder = open_study(out, "pmac", params, overwrite)
     with study_context(folder, seed, workers, backend, address, chunk) as ctx:
-        est = PmacStudy(runs, level, on_mac, scenario_name).run(ctx, MacModel(), folder)["pmac"]
+        study = PmacStudy(runs, level, on_mac, scenario_name)
+        est = study.run(ctx, MacModel(), folder.path)["pmac"]
     _print_pmac(est)
-    console.print(f"results: {folder / 'pmac.json'}")
-    report_failures(ctx, folder)
+    console.print(f"results: {folder.path / 'pmac.json'}")
+    report_failures(ctx, folder.path)
 
 
 def _print_pmac(est: dict[str, Any]) -> None:
@@ -143,6 +151,7 @@ def sweep_cmd(
     out: Annotated[
         Path | None, typer.Option(help="Study folder (default runs/capacity-sweep).")
     ] = None,
+    overwrite: OverwriteOpt = False,
 ) -> None:
     """Estimated MACs against DCB capacity per tactical method, TLS verdicts with confidence,
     the largest capacity that meets the TLS."""
@@ -156,14 +165,13 @@ def sweep_cmd(
     check_runs(runs)
     check_pmac_runs(p_mac, pmac_runs)
     model_path = model_arg(model, detection)
-    folder = out_dir(out, "capacity-sweep")
     params = {"capacities": caps, "tactical": methods, "level": level}
     study = SweepStudy(
         tuple(caps), tuple(methods), runs, level, detection, model_path, chosen, on_mac
     )
-    ctx, result = run_study(
+    ctx, folder, result = run_study(
         study,
-        folder,
+        out,
         "capacity-sweep",
         params,
         runs,
@@ -175,14 +183,15 @@ def sweep_cmd(
         chosen,
         on_mac,
         (workers, backend, address, chunk),
+        overwrite,
     )
     if "table" not in result:
-        report_failures(ctx, folder)
+        report_failures(ctx, folder.path)
         return
     table, tls = result["table"], result["tls"]
     _print_sweep(table, tls)
-    console.print(f"results: {folder}/capacity_sweep.csv, tls.csv, capacity_sweep.png")
-    report_failures(ctx, folder)
+    console.print(f"results: {folder.path}/capacity_sweep.csv, tls.csv, capacity_sweep.png")
+    report_failures(ctx, folder.path)
 
 
 def _print_sweep(table: pd.DataFrame, tls: pd.DataFrame) -> None:
@@ -242,6 +251,7 @@ def comparison_cmd(
     out: Annotated[Path | None, typer.Option(help="Study folder (default runs/comparison).")] = (
         None
     ),
+    overwrite: OverwriteOpt = False,
 ) -> None:
     """The paper's six-method table (no intervention, rule, MARL, DCB C=1, rule+DCB C=4,
     MARL+DCB C=7) at each demand level, every metric with its 95 % CI beside the paper's."""
@@ -253,11 +263,10 @@ def comparison_cmd(
     check_runs(runs)
     check_pmac_runs(p_mac, pmac_runs)
     model_path = model_arg(model, detection)
-    folder = out_dir(out, "comparison")
     study = ComparisonStudy(runs, tuple(lv), detection, model_path, chosen, on_mac)
-    ctx, result = run_study(
+    ctx, folder, result = run_study(
         study,
-        folder,
+        out,
         "comparison",
         {"levels": lv},
         runs,
@@ -269,14 +278,15 @@ def comparison_cmd(
         chosen,
         on_mac,
         (workers, backend, address, chunk),
+        overwrite,
     )
     if "table" not in result:
-        report_failures(ctx, folder)
+        report_failures(ctx, folder.path)
         return
     table = result["table"]
     _print_comparison(table, lv)
-    console.print(f"results: {folder}/comparison.csv, comparison_summary.csv, comparison.png")
-    report_failures(ctx, folder)
+    console.print(f"results: {folder.path}/comparison.csv, comparison_summary.csv, comparison.png")
+    report_failures(ctx, folder.path)
 
 
 def _print_comparison(table: pd.DataFrame, levels: list[str]) -> None:

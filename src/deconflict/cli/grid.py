@@ -17,6 +17,7 @@ from deconflict.errors import InputError
 from deconflict.metrics.basis import Basis, MacModel
 
 if TYPE_CHECKING:
+    from deconflict.experiments.rundir import StudyFolder
     from deconflict.experiments.runner import TaskResult
     from deconflict.experiments.studies import StudyContext
 
@@ -68,6 +69,17 @@ def out_dir(out: Path | None, study: str) -> Path:
     return path
 
 
+def open_study(
+    out: Path | None, study: str, params: dict[str, Any], overwrite: bool = False
+) -> StudyFolder:
+    """The study's run folder (``--out`` or ``runs/<study>``), opened for ``params``: new,
+    resumed (the same options), or refused (other options, or not a folder of this study)."""
+    from deconflict.experiments.rundir import StudyFolder
+
+    path = output_dir(out if out is not None else Path("runs") / study, "the study folder")
+    return StudyFolder(path, study, params, overwrite)
+
+
 def default_workers(workers: int | None) -> int:
     """``--workers``, or the number of CPU cores."""
     n = workers if workers is not None else (os.cpu_count() or 1)
@@ -78,7 +90,7 @@ def default_workers(workers: int | None) -> int:
 
 @contextlib.contextmanager
 def study_context(
-    folder: Path,
+    folder: StudyFolder,
     seed: int,
     workers: int | None,
     backend: str,
@@ -87,7 +99,7 @@ def study_context(
     quiet: bool = False,
 ) -> Iterator[StudyContext]:
     """A context over ``folder/episodes.csv`` with a progress bar (call :func:`report_failures`
-    once the results are saved)."""
+    once the results are saved). Ctrl-C prints the runs kept and the command that resumes."""
     limit_threads()
     if chunk < 1:
         raise InputError(f"--chunk must be >= 1 (got {chunk})")
@@ -129,10 +141,14 @@ def study_context(
 
         return on_result
 
-    ctx = StudyContext(EpisodeStore(folder / "episodes.csv"), runner, seed, chunk, hook)
+    ctx = StudyContext(EpisodeStore(folder.path / "episodes.csv"), runner, seed, chunk, hook)
     try:
         with progress:
             yield ctx
+    except KeyboardInterrupt:
+        runner.close()
+        console.print(folder.interrupted(f"{folder.kept_runs()} finished runs"))
+        raise typer.Exit(130) from None
     finally:
         runner.close()
 
@@ -222,17 +238,9 @@ def model_arg(model: Path | None, detection: str | None = None) -> str | None:
     return str(model.resolve())
 
 
-def save_meta(folder: Path, study: str, params: dict[str, Any], seed: int) -> None:
-    """``<study>.config.json`` and ``manifest.json`` of a study folder."""
-    from deconflict.experiments.rundir import manifest, write_json
-
-    write_json(folder / f"{study}.config.json", params)
-    write_json(folder / "manifest.json", manifest(seed))
-
-
 def run_study(
     study: Any,
-    folder: Path,
+    out: Path | None,
     name: str,
     params: dict[str, Any],
     runs: int,
@@ -244,8 +252,9 @@ def run_study(
     basis: Basis,
     on_mac: str | None,
     grid: tuple[int | None, str, str | None, int],
-) -> tuple[StudyContext, dict[str, Any]]:
-    """Record the study's options, resolve P(MAC|NMAC) and run it into ``folder``."""
+    overwrite: bool = False,
+) -> tuple[StudyContext, StudyFolder, dict[str, Any]]:
+    """Open the study's folder for its options, resolve P(MAC|NMAC) and run it there."""
     from deconflict.experiments.rundir import write_json
 
     meta = {
@@ -253,15 +262,16 @@ def run_study(
         "runs": runs,
         "seed": seed,
         "p_mac": p_mac,
+        "pmac_runs": pmac_runs,
         "detection": detection,
         "model": model_path,
         "basis": basis.name,
         "on_mac": on_mac or basis.on_mac,
     }
-    save_meta(folder, name, meta, seed)
+    folder = open_study(out, name, meta, overwrite)
     workers, backend, address, chunk = grid
     with study_context(folder, seed, workers, backend, address, chunk) as ctx:
-        mac = resolve_p_mac(p_mac, ctx, pmac_runs, basis, folder)
-        write_json(folder / "p_mac.json", mac.config())
-        result = study.run(ctx, mac, folder)
-    return ctx, result
+        mac = resolve_p_mac(p_mac, ctx, pmac_runs, basis, folder.path)
+        write_json(folder.path / "p_mac.json", mac.config())
+        result = study.run(ctx, mac, folder.path)
+    return ctx, folder, result

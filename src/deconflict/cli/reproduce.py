@@ -11,7 +11,7 @@ import typer
 
 from deconflict.checks import POSITIVE_INT
 from deconflict.cli import app
-from deconflict.cli.common import console, ranged
+from deconflict.cli.common import OverwriteOpt, console, ranged
 from deconflict.cli.grid import (
     AddressOpt,
     BackendOpt,
@@ -22,9 +22,9 @@ from deconflict.cli.grid import (
     WorkersOpt,
     check_runs,
     model_arg,
+    open_study,
     out_dir,
     report_failures,
-    save_meta,
     study_context,
 )
 from deconflict.errors import InputError
@@ -76,6 +76,7 @@ def reproduce(
             "a pmac.json from 'experiment pmac'. The paper basis keeps 5.038e-3.",
         ),
     ] = None,
+    overwrite: OverwriteOpt = False,
 ) -> None:
     """P(MAC|NMAC), the capacity sweep, the six-method comparison, an ETA sensitivity study,
     speed curves, DCB and learning-curve figures, and report.md comparing all with the paper."""
@@ -89,9 +90,8 @@ def reproduce(
         from deconflict.metrics.basis import BASES, parse_p_mac
 
         parse_p_mac(p_mac, BASES["default"], "icm-paper-v1")
-    folder = out_dir(out, "report")
     if report_only:
-        console.print(f"report written to {build_report(folder)}")
+        console.print(f"report written to {build_report(out_dir(out, 'report'))}")
         return
     logs = {}
     for run in training_runs or []:
@@ -104,10 +104,15 @@ def reproduce(
         spec = dataclasses.replace(spec, runs=runs)
     checked = model_arg(model, detection)
     spec = dataclasses.replace(spec, detection=detection, model=checked, bases=bases, p_mac=p_mac)
-    save_meta(folder, "reproduce", dataclasses.asdict(spec), seed)
+    params = {
+        **dataclasses.asdict(spec),
+        "seed": seed,
+        "training_runs": [str(p.resolve()) for p in logs.values()],
+    }
+    folder = open_study(out, "reproduce", params, overwrite)
     t0 = time.perf_counter()
     with study_context(folder, seed, workers, backend, address, chunk) as ctx:
-        run_reproduction(ctx, spec, folder, logs)
-    path = build_report(folder)
+        run_reproduction(ctx, spec, folder.path, logs)
+    path = build_report(folder.path)
     console.print(f"report written to {path} ({time.perf_counter() - t0:.0f} s)")
-    report_failures(ctx, folder)
+    report_failures(ctx, folder.path)

@@ -31,6 +31,7 @@ from deconflict.experiments.paper import (
 from deconflict.experiments.report_bases import bases, load_basis_results
 from deconflict.experiments.report_discussion import discussion
 from deconflict.experiments.report_format import FILTERS, fmt, md_table
+from deconflict.folders import atomic_write_text
 from deconflict.strategic.problem import PAPER_ETA_S
 from deconflict.tactical.rule import AUTHORS_SLOW_RANGE_M
 
@@ -148,5 +149,5 @@ def render_report(folder: Path) -> str:
 def build_report(folder: Path) -> Path:
     """Write ``folder/report.md`` from the saved results and return its path."""
     path = Path(folder) / "report.md"
-    path.write_text(render_report(folder), encoding="utf-8")
+    atomic_write_text(path, render_report(folder))
     return path

@@ -16,7 +16,7 @@ import pandas as pd
 
 from deconflict.experiments.config import RunConfig
 from deconflict.experiments.paper import LEVELS
-from deconflict.experiments.rundir import file_sha256, write_json
+from deconflict.experiments.rundir import file_sha256, save_figure, write_json
 from deconflict.experiments.speed import run_speed_curves
 from deconflict.experiments.studies import StudyContext
 from deconflict.experiments.study import (
@@ -324,7 +324,7 @@ def dcb_figures(figures: Path, seed: int) -> None:
     plan = make_planner("milp", options)(schedule, network)
     table = plan_table(schedule, network, plan, options)
     fig = dcb_figure(table, resource_capacities(network, options), options.window_s)
-    fig.savefig(figures / "dcb_demand.png", dpi=120)
+    save_figure(fig, figures / "dcb_demand.png", dpi=120)
 
 
 def learning_figures(figures: Path, training_logs: dict[str, Path] | None) -> None:
@@ -341,4 +341,4 @@ def learning_figures(figures: Path, training_logs: dict[str, Path] | None) -> No
             logs[f"shipped {name}"] = pd.read_csv(path)
     for name, path in (training_logs or {}).items():
         logs[name] = pd.read_csv(path)
-    learning_figure(logs).savefig(figures / "learning_curves.png", dpi=120)
+    save_figure(learning_figure(logs), figures / "learning_curves.png", dpi=120)

@@ -18,7 +18,7 @@ import pandas as pd
 
 import deconflict
 from deconflict.experiments.montecarlo import BatchOutput
-from deconflict.folders import OwnedFolder, atomic_write_text
+from deconflict.folders import OwnedFolder, atomic_write_bytes, atomic_write_text
 
 
 def file_sha256(path: Path) -> str:
@@ -218,3 +218,77 @@ def to_jsonable(value: Any) -> Any:
     if isinstance(value, Path):
         return str(value)
     return value
+
+
+def write_table(path: Path, table: pd.DataFrame) -> None:
+    """A results table as CSV, atomically (a kill leaves the old table or the new one)."""
+    atomic_write_text(Path(path), table.to_csv(index=False))
+
+
+def save_figure(fig: Any, path: Path, dpi: int = 120) -> None:
+    """A matplotlib figure as PNG, atomically."""
+    import io
+
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=dpi)
+    atomic_write_bytes(Path(path), buffer.getvalue())
+
+
+STUDY_FILES = (
+    "manifest.json",
+    "episodes.csv",
+    "episodes.csv.journal",
+    "episodes.models.json",
+    "failures.json",
+    "p_mac.json",
+    "pmac.json",
+    "pmac_paper.json",
+    "capacity_sweep.csv",
+    "tls.csv",
+    "capacity_sweep.png",
+    "comparison.csv",
+    "comparison_summary.csv",
+    "comparison.png",
+    "marl_policies.csv",
+    "marl_spread.csv",
+    "sensitivity.csv",
+    "dcb_paper_eta.csv",
+    "policies.csv",
+    "reproduce.json",
+    "report.md",
+)
+"""Files that the studies of ``experiment`` and ``reproduce`` write into their folder."""
+
+
+class StudyFolder(OwnedFolder):
+    """The folder of one ``experiment <study>`` or of ``reproduce``: an
+    :class:`~deconflict.folders.OwnedFolder` whose configuration is ``<study>.config.json``
+    (the options that change results: never ``--workers``, ``--backend`` or ``--chunk``).
+
+    The episodes go to ``episodes.csv``, an append journal
+    (:class:`~deconflict.experiments.runner.EpisodeStore`), one record per finished task; the
+    results tables and figures are rewritten (atomically) from it on every run, so a resumed
+    or repeated run gives the same bytes as an uninterrupted one.
+    """
+
+    run_files = STUDY_FILES
+    run_dirs = ("paper_basis", "figures", "speed")
+
+    def __init__(
+        self, path: Path, study: str, params: dict[str, Any], overwrite: bool = False
+    ) -> None:
+        self.study = study
+        self.kind = "reproduction" if study == "reproduce" else f"`experiment {study}` study"
+        self.config_name = f"{study}.config.json"
+        text = json.dumps(to_jsonable(params), indent=2) + "\n"
+        super().__init__(path, text, overwrite)
+        if self.state == "new":
+            write_json(self.path / "manifest.json", manifest(params.get("seed")))
+
+    def kept_runs(self) -> int:
+        """Episode rows committed to ``episodes.csv`` so far."""
+        path = self.path / "episodes.csv"
+        if not path.is_file():
+            return 0
+        with path.open("rb") as fh:
+            return max(sum(1 for _ in fh) - 1, 0)

@@ -8,17 +8,16 @@ simulate --seed S`` gives its episode k. Since the chunks depend only on the
 chunk size, never on the workers or the backend, the tables are identical
 whatever runs them.
 
-Every finished task appends its rows (one per episode) to ``episodes.csv`` at
-once. Running the same grid again against the same file skips the runs
-already there, so a killed study resumes where it stopped and loses at most
-the tasks that were in flight.
+Every finished task appends its rows (one per episode) to ``episodes.csv`` as
+one record of an :class:`~deconflict.folders.AppendJournal`. Running the same
+grid again against the same file skips the runs already there, so a killed
+study resumes where it stopped and loses at most the tasks that were in flight.
 """
 
 from __future__ import annotations
 
 import io
 import json
-import os
 import socket
 import time
 import traceback
@@ -34,6 +33,7 @@ import pandas as pd
 from deconflict.errors import InputError
 from deconflict.experiments.config import RunConfig
 from deconflict.experiments.montecarlo import run_monte_carlo
+from deconflict.folders import AppendJournal, atomic_write_text
 from deconflict.threads import THREAD_VARS, limit_threads
 
 
@@ -250,18 +250,10 @@ class EpisodeStore:
 
     def __init__(self, path: Path) -> None:
         self.path = Path(path)
-        self._repair()
-
-    def _repair(self) -> None:
-        # A kill during a write can leave a torn last line: cut the file back to the last
-        # complete row, so the rows that are there are whole and the torn ones are redone.
-        if not self.path.exists():
-            return
-        data = self.path.read_bytes()
-        if data and not data.endswith(b"\n"):
-            cut = data.rfind(b"\n") + 1
-            with self.path.open("r+b") as fh:
-                fh.truncate(cut)
+        # Rows go through a journal: a task's rows count once all of them, and the recorded
+        # length, are on disk; a kill before that leaves them (whole or torn) to be cut off
+        # here and computed again, never read as data nor appended twice.
+        self.journal = AppendJournal(self.path)
 
     def load(self) -> pd.DataFrame:
         """All rows written so far (empty frame before the first)."""
@@ -323,17 +315,13 @@ class EpisodeStore:
                 )
         known.update(current)
         self.models_path.parent.mkdir(parents=True, exist_ok=True)
-        self.models_path.write_text(json.dumps(known, indent=2, sort_keys=True) + "\n")
+        atomic_write_text(self.models_path, json.dumps(known, indent=2, sort_keys=True) + "\n")
 
     def append(self, rows: pd.DataFrame) -> None:
-        """Append rows in one write, flushed to disk before returning."""
-        header = not self.path.exists() or self.path.stat().st_size == 0
+        """Append a task's rows as one record of the journal (fsynced, then committed)."""
         buffer = io.StringIO()
-        rows.to_csv(buffer, header=header, index=False)
-        with self.path.open("a", encoding="utf-8", newline="") as fh:
-            fh.write(buffer.getvalue())
-            fh.flush()
-            os.fsync(fh.fileno())
+        rows.to_csv(buffer, header=self.journal.committed() == 0, index=False)
+        self.journal.append(buffer.getvalue().encode("utf-8"))
 
 
 # --------------------------------------------------------------------------- grid

@@ -36,7 +36,7 @@ def run_speed_curves(
     speed-curves`` work on it too. Returns the figure's path.
     """
     from deconflict.experiments.montecarlo import iter_batches
-    from deconflict.experiments.rundir import save_batch, write_json
+    from deconflict.experiments.rundir import save_batch, save_figure, write_json
     from deconflict.plots.recorded import load_recorded_episode
     from deconflict.plots.speed import speed_figure
 
@@ -79,5 +79,5 @@ def run_speed_curves(
         records.append(load_recorded_episode(run_dir, run))
     fig, _ = speed_figure(records, aircraft)
     path = Path(out_dir) / "speed_curves.png"
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     return path

@@ -18,7 +18,7 @@ import pandas as pd
 
 from deconflict.experiments.config import RunConfig
 from deconflict.experiments.paper import LEVELS, PAPER_COMPARISON, PAPER_SWEEP
-from deconflict.experiments.rundir import write_json
+from deconflict.experiments.rundir import save_figure, write_json, write_table
 from deconflict.experiments.speed import run_speed_curves
 from deconflict.experiments.studies import (
     COMPARISON_ROWS,
@@ -78,7 +78,7 @@ class GridStudy:
     def run(self, ctx: StudyContext, mac: MacModel, folder: Path) -> dict[str, Any]:
         episodes = ctx.episodes(self.configs, self.runs, self.name)
         summary = config_summary(episodes, self.configs, mac, self.basis)
-        summary.to_csv(folder / self.file, index=False)
+        write_table(folder / self.file, summary)
         return {"summary": summary}
 
 
@@ -117,17 +117,18 @@ class SweepStudy:
             return {"summary": summary}
         table = sweep_table(summary)
         tls = tls_capacities(summary)
-        table.to_csv(folder / "capacity_sweep.csv", index=False)
-        tls.to_csv(folder / "tls.csv", index=False)
+        write_table(folder / "capacity_sweep.csv", table)
+        write_table(folder / "tls.csv", tls)
         from deconflict.plots.studies import capacity_sweep_figure
 
-        capacity_sweep_figure(
+        figure = capacity_sweep_figure(
             table,
             TLS_MAC_PER_100K_FH,
             f"{self.level} demand, {self.runs} runs per point, {self.basis.name} basis, "
             f"P(MAC|NMAC) = {mac.require(self.basis).value:.4g}",
             paper=PAPER_SWEEP,
-        ).savefig(self.figure or folder / "capacity_sweep.png", dpi=130)
+        )
+        save_figure(figure, self.figure or folder / "capacity_sweep.png", dpi=130)
         return {"summary": summary, "table": table, "tls": tls}
 
 
@@ -158,19 +159,20 @@ class ComparisonStudy:
         summary = add_risk_ratio(config_summary(episodes, configs, mac, self.basis))
         if summary.empty:
             return {"summary": summary}
-        summary.to_csv(folder / "comparison_summary.csv", index=False)
+        write_table(folder / "comparison_summary.csv", summary)
         table = comparison_table(summary)
-        table.to_csv(folder / "comparison.csv", index=False)
+        write_table(folder / "comparison.csv", table)
         if self.draw:
             from deconflict.plots.studies import comparison_figure
 
-            comparison_figure(
+            figure = comparison_figure(
                 summary,
                 [m for m, _ in COMPARISON_ROWS],
                 list(self.levels),
                 paper=PAPER_COMPARISON,
                 paper_levels=LEVELS,
-            ).savefig(self.figure or folder / "comparison.png", dpi=130)
+            )
+            save_figure(figure, self.figure or folder / "comparison.png", dpi=130)
         return {"summary": summary, "table": table}
 
 
@@ -213,9 +215,9 @@ class MarlSpreadStudy:
         configs = self.configs()
         episodes = ctx.episodes(configs, self.runs, f"{self.name} ({self.basis.name})")
         per_policy = config_summary(episodes, configs, mac, self.basis)
-        per_policy.to_csv(folder / "marl_policies.csv", index=False)
+        write_table(folder / "marl_policies.csv", per_policy)
         spread = marl_spread(per_policy, self.models[0])
-        spread.to_csv(folder / "marl_spread.csv", index=False)
+        write_table(folder / "marl_spread.csv", spread)
         return {"summary": per_policy, "spread": spread}
 
 
