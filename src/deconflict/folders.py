@@ -108,6 +108,10 @@ class OwnedFolder:
         """Whether the run in the folder finished (kinds that know; others resume)."""
         return False
 
+    def different_hint(self) -> str:
+        """Words added to the refusal of a different configuration (kinds that can extend)."""
+        return ""
+
     def _open(self, text: str, overwrite: bool) -> str:
         path = self.path
         if path.exists() and not path.is_dir():
@@ -146,7 +150,7 @@ class OwnedFolder:
             raise InputError(
                 f"{self.option} '{path}' holds a different {self.kind} "
                 f"({first_difference(old, text)}): run it into another folder, or add "
-                "--overwrite to replace it"
+                f"--overwrite to replace it{self.different_hint()}"
             )
         return "complete" if self.is_complete() else "resume"
 

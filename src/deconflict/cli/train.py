@@ -13,6 +13,7 @@ from deconflict.checks import POSITIVE_INT, SEED, Range
 from deconflict.cli import app
 from deconflict.cli.common import console, limit_threads, output_dir, ranged
 from deconflict.errors import InputError
+from deconflict.sim.config import DECISION_INTERVAL_S, DT_S
 
 THREADS = Range(1, 1024)
 """Allowed ``--threads``."""
@@ -175,13 +176,35 @@ def train(
             "(one update of policy lag; uses two cores)."
         ),
     ] = True,
+    dt_s: Annotated[
+        float, ranged(DT_S, "Integration step of the training simulator (s).", "--dt")
+    ] = 1.0,
+    decision_interval_s: Annotated[
+        float,
+        ranged(
+            DECISION_INTERVAL_S,
+            "Decision interval of training (s), a whole multiple of --dt; recorded in the "
+            "model, which must be evaluated at the same interval.",
+            "--decision-interval",
+        ),
+    ] = 5.0,
     out: Annotated[
-        Path | None, typer.Option(help="Run directory (config, log.csv, checkpoints, best.pt).")
+        Path | None,
+        typer.Option(
+            help="Run directory (config, log.csv, checkpoints, best.pt). An existing run with "
+            "the same options resumes; other options are refused (see --overwrite, --resume)."
+        ),
     ] = None,
     resume: Annotated[
         Path | None,
         typer.Option(help="Continue the run in this directory exactly where it stopped."),
     ] = None,
+    overwrite: Annotated[
+        bool,
+        typer.Option(
+            help="Replace the training run in --out (only a training run folder is replaced)."
+        ),
+    ] = False,
 ) -> None:
     """Train the attention policy with PPO on DCB-conditioned schedule tables."""
     limit_threads()
@@ -189,36 +212,31 @@ def train(
         raise InputError("give --out DIR for a new run or --resume DIR to continue one, not both")
     if resume is not None:
         _check_resume(resume, reward, ppo)
+        if overwrite:
+            raise InputError("--overwrite replaces the run of --out; --resume continues one")
     elif out is None:
         raise InputError("give --out DIR for a new run, or --resume DIR to continue one")
     else:
         output_dir(out, "the training run")
     import torch
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeRemainingColumn,
-    )
 
     from deconflict.experiments.rundir import manifest, write_json
     from deconflict.rl.ppo import PPOConfig
     from deconflict.rl.rewards import RewardWeights
-    from deconflict.rl.train import RolloutWorkerDied, TrainConfig, Trainer
+    from deconflict.rl.train import TrainConfig, Trainer
+    from deconflict.rl.train_folder import TrainFolder, config_text
 
     torch.set_num_threads(max(1, threads))
     if resume is not None:
         cfg = _resumed_config(resume, TrainConfig)
+        written = (resume / "config.json").read_text(encoding="utf-8")
+        folder = TrainFolder(resume, written)
         if episodes is not None:  # an explicit --episodes sets a new total for the run
             cfg = dataclasses.replace(cfg, episodes=episodes)
-        run_dir = resume
-        trainer = Trainer(cfg, run_dir)
-        trainer.load_checkpoint()
+        if config_text(cfg.to_json()) != written:  # a new total, or fields added since
+            folder.write_text("config.json", config_text(cfg.to_json()))
     else:
         assert out is not None  # checked above
-        if (out / "checkpoint.pt").exists():
-            raise InputError(f"'{out}' already holds a training run: use --resume {out}")
         cfg = TrainConfig(
             scenario=scenario,
             capacity=_capacity(capacity),
@@ -233,14 +251,35 @@ def train(
             eval_episodes=eval_episodes,
             pipeline=pipeline,
             retire_overtime=retire_overtime,
+            dt_s=dt_s,
+            decision_interval_s=decision_interval_s,
             ppo=PPOConfig(**{"anneal_lr": anneal_lr, **_overrides(PPOConfig, ppo or [], "--ppo")}),
             reward=RewardWeights(**_overrides(RewardWeights, reward or [], "--reward")),
         )
-        run_dir = out
-        run_dir.mkdir(parents=True, exist_ok=True)
-        trainer = Trainer(cfg, run_dir)
-    write_json(run_dir / "config.json", {"train": cfg.to_json()})
-    write_json(run_dir / "manifest.json", manifest(cfg.seed))
+        folder = TrainFolder(out, config_text(cfg.to_json()), overwrite)
+    trainer = Trainer(cfg, folder.path)
+    if folder.state == "new":
+        write_json(folder.path / "manifest.json", manifest(cfg.seed))
+    else:
+        trainer.restore()
+        console.print(f"resuming {folder.path} at update {trainer.update} of {cfg.updates}")
+    _run(trainer, folder)
+
+
+def _run(trainer: Any, folder: Any) -> None:
+    """Train with a progress bar; Ctrl-C or a dead worker say what is kept and how to go on."""
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
+
+    from deconflict.rl.train import RolloutWorkerDied
+
+    cfg, run_dir = trainer.cfg, folder.path
+    command = f"deconflict train --resume {run_dir}"
     with Progress(
         TextColumn("training"),
         BarColumn(),
@@ -260,10 +299,15 @@ def train(
 
         try:
             trainer.train(on_update)
+        except KeyboardInterrupt:
+            progress.stop()
+            kept = f"{trainer.saved_update} of {cfg.updates} updates (the last checkpoint)"
+            console.print(folder.interrupted(kept, command))
+            raise typer.Exit(130) from None
         except RolloutWorkerDied as exc:
             console.print(
-                f"[bold red]error:[/] {exc}. The run is saved up to update {trainer.update}; "
-                f"continue it exactly with `deconflict train --resume {run_dir}`"
+                f"[bold red]error:[/] {exc}. The run is saved up to update "
+                f"{trainer.saved_update}; continue it exactly with `{command}`"
             )
             raise typer.Exit(1) from exc
     console.print(

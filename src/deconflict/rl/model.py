@@ -10,6 +10,7 @@ was not trained on.
 from __future__ import annotations
 
 import dataclasses
+import io
 import pickle
 import re
 from pathlib import Path
@@ -19,6 +20,7 @@ import numpy as np
 import torch
 
 from deconflict.errors import InputError
+from deconflict.folders import atomic_write_bytes
 from deconflict.rl.network import AttentionActorCritic, NetworkConfig
 from deconflict.rl.observations import (
     FEATURE_SET,
@@ -73,9 +75,15 @@ def save_model(
         "state_dict": {k: v.detach().clone() for k, v in net.state_dict().items()},
         "extra": extra or {},
     }
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    torch.save(data, tmp)
-    tmp.replace(path)
+    atomic_torch_save(path, data)
+
+
+def atomic_torch_save(path: Path, data: dict[str, Any]) -> None:
+    """``torch.save`` of ``data`` into ``path`` so that a kill leaves the old file or the new
+    one, never half (written to a temporary file, fsynced, renamed)."""
+    buffer = io.BytesIO()
+    torch.save(data, buffer)
+    atomic_write_bytes(Path(path), buffer.getvalue())
 
 
 def load_model(path: Path) -> tuple[AttentionActorCritic, PolicySpec, dict[str, Any]]:

@@ -16,13 +16,15 @@ import contextlib
 import json
 import logging
 import multiprocessing as mp
+import os
+import signal
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 import torch
 
 from deconflict.airspace import Network, load_scenario
@@ -30,13 +32,21 @@ from deconflict.demand import generate_schedule, resolve_interval_s
 from deconflict.errors import InputError
 from deconflict.metrics import episode_table, event_table, flight_table
 from deconflict.rl.mdp import DecisionProcess, nominal_time_s
-from deconflict.rl.model import MarlPolicy, PolicySpec, check_finite, read_torch_file, save_model
+from deconflict.rl.model import (
+    MarlPolicy,
+    PolicySpec,
+    atomic_torch_save,
+    check_finite,
+    read_torch_file,
+    save_model,
+)
 from deconflict.rl.network import AttentionActorCritic, NetworkConfig
 from deconflict.rl.observations import INTRUDER_FEATURES, OWN_FEATURES, Scales
 from deconflict.rl.ppo import Batch, compute_gae, ppo_update
 from deconflict.rl.rewards import REWARD_TERMS
 from deconflict.rl.rollout import TrainingHook
 from deconflict.rl.train_config import EVAL_COLUMNS, TrainConfig
+from deconflict.rl.train_folder import TIMING_COLUMNS, CsvLog
 from deconflict.sim import Episode, SimConfig, Simulator
 from deconflict.strategic import StrategicOptions, make_planner
 from deconflict.tactical.detection import IntruderDetector
@@ -81,10 +91,7 @@ class RolloutRunner:
     def __init__(self, cfg: TrainConfig) -> None:
         self.cfg = cfg
         self.network = load_scenario(cfg.scenario)
-        # Training flies on through a MAC, as the shipped policies were trained: removing a
-        # collided aircraft would end its NMAC penalties and make a collision cheaper than a
-        # long near miss.
-        self.sim_config = SimConfig(on_mac="continue")
+        self.sim_config = cfg.sim_config()
         self.simulator = Simulator(self.network, self.sim_config)
         self.detector = IntruderDetector(self.network, cfg.detection, cfg.range_m, cfg.k_max)
         self.spec = policy_spec(self.network, cfg, self.sim_config)
@@ -120,21 +127,44 @@ def rollout_seed(seed: int, update: int) -> int:
     return int(np.random.SeedSequence([seed, update, 7]).generate_state(1, np.uint64)[0] >> 1)
 
 
-def _rollout_worker(conn: Any, cfg_json: dict[str, Any], pool: list[Episode]) -> None:
-    """Second process of a pipelined run: fly each request, send back the rollout."""
+PARENT_POLL_S = 0.2
+"""How often the rollout worker checks that the training process is still there [s]."""
+
+
+def _exit_with_parent(parent: int) -> None:
+    """End this process, quietly, as soon as ``parent`` is gone (killed, even by SIGKILL,
+    which runs no clean-up there): it is then no longer this process's parent."""
+    while os.getppid() == parent:
+        time.sleep(PARENT_POLL_S)
+    os._exit(0)
+
+
+def _rollout_worker(
+    conn: Any, cfg_json: dict[str, Any], pool: list[Episode], parent: int | None = None
+) -> None:
+    """Second process of a pipelined run: fly each request, send back the rollout.
+
+    It follows its parent: Ctrl-C goes to the parent alone (which then stops this one), a
+    parent that dies ends it within :data:`PARENT_POLL_S`, and a closed pipe ends it quietly.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_exit_with_parent, args=(parent or os.getppid(),), daemon=True).start()
     limit_threads(torch_too=True)
     cfg = TrainConfig.from_json(cfg_json)
     runner = RolloutRunner(cfg)
     net = AttentionActorCritic(runner.spec.network)
-    while True:
-        request = conn.recv()
-        if request is None:
-            break
-        t0 = time.perf_counter()
-        net.load_state_dict(request["weights"])
-        generator = torch.Generator().manual_seed(request["seed"])
-        roll, counts = runner.run(net, [pool[k] for k in request["picks"]], generator)
-        conn.send((roll, counts, time.perf_counter() - t0))
+    try:
+        while True:
+            request = conn.recv()
+            if request is None:
+                break
+            t0 = time.perf_counter()
+            net.load_state_dict(request["weights"])
+            generator = torch.Generator().manual_seed(request["seed"])
+            roll, counts = runner.run(net, [pool[k] for k in request["picks"]], generator)
+            conn.send((roll, counts, time.perf_counter() - t0))
+    except (EOFError, OSError):  # the training process closed the pipe or died: nothing to do
+        return
 
 
 class Trainer:
@@ -163,6 +193,10 @@ class Trainer:
         self._worker: Any = None
         self._conn: Any = None
         self._inflight = False
+        self.saved_update = 0
+        """Updates kept by the last checkpoint written or read."""
+        self.log = CsvLog(out / "log.csv")
+        self.timing = CsvLog(out / "timing.csv")
 
     # ---- checkpoints -------------------------------------------------------------------------
     def save_checkpoint(self) -> None:
@@ -179,10 +213,20 @@ class Trainer:
             data["pending_picks"] = torch.from_numpy(np.asarray(self.pending["picks"]))
             data["pending_seed"] = int(self.pending["seed"])
             data["pending_weights"] = self.pending["weights"]
-        tmp = self.out / "checkpoint.pt.tmp"
-        torch.save(data, tmp)
-        tmp.replace(self.out / "checkpoint.pt")
+        # last.pt before the checkpoint: a kill between them leaves last.pt one update ahead,
+        # and the resumed run writes that update's model again, identically
         save_model(self.out / "last.pt", self.net, self.spec, self._model_extra())
+        atomic_torch_save(self.out / "checkpoint.pt", data)
+        self.saved_update = self.update
+
+    def restore(self) -> None:
+        """Continue the run of ``out``: from its checkpoint, or from the start if a kill came
+        before the first one (the rows of unfinished updates are dropped either way)."""
+        if (self.out / "checkpoint.pt").exists():
+            self.load_checkpoint()
+        else:
+            self.log.load(0)
+            self.timing.load(0)
 
     def load_checkpoint(self) -> None:
         """Restore the last checkpoint of ``out``."""
@@ -213,10 +257,9 @@ class Trainer:
                 "damaged or from another configuration; start a new run with --out",
                 source=str(path),
             ) from None
-        log_path = self.out / "log.csv"
-        if log_path.exists():  # drop rows of an update that did not reach its checkpoint
-            rows = pd.read_csv(log_path)
-            rows[rows["update"] < self.update].to_csv(log_path, index=False)
+        self.saved_update = self.update
+        self.log.load(self.update)  # drop rows of an update that did not reach its checkpoint
+        self.timing.load(self.update)
 
     def _model_extra(self) -> dict[str, Any]:
         return {"train_config": json.dumps(self.cfg.to_json()), "update": self.update}
@@ -241,7 +284,7 @@ class Trainer:
             self._conn, child = ctx.Pipe()
             self._worker = ctx.Process(
                 target=_rollout_worker,
-                args=(child, self.cfg.to_json(), self.pool),
+                args=(child, self.cfg.to_json(), self.pool, os.getpid()),
                 daemon=True,
                 name="deconflict-rollout",
             )
@@ -372,7 +415,6 @@ class Trainer:
             self.close()
 
     def _train(self, on_update: Callable[[dict[str, float]], None] | None) -> None:
-        log_path = self.out / "log.csv"
         while self.update < self.cfg.updates:
             row = self.step()
             row.update(dict.fromkeys(EVAL_COLUMNS, float("nan")))  # same columns every row
@@ -382,9 +424,8 @@ class Trainer:
                     self.best_score = row["eval_score"]
                     save_model(self.out / "best.pt", self.net, self.spec, self._model_extra())
             row["best_score"] = self.best_score
-            pd.DataFrame([row]).to_csv(
-                log_path, mode="a", header=not log_path.exists(), index=False
-            )
+            self.log.add({k: v for k, v in row.items() if k not in TIMING_COLUMNS})
+            self.timing.add({"update": row["update"], **{k: row[k] for k in TIMING_COLUMNS}})
             self.save_checkpoint()
             if on_update is not None:
                 on_update(row)

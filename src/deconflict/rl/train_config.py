@@ -10,6 +10,7 @@ from deconflict.checks import POSITIVE_INT, SEED, Range
 from deconflict.errors import InputError
 from deconflict.rl.ppo import PPOConfig
 from deconflict.rl.rewards import RewardWeights
+from deconflict.sim.config import DECISION_INTERVAL_S, DT_S, SimConfig
 
 TRAIN_RANGES: dict[str, Range] = {
     "episodes": Range(1, 1_000_000_000),
@@ -21,6 +22,8 @@ TRAIN_RANGES: dict[str, Range] = {
     "range_m": Range(0, 100_000, lo_open=True, unit="m"),
     "k_max": Range(1, 256),
     "width": Range(1, 4096),
+    "dt_s": DT_S,
+    "decision_interval_s": DECISION_INTERVAL_S,
 }
 """Allowed value of each numeric :class:`TrainConfig` field (CLI option ``--<name>``)."""
 TRAIN_DCB_METHODS = ("heuristic", "milp")
@@ -72,6 +75,11 @@ class TrainConfig:
     """A training flight past its maximum flying time T pays −1 and is no longer controlled
     or learned from (the paper removes it); False: it pays −1 once and stays controlled and
     learned from, as every flight is in evaluation."""
+    dt_s: float = 1.0
+    """Integration step of the training simulator [s] (recorded in every model file)."""
+    decision_interval_s: float = 5.0
+    """Decision interval of the training simulator [s], a whole multiple of ``dt_s``
+    (recorded in every model file; evaluation must fly the policy at the same interval)."""
     ppo: PPOConfig = field(default_factory=PPOConfig)
     """PPO hyper-parameters."""
     reward: RewardWeights = field(default_factory=RewardWeights)
@@ -92,6 +100,17 @@ class TrainConfig:
             )
         if not isinstance(self.ppo, PPOConfig) or not isinstance(self.reward, RewardWeights):
             raise InputError("ppo and reward must be a PPOConfig and a RewardWeights")
+        self.sim_config()  # the step and the interval fit together
+
+    def sim_config(self) -> SimConfig:
+        """The simulator of training: this run's step and decision interval. Training flies on
+        through a MAC, as the shipped policies were trained: removing a collided aircraft
+        would end its NMAC penalties and make a collision cheaper than a long near miss."""
+        return SimConfig(
+            dt_s=float(self.dt_s),
+            decision_interval_s=float(self.decision_interval_s),
+            on_mac="continue",
+        )
 
     @property
     def updates(self) -> int:
@@ -115,6 +134,8 @@ class TrainConfig:
             # Runs saved before the delay term learnt the paper's reward.
             data["reward"] = RewardWeights(**{"delay_penalty": 0.0, **data["reward"]})
             data.setdefault("pipeline", False)  # runs saved before the option: sequential
+            data.setdefault("dt_s", 1.0)  # runs saved before the timing was an option
+            data.setdefault("decision_interval_s", 5.0)
             if isinstance(data.get("capacity"), list):
                 data["capacity"] = tuple(data["capacity"])
             return cls(**data)

@@ -1,0 +1,82 @@
+"""The run folder of ``deconflict train``: its configuration, its logs, its atomic writes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from deconflict.folders import OwnedFolder, atomic_write_text
+
+TIMING_COLUMNS = ("rollout_s", "wall_s", "episodes_per_s", "decisions_per_s")
+"""Log fields that measure the machine, not the run: kept out of ``log.csv`` (in
+``timing.csv``), so that a resumed run's log is byte-identical to an uninterrupted one's."""
+
+
+def config_text(train: dict[str, Any]) -> str:
+    """``config.json`` of a run whose :meth:`TrainConfig.to_json` is ``train``."""
+    return json.dumps({"train": train}, indent=2) + "\n"
+
+
+class TrainFolder(OwnedFolder):
+    """A training run folder: ``config.json`` (the :class:`~deconflict.rl.train.TrainConfig`),
+    ``manifest.json``, ``log.csv`` and ``timing.csv`` (one row per update), ``checkpoint.pt``,
+    ``last.pt`` and ``best.pt``. Every file is replaced atomically; the checkpoint is written
+    last in an update, so a kill leaves the checkpoint of a finished update and at most one
+    update's rows or models ahead of it, which a resume drops or writes again identically."""
+
+    kind = "training run"
+    config_name = "config.json"
+    run_files = (
+        "manifest.json",
+        "log.csv",
+        "timing.csv",
+        "checkpoint.pt",
+        "last.pt",
+        "best.pt",
+    )
+
+    def owns(self, old: str) -> bool:
+        """A ``config.json`` with a ``train`` table (``simulate`` writes one of its own)."""
+        try:
+            return isinstance(json.loads(old).get("train"), dict)
+        except (ValueError, AttributeError):
+            return False
+
+    def different_hint(self) -> str:
+        return f"; `deconflict train --resume {self.path} --episodes N` continues it to N episodes"
+
+
+class CsvLog:
+    """A CSV written whole (atomically) after each added row, so a kill leaves it whole;
+    rows already on disk keep their exact bytes."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self.lines: list[str] = []
+
+    def load(self, below_update: int) -> None:
+        """Keep the header and the rows of updates before ``below_update`` (the rest were
+        written past the last checkpoint, and will be written again)."""
+        self.lines = []
+        if not self.path.is_file():
+            return
+        text = self.path.read_text(encoding="utf-8").splitlines(keepends=True)
+        if not text:
+            return
+        self.lines = [text[0]]
+        for line in text[1:]:
+            first = line.split(",", 1)[0]
+            if line.endswith("\n") and first.isdigit() and int(first) < below_update:
+                self.lines.append(line)
+        atomic_write_text(self.path, "".join(self.lines))
+
+    def add(self, row: dict[str, Any]) -> None:
+        """Append ``row`` (its keys the columns; the first row sets the header)."""
+        header, line = pd.DataFrame([row]).to_csv(index=False).splitlines(keepends=True)
+        if not self.lines:
+            self.lines = [header]
+        self.lines.append(line)
+        atomic_write_text(self.path, "".join(self.lines))
