@@ -149,3 +149,17 @@ def test_overtime_flights_pay_once_and_retire_or_stay_controlled(retire):
     )
     # Retired flights stop deciding half-way, so they leave fewer samples.
     assert (roll.valid.sum() < other.valid.sum()) == retire
+
+
+def test_training_simulator_timing_comes_from_the_config_and_goes_into_the_model():
+    from deconflict.rl.train import RolloutRunner
+
+    runner = RolloutRunner(TrainConfig(dt_s=2.0, decision_interval_s=10.0))
+    assert (runner.sim_config.dt_s, runner.sim_config.decision_interval_s) == (2.0, 10.0)
+    assert runner.sim_config.on_mac == "continue"
+    assert (runner.spec.dt_s, runner.spec.decision_interval_s) == (2.0, 10.0)
+    with pytest.raises(InputError, match="multiple of dt_s"):
+        TrainConfig(dt_s=2.0, decision_interval_s=5.0)
+    old = TrainConfig().to_json()
+    del old["dt_s"], old["decision_interval_s"]  # a run saved before the options
+    assert TrainConfig.from_json(old) == TrainConfig()
