@@ -56,7 +56,7 @@ def kill_at_every_write(args, tmp_path, capsys, monkeypatch, check, step: int = 
     until it finishes untouched; after each kill, resume it and ``check(folder)``. Returns
     the kills."""
     real = os.replace
-    kills = 0
+    killed_at: list[int] = []
     for n in range(1, 400, step):
         folder = tmp_path / f"k{n}"
         calls = {"n": 0}
@@ -76,8 +76,8 @@ def kill_at_every_write(args, tmp_path, capsys, monkeypatch, check, step: int = 
             monkeypatch.setattr(os, "replace", real)
         if res is not None:  # n is past the last write: the run finished untouched
             assert res.code == 0, res.err
-            return kills
-        kills += 1
+            return len(killed_at)
+        killed_at.append(n)
         res = run_cli([*args, "--out", str(folder)], capsys)
         assert res.code == 0, (n, res.err)
         check(folder, n)
