@@ -7,6 +7,7 @@ it, never from a later one nor from a sibling in braces:
     → experiments → cli
 
 Beneath them all are the top-level modules the chain does not name (``units``, ``errors``,
+``checks``, ``folders`` (the owner of every run folder),
 ``threads``, ``_lazy``) and this file. :mod:`deconflict.methods` (the tactical methods by
 name) sits above ``rl`` because it names the learned policy next to the rule-based one.
 Imports inside functions and under ``TYPE_CHECKING`` count too, and no imports go round in
