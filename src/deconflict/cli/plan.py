@@ -243,7 +243,7 @@ def plan(
     import time
 
     from deconflict.strategic import PlanError, StrategicOptions, make_planner
-    from deconflict.strategic.registry import check_method_options
+    from deconflict.strategic.options import check_method_options
     from deconflict.strategic.table import (
         occupancy_table,
         plan_table,

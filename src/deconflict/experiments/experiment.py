@@ -49,8 +49,11 @@ from deconflict.errors import InputError
 from deconflict.experiments.tomlfile import check_type, drop_none, relative_to, section
 from deconflict.metrics.basis import ACAS_X_RISK_RATIO, BASES
 from deconflict.sim.config import SimConfig
-from deconflict.strategic.options import StrategicOptions
-from deconflict.strategic.registry import check_method_options
+from deconflict.strategic.options import (
+    STRATEGIC_METHODS,
+    StrategicOptions,
+    check_method_options,
+)
 from deconflict.tactical.options import TacticalOptions
 
 if TYPE_CHECKING:
@@ -58,14 +61,6 @@ if TYPE_CHECKING:
     from deconflict.experiments.montecarlo import MonteCarloSpec
     from deconflict.metrics.basis import MacModel
 
-STRATEGIC_METHODS = (
-    "separation",
-    "milp",
-    "heuristic",
-    "conflict-free",
-    "conflict-free-online",
-)
-"""Strategic methods (the planner registry's names; checked against it in the tests)."""
 TACTICAL_METHOD_NAMES = ("none", "rule", "marl")
 """Tactical methods (the method registry's names; checked against it in the tests)."""
 

@@ -10,6 +10,8 @@ from deconflict.errors import InputError
 NO_DCB_SEPARATION_S = 20.0
 """Departure separation Δ at a vertiport without DCB [s] (SPEC §4)."""
 
+STRATEGIC_METHODS = ("separation", "milp", "heuristic", "conflict-free", "conflict-free-online")
+"""The planners' names (the registry's keys; a test keeps the two equal)."""
 ETA_MODES = ("geometry", "paper")
 """How the time from departure to each resource is estimated (see :mod:`.problem`)."""
 
@@ -99,3 +101,35 @@ class StrategicOptions:
         if capacity is None:
             return NO_DCB_SEPARATION_S
         return max(float(self.window_s // capacity), NO_DCB_SEPARATION_S)
+
+
+_APPLIES: tuple[tuple[str, str, frozenset[str]], ...] = (
+    ("--capacity", "capacity", frozenset({"milp", "heuristic"})),
+    ("--resource-capacity", "resource_capacity", frozenset({"milp", "heuristic"})),
+    ("--min-spacing", "min_spacing_s", frozenset({"milp", "heuristic"})),
+    ("--window", "window_s", frozenset({"milp", "heuristic"})),
+    ("--eta-mode", "eta_mode", frozenset({"milp", "heuristic"})),
+    ("--separation", "separation_s", frozenset({"separation", "milp", "heuristic"})),
+    ("--min-distance", "min_distance_m", frozenset({"conflict-free", "conflict-free-online"})),
+    ("--time-limit", "time_limit_s", frozenset({"milp", "conflict-free"})),
+    ("--mip-gap", "mip_gap", frozenset({"milp", "conflict-free"})),
+    ("milp_max_binaries", "milp_max_binaries", frozenset({"milp"})),
+)
+"""Which strategic option each method uses: (option, field, methods)."""
+
+
+def check_method_options(method: str, options: StrategicOptions, flag: str = "--strategic") -> None:
+    """Refuse an option that ``method`` would ignore, naming the option and the methods that
+    use it (a silently ignored option reads as a result)."""
+    if method not in STRATEGIC_METHODS:
+        raise InputError(
+            f"unknown strategic method '{method}': use one of {', '.join(STRATEGIC_METHODS)}"
+        )
+    plain = StrategicOptions()
+    for name, attr, methods in _APPLIES:
+        if method not in methods and getattr(options, attr) != getattr(plain, attr):
+            uses = " or ".join(f"{flag} {m}" for m in sorted(methods))
+            raise InputError(
+                f"{name} does nothing with {flag} {method}: it applies to {uses}; "
+                "leave it out or change the method"
+            )

@@ -130,35 +130,3 @@ def make_planner(method: str, options: StrategicOptions | None = None) -> Planne
             f"unknown strategic method '{method}': use one of {', '.join(sorted(PLANNERS))}"
         )
     return PLANNERS[method](options or StrategicOptions())
-
-
-_APPLIES: tuple[tuple[str, str, frozenset[str]], ...] = (
-    ("--capacity", "capacity", frozenset({"milp", "heuristic"})),
-    ("--resource-capacity", "resource_capacity", frozenset({"milp", "heuristic"})),
-    ("--min-spacing", "min_spacing_s", frozenset({"milp", "heuristic"})),
-    ("--window", "window_s", frozenset({"milp", "heuristic"})),
-    ("--eta-mode", "eta_mode", frozenset({"milp", "heuristic"})),
-    ("--separation", "separation_s", frozenset({"separation", "milp", "heuristic"})),
-    ("--min-distance", "min_distance_m", frozenset({"conflict-free", "conflict-free-online"})),
-    ("--time-limit", "time_limit_s", frozenset({"milp", "conflict-free"})),
-    ("--mip-gap", "mip_gap", frozenset({"milp", "conflict-free"})),
-    ("milp_max_binaries", "milp_max_binaries", frozenset({"milp"})),
-)
-"""Which strategic option each method uses: (option, field, methods)."""
-
-
-def check_method_options(method: str, options: StrategicOptions, flag: str = "--strategic") -> None:
-    """Refuse an option that ``method`` would ignore, naming the option and the methods that
-    use it (a silently ignored option reads as a result)."""
-    if method not in PLANNERS:
-        raise InputError(
-            f"unknown strategic method '{method}': use one of {', '.join(sorted(PLANNERS))}"
-        )
-    plain = StrategicOptions()
-    for name, attr, methods in _APPLIES:
-        if method not in methods and getattr(options, attr) != getattr(plain, attr):
-            uses = " or ".join(f"{flag} {m}" for m in sorted(methods))
-            raise InputError(
-                f"{name} does nothing with {flag} {method}: it applies to {uses}; "
-                "leave it out or change the method"
-            )
