@@ -72,6 +72,48 @@ def test_capacity_sweep_end_to_end_and_rerun_computes_nothing(tmp_path, capsys):
     assert (out / "episodes.csv").read_bytes().startswith(before)
 
 
+NOISE = ["--departure-error", "normal:15", "--speed-factor-sd", "0.03"]
+DCB7 = [*SWEEP[:2], "--capacities", "7", "--tactical", "none", *SWEEP[6:]]
+
+
+def test_sweep_under_uncertainty_is_recorded_reproducible_and_never_mixed(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    plain = run_cli([*DCB7, "--out", str(out)], capsys)
+    assert plain.code == 0, plain.err + plain.out
+    plain_rows = pd.read_csv(out / "episodes.csv")
+    plain_table = pd.read_csv(out / "capacity_sweep.csv")
+    assert list(plain_table["uncertainty"]) == ["none"]
+
+    # Same folder under uncertainty: the episodes without it are not reused.
+    noisy = run_cli([*DCB7, *NOISE, "--out", str(out)], capsys)
+    assert noisy.code == 0, noisy.err + noisy.out
+    assert "flown under ETA uncertainty: departures normal(0, 15 s), speed ±3%" in flat(noisy.out)
+    rows = pd.read_csv(out / "episodes.csv")
+    assert len(rows) == 4 and rows["config"].nunique() == 2
+    noisy_rows = rows.iloc[2:].reset_index(drop=True)
+    assert (noisy_rows["flight_hours"] != plain_rows["flight_hours"]).all()
+    table = pd.read_csv(out / "capacity_sweep.csv")
+    assert list(table["uncertainty"]) == ["departures normal(0, 15 s), speed ±3%"]
+    numbers = ["lowc_per_fh", "ground_delay_s", "mac_est_per_100k_fh"]
+    assert not table[numbers].equals(plain_table[numbers])
+    config = json.loads((out / "capacity-sweep.config.json").read_text())
+    assert config["uncertainty"] == {
+        "departure": "normal",
+        "departure_mean_s": 0.0,
+        "departure_sd_s": 15.0,
+        "speed_factor_sd": 0.03,
+        "label": "departures normal(0, 15 s), speed ±3%",
+    }
+
+    # Same seed, another folder: the same numbers; the same folder again: nothing computed.
+    again = run_cli([*DCB7, *NOISE, "--out", str(tmp_path / "again")], capsys)
+    assert again.code == 0, again.err + again.out
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "again" / "episodes.csv"), noisy_rows)
+    before = (out / "episodes.csv").read_bytes()
+    assert run_cli([*DCB7, *NOISE, "--out", str(out)], capsys).code == 0
+    assert (out / "episodes.csv").read_bytes() == before
+
+
 def test_failed_task_is_named_and_the_rest_kept(tmp_path, capsys, monkeypatch):
     from deconflict.experiments import runner
 
@@ -202,12 +244,29 @@ def test_pmac(tmp_path, capsys):
             "Ray address 'somewhere' is not host:port",
         ),
         (["reproduce", "--runs", "0"], "--runs must be >= 1 (got 0)"),
+        (
+            ["experiment", "capacity-sweep", "--departure-error", "gauss:3"],
+            "--departure-error 'gauss:3': write DIST:SD or DIST:MEAN:SD",
+        ),
+        (
+            ["experiment", "comparison", "--departure-error", "normal:-5"],
+            "departure_sd_s (--departure-error SD) must be >= 0 s (got -5.0)",
+        ),
+        (
+            ["experiment", "pmac", "--speed-factor-sd", "-0.1"],
+            "speed_factor_sd (--speed-factor-sd) must be in [0, 0.5] (got -0.1)",
+        ),
+        (
+            ["reproduce", "--speed-factor-sd", "nan"],
+            "speed_factor_sd (--speed-factor-sd) must be in [0, 0.5] (got nan)",
+        ),
     ],
 )
 def test_bad_options_exit_2(tmp_path, capsys, args, message):
     res = run_cli([*args, "--out", str(tmp_path / "x")], capsys)
     assert res.code == 2, res.err + res.out
     assert message in flat(res.err)
+    assert "Traceback" not in res.err
 
 
 def test_unreachable_ray_cluster_fails_fast(tmp_path, capsys):

@@ -54,8 +54,8 @@ def test_departure_error_text(text, expected):
         ({"departure": "normal", "departure_sd_s": -1.0}, "must be >= 0"),
         ({"departure": "normal", "departure_sd_s": math.inf}, "must be finite"),
         ({"departure": "lognormal", "departure_sd_s": 5.0}, "mean must be > 0"),
-        ({"speed_factor_sd": 0.9}, "speed-factor sd must be in"),
-        ({"speed_factor_sd": math.nan}, "speed-factor sd must be in"),
+        ({"speed_factor_sd": 0.9}, r"speed_factor_sd \(--speed-factor-sd\) must be in"),
+        ({"speed_factor_sd": math.nan}, r"speed_factor_sd \(--speed-factor-sd\) must be in"),
     ],
 )
 def test_bad_uncertainty_is_an_input_error(kwargs, message):

@@ -173,6 +173,19 @@ def test_report_of_an_older_reproduction_says_how_to_record_the_policies(reprodu
         build_report(copy)
 
 
+def test_report_says_which_uncertainty_its_runs_flew(reproduction, tmp_path):
+    folder, _, _ = reproduction
+    copy = tmp_path / "noisy"
+    shutil.copytree(folder, copy)
+    assert "No ETA uncertainty" in build_report(copy).read_text(encoding="utf-8")
+    meta = json.loads((copy / "reproduce.json").read_text())
+    meta["spec"]["uncertainty"] = {"departure": "normal", "departure_sd_s": 15.0}
+    (copy / "reproduce.json").write_text(json.dumps(meta), encoding="utf-8")
+    text = " ".join(build_report(copy).read_text(encoding="utf-8").split())
+    assert "**ETA uncertainty** in every study but the speed curves" in text
+    assert "departures normal(0, 15 s)" in text and "No ETA uncertainty" not in text
+
+
 def test_report_needs_a_finished_reproduction(tmp_path):
     with pytest.raises(InputError, match="not a finished reproduction: missing reproduce.json"):
         build_report(tmp_path)

@@ -5,9 +5,11 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
+from deconflict.demand.uncertainty import Uncertainty
 from deconflict.errors import InputError
 from deconflict.experiments.config import RunConfig
 from deconflict.experiments.paper import LEVELS
+from deconflict.experiments.reproduce import ReproduceSpec, pmac_studies, reproduction_studies
 from deconflict.experiments.studies import (
     COMPARISON_ROWS,
     comparison_configs,
@@ -74,6 +76,52 @@ def test_run_config_labels_and_keys():
     assert RunConfig(record_trajectories=True).key == RunConfig().key
     assert RunConfig(level="low").key != RunConfig().key
     assert RunConfig().columns()["config"] == RunConfig().key
+
+
+OLD_KEY = (
+    "level=high;strategic=milp;capacity=4;tactical=none;detection=forward;"
+    "scenario=icm-paper-v1;generator=beta;flights_per_route=10;eta_mode=geometry;model=None;"
+    "rule_preset=None;on_mac=remove-both"
+)
+"""The key of DCB C=4 as stores written before the uncertainty existed hold it."""
+NOISE = Uncertainty("normal", 0.0, 15.0, 0.03)
+
+
+def test_uncertainty_is_in_the_key_only_when_on():
+    plain = RunConfig(strategic="milp", capacity=4)
+    assert plain.key == OLD_KEY  # old stores (made without uncertainty) stay reusable
+    assert RunConfig(strategic="milp", capacity=4, uncertainty=Uncertainty("normal")).key == (
+        OLD_KEY  # sd 0: nothing moves, so the same episodes
+    )
+    variants = [
+        NOISE,
+        Uncertainty("normal", 0.0, 15.0),
+        Uncertainty("uniform", 0.0, 15.0),
+        Uncertainty("normal", 0.0, 15.5),
+        Uncertainty("normal", 5.0, 15.0),
+        Uncertainty(speed_factor_sd=0.03),
+        Uncertainty(speed_factor_sd=0.031),
+    ]
+    keys = {RunConfig(strategic="milp", capacity=4, uncertainty=u).key for u in variants}
+    assert len(keys) == len(variants) and OLD_KEY not in keys
+    noisy = RunConfig(strategic="milp", capacity=4, uncertainty=NOISE)
+    # the episode rows keep their columns (one shared episodes.csv), the key tells them apart
+    assert noisy.columns().keys() == plain.columns().keys()
+    assert noisy.columns()["config"] == noisy.key
+    assert noisy.experiment(runs=1, seed=0).uncertainty == NOISE
+
+
+def test_every_study_of_a_reproduction_flies_its_uncertainty(tmp_path):
+    spec = ReproduceSpec(uncertainty=NOISE)
+    studies = [s for _, s, _ in [*pmac_studies(spec), *reproduction_studies(spec, tmp_path)]]
+    configs = []
+    for study in studies:
+        if hasattr(study, "configs"):
+            configs += study.configs if isinstance(study.configs, tuple) else study.configs()
+        else:
+            assert study.uncertainty == NOISE, study.name
+    assert len(configs) > 50
+    assert {c.uncertainty for c in configs} == {NOISE}
 
 
 @pytest.mark.parametrize(

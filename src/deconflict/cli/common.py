@@ -17,6 +17,7 @@ from deconflict.errors import InputError
 
 if TYPE_CHECKING:
     from deconflict.airspace import Network
+    from deconflict.demand.uncertainty import Uncertainty
 
 console = Console()
 
@@ -224,6 +225,32 @@ PMacOpt = Annotated[
         "(paper basis: 5.038e-3).",
     ),
 ]
+
+
+DepartureErrorOpt = Annotated[
+    str | None,
+    typer.Option(
+        help="Departure-time error added to every planned release: DIST:SD or "
+        "DIST:MEAN:SD in seconds, DIST normal, uniform or lognormal (a delay), e.g. "
+        "normal:15. Off by default."
+    ),
+]
+SpeedFactorSdOpt = Annotated[
+    float,
+    typer.Option(
+        help="Spread of each flight's cruise-speed factor 1 + N(0, SD) (wind, "
+        "performance), e.g. 0.03. Range: 0 to 0.5. Off (0) by default."
+    ),
+]
+"""ETA uncertainty of the flown departures and speeds (``simulate``, the studies)."""
+
+
+def uncertainty(departure_error: str | None, speed_factor_sd: float) -> Uncertainty:
+    """The :class:`~deconflict.demand.uncertainty.Uncertainty` of ``--departure-error`` and
+    ``--speed-factor-sd`` (checked: a bad value is an :class:`InputError` naming it)."""
+    from deconflict.demand.uncertainty import Uncertainty, parse_departure_error
+
+    return Uncertainty(*parse_departure_error(departure_error), speed_factor_sd)
 
 
 RunOutOpt = Annotated[

@@ -10,7 +10,16 @@ import typer
 
 from deconflict.checks import Range
 from deconflict.cli import app
-from deconflict.cli.common import BasisOpt, OnMacOpt, console, limit_threads, ranged
+from deconflict.cli.common import (
+    BasisOpt,
+    DepartureErrorOpt,
+    OnMacOpt,
+    SpeedFactorSdOpt,
+    console,
+    limit_threads,
+    ranged,
+    uncertainty,
+)
 from deconflict.cli.grid import (
     AddressOpt,
     BackendOpt,
@@ -30,6 +39,7 @@ from deconflict.cli.grid import (
     run_study,
     save_meta,
     study_context,
+    uncertainty_meta,
 )
 from deconflict.errors import InputError
 from deconflict.experiments.paper import LEVELS
@@ -41,6 +51,8 @@ from deconflict.metrics.basis import (
 
 if TYPE_CHECKING:
     import pandas as pd
+
+    from deconflict.demand.uncertainty import Uncertainty
 
 
 # Studies, tables and figures are imported inside the commands, after the options have parsed,
@@ -70,12 +82,15 @@ def pmac_cmd(
     on_mac: Annotated[
         str, typer.Option("--on-mac", help="At a MAC: remove-both, remove-follower, continue.")
     ] = "remove-both",
+    departure_error: DepartureErrorOpt = None,
+    speed_factor_sd: SpeedFactorSdOpt = 0.0,
     out: Annotated[Path | None, typer.Option(help="Study folder (default runs/pmac).")] = None,
 ) -> None:
     """Estimate P(MAC|NMAC) from unmitigated traffic on every basis: MACs ÷ NMAC counts per
     encounter, per decision interval, per 1 s sample and per decision-instant sample, each
     with a bootstrap 95 % CI. Pass the pmac.json it writes to --p-mac."""
     check_runs(runs)
+    noise = uncertainty(departure_error, speed_factor_sd)
     from deconflict.experiments.study import PmacStudy
 
     folder = out_dir(out, "pmac")
@@ -85,10 +100,12 @@ def pmac_cmd(
         "seed": seed,
         "scenario": scenario_name,
         "on_mac": on_mac,
+        "uncertainty": uncertainty_meta(noise),
     }
     save_meta(folder, "pmac", params, seed)
+    study = PmacStudy(runs, level, on_mac, scenario_name, uncertainty=noise)
     with study_context(folder, seed, workers, backend, address, chunk) as ctx:
-        est = PmacStudy(runs, level, on_mac, scenario_name).run(ctx, MacModel(), folder)["pmac"]
+        est = study.run(ctx, MacModel(), folder)["pmac"]
     _print_pmac(est)
     console.print(f"results: {folder / 'pmac.json'}")
     report_failures(ctx, folder)
@@ -140,6 +157,8 @@ def sweep_cmd(
     model: ModelOpt = None,
     basis: BasisOpt = "default",
     on_mac: OnMacOpt = None,
+    departure_error: DepartureErrorOpt = None,
+    speed_factor_sd: SpeedFactorSdOpt = 0.0,
     out: Annotated[
         Path | None, typer.Option(help="Study folder (default runs/capacity-sweep).")
     ] = None,
@@ -155,11 +174,20 @@ def sweep_cmd(
     methods = parse_names(tactical, sorted(TACTICAL_METHODS), "tactical method")
     check_runs(runs)
     check_pmac_runs(p_mac, pmac_runs)
+    noise = uncertainty(departure_error, speed_factor_sd)
     model_path = model_arg(model, detection)
     folder = out_dir(out, "capacity-sweep")
     params = {"capacities": caps, "tactical": methods, "level": level}
     study = SweepStudy(
-        tuple(caps), tuple(methods), runs, level, detection, model_path, chosen, on_mac
+        tuple(caps),
+        tuple(methods),
+        runs,
+        level,
+        detection,
+        model_path,
+        chosen,
+        on_mac,
+        uncertainty=noise,
     )
     ctx, result = run_study(
         study,
@@ -175,14 +203,21 @@ def sweep_cmd(
         chosen,
         on_mac,
         (workers, backend, address, chunk),
+        noise,
     )
     if "table" not in result:
         report_failures(ctx, folder)
         return
     table, tls = result["table"], result["tls"]
     _print_sweep(table, tls)
+    _print_uncertainty(noise)
     console.print(f"results: {folder}/capacity_sweep.csv, tls.csv, capacity_sweep.png")
     report_failures(ctx, folder)
+
+
+def _print_uncertainty(noise: Uncertainty) -> None:
+    if noise.active:
+        console.print(f"flown under ETA uncertainty: {noise.label()} (plans on the nominal one)")
 
 
 def _print_sweep(table: pd.DataFrame, tls: pd.DataFrame) -> None:
@@ -239,6 +274,8 @@ def comparison_cmd(
     model: ModelOpt = None,
     basis: BasisOpt = "default",
     on_mac: OnMacOpt = None,
+    departure_error: DepartureErrorOpt = None,
+    speed_factor_sd: SpeedFactorSdOpt = 0.0,
     out: Annotated[Path | None, typer.Option(help="Study folder (default runs/comparison).")] = (
         None
     ),
@@ -252,9 +289,12 @@ def comparison_cmd(
     lv = parse_names(levels, LEVELS, "demand level")
     check_runs(runs)
     check_pmac_runs(p_mac, pmac_runs)
+    noise = uncertainty(departure_error, speed_factor_sd)
     model_path = model_arg(model, detection)
     folder = out_dir(out, "comparison")
-    study = ComparisonStudy(runs, tuple(lv), detection, model_path, chosen, on_mac)
+    study = ComparisonStudy(
+        runs, tuple(lv), detection, model_path, chosen, on_mac, uncertainty=noise
+    )
     ctx, result = run_study(
         study,
         folder,
@@ -269,12 +309,14 @@ def comparison_cmd(
         chosen,
         on_mac,
         (workers, backend, address, chunk),
+        noise,
     )
     if "table" not in result:
         report_failures(ctx, folder)
         return
     table = result["table"]
     _print_comparison(table, lv)
+    _print_uncertainty(noise)
     console.print(f"results: {folder}/comparison.csv, comparison_summary.csv, comparison.png")
     report_failures(ctx, folder)
 

@@ -17,6 +17,7 @@ from deconflict.errors import InputError
 from deconflict.metrics.basis import Basis, MacModel
 
 if TYPE_CHECKING:
+    from deconflict.demand.uncertainty import Uncertainty
     from deconflict.experiments.runner import TaskResult
     from deconflict.experiments.studies import StudyContext
 
@@ -170,15 +171,21 @@ def report_failures(ctx: StudyContext, folder: Path) -> None:
 
 
 def resolve_p_mac(
-    value: str | None, ctx: StudyContext, runs: int, basis: Basis, folder: Path
+    value: str | None,
+    ctx: StudyContext,
+    runs: int,
+    basis: Basis,
+    folder: Path,
+    uncertainty: Uncertainty | None = None,
 ) -> MacModel:
-    """The MAC model of ``--p-mac`` on ``basis`` (``estimate`` runs ``pmac`` into ``folder``)."""
+    """The MAC model of ``--p-mac`` on ``basis`` (``estimate`` runs ``pmac`` into ``folder``,
+    under the study's ``uncertainty``)."""
     from deconflict.experiments.experiment import ExperimentConfig, MetricsConfig
     from deconflict.experiments.rundir import write_json
     from deconflict.experiments.studies import run_pmac
 
     if value == "estimate":
-        est = run_pmac(ctx, runs, on_mac=basis.on_mac)
+        est = run_pmac(ctx, runs, on_mac=basis.on_mac, uncertainty=uncertainty)
         write_json(folder / "pmac.json", est)
         value = str(folder / "pmac.json")
     cfg = ExperimentConfig(metrics=MetricsConfig(basis=basis.name, p_mac=value))
@@ -230,6 +237,13 @@ def save_meta(folder: Path, study: str, params: dict[str, Any], seed: int) -> No
     write_json(folder / "manifest.json", manifest(seed))
 
 
+def uncertainty_meta(uncertainty: Uncertainty) -> dict[str, Any]:
+    """How a study records its uncertainty: every field, and the label its tables print."""
+    import dataclasses
+
+    return {**dataclasses.asdict(uncertainty), "label": uncertainty.label()}
+
+
 def run_study(
     study: Any,
     folder: Path,
@@ -244,6 +258,7 @@ def run_study(
     basis: Basis,
     on_mac: str | None,
     grid: tuple[int | None, str, str | None, int],
+    uncertainty: Uncertainty,
 ) -> tuple[StudyContext, dict[str, Any]]:
     """Record the study's options, resolve P(MAC|NMAC) and run it into ``folder``."""
     from deconflict.experiments.rundir import write_json
@@ -257,11 +272,12 @@ def run_study(
         "model": model_path,
         "basis": basis.name,
         "on_mac": on_mac or basis.on_mac,
+        "uncertainty": uncertainty_meta(uncertainty),
     }
     save_meta(folder, name, meta, seed)
     workers, backend, address, chunk = grid
     with study_context(folder, seed, workers, backend, address, chunk) as ctx:
-        mac = resolve_p_mac(p_mac, ctx, pmac_runs, basis, folder)
+        mac = resolve_p_mac(p_mac, ctx, pmac_runs, basis, folder, uncertainty)
         write_json(folder / "p_mac.json", mac.config())
         result = study.run(ctx, mac, folder)
     return ctx, result

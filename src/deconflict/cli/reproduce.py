@@ -11,7 +11,13 @@ import typer
 
 from deconflict.checks import POSITIVE_INT
 from deconflict.cli import app
-from deconflict.cli.common import console, ranged
+from deconflict.cli.common import (
+    DepartureErrorOpt,
+    SpeedFactorSdOpt,
+    console,
+    ranged,
+    uncertainty,
+)
 from deconflict.cli.grid import (
     AddressOpt,
     BackendOpt,
@@ -76,6 +82,8 @@ def reproduce(
             "a pmac.json from 'experiment pmac'. The paper basis keeps 5.038e-3.",
         ),
     ] = None,
+    departure_error: DepartureErrorOpt = None,
+    speed_factor_sd: SpeedFactorSdOpt = 0.0,
 ) -> None:
     """P(MAC|NMAC), the capacity sweep, the six-method comparison, an ETA sensitivity study,
     speed curves, DCB and learning-curve figures, and report.md comparing all with the paper."""
@@ -89,6 +97,7 @@ def reproduce(
         from deconflict.metrics.basis import BASES, parse_p_mac
 
         parse_p_mac(p_mac, BASES["default"], "icm-paper-v1")
+    noise = uncertainty(departure_error, speed_factor_sd)
     folder = out_dir(out, "report")
     if report_only:
         console.print(f"report written to {build_report(folder)}")
@@ -103,7 +112,9 @@ def reproduce(
         check_runs(runs)
         spec = dataclasses.replace(spec, runs=runs)
     checked = model_arg(model, detection)
-    spec = dataclasses.replace(spec, detection=detection, model=checked, bases=bases, p_mac=p_mac)
+    spec = dataclasses.replace(
+        spec, detection=detection, model=checked, bases=bases, p_mac=p_mac, uncertainty=noise
+    )
     save_meta(folder, "reproduce", dataclasses.asdict(spec), seed)
     t0 = time.perf_counter()
     with study_context(folder, seed, workers, backend, address, chunk) as ctx:

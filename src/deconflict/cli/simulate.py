@@ -11,6 +11,7 @@ from deconflict.checks import BETA, POSITIVE_INT
 from deconflict.cli import app
 from deconflict.cli.common import (
     BasisOpt,
+    DepartureErrorOpt,
     FlightsOpt,
     GeneratorOpt,
     IntervalOpt,
@@ -22,8 +23,10 @@ from deconflict.cli.common import (
     RunOutOpt,
     ScenarioOpt,
     SeedOpt,
+    SpeedFactorSdOpt,
     limit_threads,
     ranged,
+    uncertainty,
 )
 from deconflict.cli.execute import demand_files, execute, int_runs
 from deconflict.metrics.basis import ACAS_X_RISK_RATIO, get_basis
@@ -142,21 +145,8 @@ def simulate(
     on_mac: OnMacOpt = None,
     p_mac: PMacOpt = None,
     beta: Annotated[float, ranged(BETA, "ACAS X risk ratio β.")] = ACAS_X_RISK_RATIO,
-    departure_error: Annotated[
-        str | None,
-        typer.Option(
-            help="Departure-time error added to every planned release: DIST:SD or "
-            "DIST:MEAN:SD in seconds, DIST normal, uniform or lognormal (a delay), e.g. "
-            "normal:15. Off by default."
-        ),
-    ] = None,
-    speed_factor_sd: Annotated[
-        float,
-        typer.Option(
-            help="Spread of each flight's cruise-speed factor 1 + N(0, SD) (wind, "
-            "performance), e.g. 0.03. Range: 0 to 0.5. Off (0) by default."
-        ),
-    ] = 0.0,
+    departure_error: DepartureErrorOpt = None,
+    speed_factor_sd: SpeedFactorSdOpt = 0.0,
     trajectories: Annotated[
         bool, typer.Option(help="Record positions and speeds of every flight at every step.")
     ] = False,
@@ -169,7 +159,6 @@ def simulate(
 ) -> None:
     """Simulate Monte Carlo episodes; report every safety and efficiency metric (mean, 95 % CI)."""
     limit_threads()
-    from deconflict.demand.uncertainty import Uncertainty, parse_departure_error
     from deconflict.experiments.experiment import DemandConfig, ExperimentConfig, MetricsConfig
     from deconflict.sim.config import SimConfig
     from deconflict.strategic.options import StrategicOptions
@@ -212,7 +201,7 @@ def simulate(
             on_mac=on_mac or get_basis(basis).on_mac,
         ),
         metrics=MetricsConfig(basis=basis, p_mac=p_mac, beta=beta),
-        uncertainty=Uncertainty(*parse_departure_error(departure_error), speed_factor_sd),
+        uncertainty=uncertainty(departure_error, speed_factor_sd),
         runs="auto" if runs == "auto" else int_runs(runs),
         max_runs=max_runs,
         auto_step=auto_step,

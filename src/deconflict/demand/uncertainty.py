@@ -57,13 +57,19 @@ class Uncertainty:
                 f"{', '.join(DEPARTURE_ERRORS)}"
             )
         for name, value, top in (
-            ("departure-error mean", self.departure_mean_s, MAX_DEPARTURE_SD_S),
-            ("departure-error sd", self.departure_sd_s, MAX_DEPARTURE_SD_S),
+            (
+                "departure_mean_s (--departure-error MEAN)",
+                self.departure_mean_s,
+                MAX_DEPARTURE_SD_S,
+            ),
+            ("departure_sd_s (--departure-error SD)", self.departure_sd_s, MAX_DEPARTURE_SD_S),
         ):
             if not (math.isfinite(value) and abs(value) <= top):
                 raise InputError(f"{name} must be finite and within ±{top:g} s (got {value})")
         if self.departure_sd_s < 0:
-            raise InputError(f"departure-error sd must be >= 0 s (got {self.departure_sd_s})")
+            raise InputError(
+                f"departure_sd_s (--departure-error SD) must be >= 0 s (got {self.departure_sd_s})"
+            )
         if self.departure == "lognormal" and not self.departure_mean_s > 0:
             raise InputError(
                 "a lognormal departure error is a delay: its mean must be > 0 s "
@@ -73,8 +79,8 @@ class Uncertainty:
             math.isfinite(self.speed_factor_sd) and 0 <= self.speed_factor_sd <= MAX_SPEED_FACTOR_SD
         ):
             raise InputError(
-                f"speed-factor sd must be in [0, {MAX_SPEED_FACTOR_SD:g}] (got "
-                f"{self.speed_factor_sd})"
+                f"speed_factor_sd (--speed-factor-sd) must be in [0, {MAX_SPEED_FACTOR_SD:g}] "
+                f"(got {self.speed_factor_sd})"
             )
 
     @property

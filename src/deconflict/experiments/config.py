@@ -10,10 +10,11 @@ the capacity sweep) share its episodes.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from deconflict.demand.uncertainty import Uncertainty
 from deconflict.experiments.experiment import (
     DemandConfig,
     ExperimentConfig,
@@ -54,6 +55,10 @@ class RunConfig:
     """Rule-based preset (``default``, ``paper``); None = the default."""
     on_mac: str = "remove-both"
     """What happens at a MAC (:data:`~deconflict.sim.simulator.ON_MAC_MODES`)."""
+    uncertainty: Uncertainty = field(default_factory=Uncertainty)
+    """ETA uncertainty of the flown departures and speeds (off by default). Part of the key
+    only when it is on, so episodes flown without it are never reused for a configuration
+    with it (nor the reverse), and keys made before it existed stay valid."""
     record_trajectories: bool = False
     """Record positions and speeds (speed curves); not part of the key."""
 
@@ -80,21 +85,29 @@ class RunConfig:
 
     @property
     def key(self) -> str:
-        """Stable text naming the configuration in tables (every field but trajectories)."""
-        parts = [
-            f"{f.name}={getattr(self, f.name)}"
-            for f in dataclasses.fields(self)
-            if f.name != "record_trajectories"
-        ]
+        """Stable text naming the configuration in tables: every field but trajectories, and
+        the uncertainty (each of its fields) only when it is on."""
+        parts = [f"{name}={value}" for name, value in self._plain_fields().items()]
+        if self.uncertainty.active:
+            parts += [
+                f"uncertainty.{f.name}={getattr(self.uncertainty, f.name)}"
+                for f in dataclasses.fields(self.uncertainty)
+            ]
         return ";".join(parts)
 
+    def _plain_fields(self) -> dict[str, Any]:
+        """The scalar fields of the key and of the episode rows, by name."""
+        skip = ("record_trajectories", "uncertainty")
+        return {
+            f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in skip
+        }
+
     def columns(self) -> dict[str, Any]:
-        """The fields that go into every episode row, plus ``config`` (the key) and ``method``."""
-        out: dict[str, Any] = {"config": self.key, "method": self.label}
-        for f in dataclasses.fields(self):
-            if f.name != "record_trajectories":
-                out[f.name] = getattr(self, f.name)
-        return out
+        """The fields that go into every episode row, plus ``config`` (the key) and ``method``.
+
+        The uncertainty is in the key only, so the columns of ``episodes.csv`` stay the same
+        whether or not a study uses it (rows are appended to one shared file)."""
+        return {"config": self.key, "method": self.label, **self._plain_fields()}
 
     def experiment(self, runs: int, seed: int, batch_size: int | None = None) -> ExperimentConfig:
         """This configuration as an :class:`ExperimentConfig` of ``runs`` runs."""
@@ -112,6 +125,7 @@ class RunConfig:
                 preset=self.rule_preset,
             ),
             sim=SimConfig(record_trajectories=self.record_trajectories, on_mac=self.on_mac),
+            uncertainty=self.uncertainty,
             runs=runs,
             seed=seed,
             batch_size=batch_size or max(runs, 1),

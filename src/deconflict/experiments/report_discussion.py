@@ -11,6 +11,7 @@ from typing import Any
 
 import pandas as pd
 
+from deconflict.demand.uncertainty import Uncertainty
 from deconflict.experiments.config import RunConfig
 from deconflict.experiments.paper import (
     LEVELS,
@@ -66,6 +67,7 @@ def _rare(res: dict[str, Any]) -> dict[str, int] | None:
         tactical="marl",
         detection=spec["detection"],
         model=spec["model"],
+        uncertainty=Uncertainty(**(spec.get("uncertainty") or {})),
     ).key
     rows = ep[ep["config"] == key]
     if rows.empty:

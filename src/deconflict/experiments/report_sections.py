@@ -12,6 +12,7 @@ from typing import Any
 
 import pandas as pd
 
+from deconflict.demand.uncertainty import Uncertainty
 from deconflict.experiments.paper import (
     LEVELS,
     TLS_MAC_PER_100K_FH,
@@ -70,6 +71,8 @@ def setup(res: dict[str, Any], folder: Path) -> dict[str, Any]:
         "manifest": res["manifest"],
         "spec": meta["spec"],
         "p_mac_given": meta["spec"].get("p_mac"),
+        # reproductions from before --departure-error have no uncertainty: the paper's none
+        "uncertainty": Uncertainty(**(meta["spec"].get("uncertainty") or {})).label(),
         "p_measured": res["pmac"].get("p_mac_given_nmac"),
         "timings": [(k.replace("_", " "), v) for k, v in meta["timings_s"].items()],
         "total_s": sum(meta["timings_s"].values()),

@@ -8,12 +8,13 @@ command again after an interruption resumes where it stopped.
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
+from deconflict.demand.uncertainty import Uncertainty
 from deconflict.experiments.config import RunConfig
 from deconflict.experiments.paper import LEVELS
 from deconflict.experiments.rundir import file_sha256, write_json
@@ -55,6 +56,9 @@ class ReproduceSpec:
     bases: tuple[str, ...] = ("default", "paper")
     """Bases of the safety numbers the sweep and the comparison are run on (``default`` always;
     ``paper`` beside it unless left out)."""
+    uncertainty: Uncertainty = field(default_factory=Uncertainty)
+    """ETA uncertainty of every study's runs, P(MAC|NMAC) included (off: the paper's
+    setting)."""
     quick: bool = False
 
     @classmethod
@@ -66,11 +70,14 @@ class ReproduceSpec:
 def sensitivity_configs(spec: ReproduceSpec) -> list[RunConfig]:
     """No tactical method under MILP DCB with geometric ETAs and with the authors' fixed ETAs,
     plus the two DCB+tactical rows of the comparison with the authors' ETAs."""
+    u = spec.uncertainty
     configs = []
     for eta in ("geometry", "paper"):
         for c in spec.sensitivity_capacities:
-            configs.append(RunConfig(strategic="milp", capacity=c, eta_mode=eta))
-        configs.append(RunConfig(strategic="milp", capacity=4, tactical="rule", eta_mode=eta))
+            configs.append(RunConfig(strategic="milp", capacity=c, eta_mode=eta, uncertainty=u))
+        configs.append(
+            RunConfig(strategic="milp", capacity=4, tactical="rule", eta_mode=eta, uncertainty=u)
+        )
         configs.append(
             RunConfig(
                 strategic="milp",
@@ -79,6 +86,7 @@ def sensitivity_configs(spec: ReproduceSpec) -> list[RunConfig]:
                 eta_mode=eta,
                 detection=spec.detection,
                 model=spec.model,
+                uncertainty=u,
             )
         )
     return configs
@@ -108,6 +116,7 @@ def policy_configs(spec: ReproduceSpec) -> list[RunConfig]:
                     tactical="marl",
                     detection=spec.detection,
                     model=None if k == 0 else name,
+                    uncertainty=spec.uncertainty,
                 )
             )
     return configs
@@ -161,9 +170,12 @@ def shipped_policy_training() -> list[dict[str, Any]]:
 def pmac_studies(spec: ReproduceSpec) -> list[tuple[str, Study, str]]:
     """P(MAC|NMAC) with collisions ending both flights and, for the paper basis, with the
     follower deleted: (timing key, study, sub-folder)."""
-    studies: list[tuple[str, Study, str]] = [("pmac", PmacStudy(spec.pmac_runs), "")]
+    u = spec.uncertainty
+    studies: list[tuple[str, Study, str]] = [("pmac", PmacStudy(spec.pmac_runs, uncertainty=u), "")]
     if "paper" in spec.bases:
-        paper = PmacStudy(spec.pmac_runs, on_mac="remove-follower", file="pmac_paper.json")
+        paper = PmacStudy(
+            spec.pmac_runs, on_mac="remove-follower", file="pmac_paper.json", uncertainty=u
+        )
         studies.append(("pmac", paper, ""))
     return studies
 
@@ -188,6 +200,7 @@ def reproduction_studies(spec: ReproduceSpec, figures: Path) -> list[tuple[str, 
                     spec.model,
                     basis,
                     figure=figures / f"capacity_sweep{suffix}.png",
+                    uncertainty=spec.uncertainty,
                 ),
                 sub,
             ),
@@ -201,17 +214,22 @@ def reproduction_studies(spec: ReproduceSpec, figures: Path) -> list[tuple[str, 
                     basis,
                     figure=figures / "comparison.png",
                     draw=name == "default",
+                    uncertainty=spec.uncertainty,
                 ),
                 sub,
             ),
             (
                 f"comparison_{name}",
-                MarlSpreadStudy(spec.runs, spec.levels, spec.detection, basis),
+                MarlSpreadStudy(
+                    spec.runs, spec.levels, spec.detection, basis, uncertainty=spec.uncertainty
+                ),
                 sub,
             ),
         ]
     paper_eta = tuple(
-        RunConfig(level=lvl, strategic="milp", capacity=c, eta_mode="paper")
+        RunConfig(
+            level=lvl, strategic="milp", capacity=c, eta_mode="paper", uncertainty=spec.uncertainty
+        )
         for lvl in spec.levels
         for c in (1, 4, 7, 8)
     )

@@ -15,6 +15,7 @@ from typing import Any
 
 import pandas as pd
 
+from deconflict.demand.uncertainty import Uncertainty
 from deconflict.errors import InputError
 from deconflict.experiments.config import RunConfig
 from deconflict.experiments.paper import (
@@ -124,15 +125,16 @@ def config_summary(
     mac: MacModel,
     basis: Basis = BASES["default"],
 ) -> pd.DataFrame:
-    """One row per configuration that has episodes: its fields, runs, mean and CI of metrics
-    on ``basis``, and its TLS verdict."""
+    """One row per configuration that has episodes: its fields, the uncertainty it was flown
+    under (``none`` or e.g. ``departures normal(0, 15 s), speed ±3 %``), runs, mean and CI of
+    metrics on ``basis``, and its TLS verdict."""
     rows = []
     for config in configs:
         group = episodes[episodes["config"] == config.key] if not episodes.empty else episodes
         if group.empty:
             continue
         stats = summarize(group, mac, basis)
-        rows.append({**config.columns(), **stats})
+        rows.append({**config.columns(), "uncertainty": config.uncertainty.label(), **stats})
     return pd.DataFrame(rows)
 
 
@@ -140,10 +142,17 @@ def config_summary(
 
 
 def pmac_configs(
-    level: str = "high", on_mac: str = "remove-both", scenario: str = "icm-paper-v1"
+    level: str = "high",
+    on_mac: str = "remove-both",
+    scenario: str = "icm-paper-v1",
+    uncertainty: Uncertainty | None = None,
 ) -> list[RunConfig]:
     """Unmitigated traffic: departure separation only, no tactical method."""
-    return [RunConfig(level=level, on_mac=on_mac, scenario=scenario)]
+    return [
+        RunConfig(
+            level=level, on_mac=on_mac, scenario=scenario, uncertainty=uncertainty or Uncertainty()
+        )
+    ]
 
 
 def pmac_estimate(episodes: pd.DataFrame, seed: int = 0, resamples: int = 2000) -> dict[str, Any]:
@@ -194,9 +203,11 @@ def run_pmac(
     level: str = "high",
     on_mac: str = "remove-both",
     scenario: str = "icm-paper-v1",
+    uncertainty: Uncertainty | None = None,
 ) -> dict[str, Any]:
-    """Estimate P(MAC|NMAC) on every basis from ``runs`` unmitigated episodes."""
-    configs = pmac_configs(level, on_mac, scenario)
+    """Estimate P(MAC|NMAC) on every basis from ``runs`` unmitigated episodes (flown under
+    ``uncertainty``, the study's, so that P is measured on the traffic it is applied to)."""
+    configs = pmac_configs(level, on_mac, scenario, uncertainty)
     episodes = ctx.episodes(configs, runs, "P(MAC|NMAC)")
     if episodes.empty:
         raise InputError("the P(MAC|NMAC) runs all failed: nothing to estimate from")
@@ -208,6 +219,7 @@ def run_pmac(
         "on_mac": on_mac,
         "scenario": load_scenario(scenario).name,
         "seed": ctx.seed,
+        "uncertainty": (uncertainty or Uncertainty()).label(),
     }
 
 
@@ -222,6 +234,7 @@ def sweep_configs(
     detection: str = "forward",
     model: str | None = None,
     on_mac: str = "remove-both",
+    uncertainty: Uncertainty | None = None,
 ) -> list[RunConfig]:
     """Every (capacity, tactical method), smallest capacity first (slowest plans start first)."""
     return [
@@ -233,6 +246,7 @@ def sweep_configs(
             detection=detection,
             model=model if t == "marl" else None,
             on_mac=on_mac,
+            uncertainty=uncertainty or Uncertainty(),
         )
         for c in capacities
         for t in tacticals
@@ -291,6 +305,7 @@ def sweep_table(summary: pd.DataFrame) -> pd.DataFrame:
     ]
     table = summary[cols].copy()
     table.insert(0, "basis", summary["basis"])
+    table.insert(1, "uncertainty", summary["uncertainty"])
     table["capacity"] = table["capacity"].astype(int)
     table["paper_mac_est_per_100k_fh"] = [
         paper_sweep(str(t), int(c))
@@ -318,6 +333,7 @@ def comparison_configs(
     detection: str = "forward",
     model: str | None = None,
     on_mac: str = "remove-both",
+    uncertainty: Uncertainty | None = None,
 ) -> list[RunConfig]:
     """The six methods at every demand level, level by level."""
     configs = []
@@ -330,6 +346,7 @@ def comparison_configs(
                     detection=detection,
                     model=model if marl else None,
                     on_mac=on_mac,
+                    uncertainty=uncertainty or Uncertainty(),
                     **fields,
                 )
             )

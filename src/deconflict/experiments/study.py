@@ -16,6 +16,7 @@ from typing import Any, Protocol
 
 import pandas as pd
 
+from deconflict.demand.uncertainty import Uncertainty
 from deconflict.experiments.config import RunConfig
 from deconflict.experiments.paper import LEVELS, PAPER_COMPARISON, PAPER_SWEEP
 from deconflict.experiments.rundir import write_json
@@ -58,9 +59,11 @@ class PmacStudy:
     scenario: str = "icm-paper-v1"
     file: str = "pmac.json"
     name: str = "pmac"
+    uncertainty: Uncertainty = field(default_factory=Uncertainty)
+    """ETA uncertainty of the runs (off by default)."""
 
     def run(self, ctx: StudyContext, mac: MacModel, folder: Path) -> dict[str, Any]:
-        est = run_pmac(ctx, self.runs, self.level, self.on_mac, self.scenario)
+        est = run_pmac(ctx, self.runs, self.level, self.on_mac, self.scenario, self.uncertainty)
         write_json(folder / self.file, est)
         return {"pmac": est}
 
@@ -98,6 +101,8 @@ class SweepStudy:
     figure: Path | None = None
     """Where to draw the figure (None: ``folder/capacity_sweep.png``)."""
     name: str = "capacity sweep"
+    uncertainty: Uncertainty = field(default_factory=Uncertainty)
+    """ETA uncertainty of every configuration's runs (off by default)."""
 
     def configs(self) -> list[RunConfig]:
         return sweep_configs(
@@ -107,6 +112,7 @@ class SweepStudy:
             detection=self.detection,
             model=self.model,
             on_mac=self.on_mac or self.basis.on_mac,
+            uncertainty=self.uncertainty,
         )
 
     def run(self, ctx: StudyContext, mac: MacModel, folder: Path) -> dict[str, Any]:
@@ -125,7 +131,8 @@ class SweepStudy:
             table,
             TLS_MAC_PER_100K_FH,
             f"{self.level} demand, {self.runs} runs per point, {self.basis.name} basis, "
-            f"P(MAC|NMAC) = {mac.require(self.basis).value:.4g}",
+            f"P(MAC|NMAC) = {mac.require(self.basis).value:.4g}"
+            + ("" if not self.uncertainty.active else f"; {self.uncertainty.label()}"),
             paper=PAPER_SWEEP,
         ).savefig(self.figure or folder / "capacity_sweep.png", dpi=130)
         return {"summary": summary, "table": table, "tls": tls}
@@ -146,10 +153,16 @@ class ComparisonStudy:
     """Where to draw the figure (None: ``folder/comparison.png``)."""
     draw: bool = True
     name: str = "comparison"
+    uncertainty: Uncertainty = field(default_factory=Uncertainty)
+    """ETA uncertainty of every configuration's runs (off by default)."""
 
     def configs(self) -> list[RunConfig]:
         return comparison_configs(
-            self.levels, self.detection, self.model, self.on_mac or self.basis.on_mac
+            self.levels,
+            self.detection,
+            self.model,
+            self.on_mac or self.basis.on_mac,
+            self.uncertainty,
         )
 
     def run(self, ctx: StudyContext, mac: MacModel, folder: Path) -> dict[str, Any]:
@@ -189,6 +202,8 @@ class MarlSpreadStudy:
     basis: Basis = BASES["default"]
     models: tuple[str, ...] = field(default_factory=lambda: _shipped())
     name: str = "MARL spread over policies"
+    uncertainty: Uncertainty = field(default_factory=Uncertainty)
+    """ETA uncertainty of every configuration's runs (off by default)."""
 
     def configs(self) -> list[RunConfig]:
         """The default policy as ``model=None``, so its episodes are the comparison's."""
@@ -204,6 +219,7 @@ class MarlSpreadStudy:
                             detection=self.detection,
                             on_mac=self.basis.on_mac,
                             model=None if k == 0 else name,
+                            uncertainty=self.uncertainty,
                             **fields,
                         )
                     )
