@@ -12,11 +12,14 @@ from deconflict.checks import Range
 from deconflict.cli import app
 from deconflict.cli.common import (
     BasisOpt,
+    DepartureErrorOpt,
     OnMacOpt,
     OverwriteOpt,
+    SpeedFactorSdOpt,
     console,
     limit_threads,
     ranged,
+    uncertainty,
 )
 from deconflict.cli.grid import (
     AddressOpt,
@@ -37,6 +40,7 @@ from deconflict.cli.grid import (
     report_failures,
     run_study,
     study_context,
+    uncertainty_meta,
 )
 from deconflict.errors import InputError
 from deconflict.experiments.paper import LEVELS
@@ -48,6 +52,8 @@ from deconflict.metrics.basis import (
 
 if TYPE_CHECKING:
     import pandas as pd
+
+    from deconflict.demand.uncertainty import Uncertainty
 
 
 # Studies, tables and figures are imported inside the commands, after the options have parsed,
@@ -77,6 +83,8 @@ def pmac_cmd(
     on_mac: Annotated[
         str, typer.Option("--on-mac", help="At a MAC: remove-both, remove-follower, continue.")
     ] = "remove-both",
+    departure_error: DepartureErrorOpt = None,
+    speed_factor_sd: SpeedFactorSdOpt = 0.0,
     out: Annotated[Path | None, typer.Option(help="Study folder (default runs/pmac).")] = None,
     overwrite: OverwriteOpt = False,
 ) -> None:
@@ -84,6 +92,7 @@ def pmac_cmd(
     encounter, per decision interval, per 1 s sample and per decision-instant sample, each
     with a bootstrap 95 % CI. Pass the pmac.json it writes to --p-mac."""
     check_runs(runs)
+    noise = uncertainty(departure_error, speed_factor_sd)
     from deconflict.experiments.study import PmacStudy
 
     params = {
@@ -92,10 +101,11 @@ def pmac_cmd(
         "seed": seed,
         "scenario": scenario_name,
         "on_mac": on_mac,
+        "uncertainty": uncertainty_meta(noise),
     }
     folder = open_study(out, "pmac", params, overwrite)
+    study = PmacStudy(runs, level, on_mac, scenario_name, uncertainty=noise)
     with study_context(folder, seed, workers, backend, address, chunk) as ctx:
-        study = PmacStudy(runs, level, on_mac, scenario_name)
         est = study.run(ctx, MacModel(), folder.path)["pmac"]
     _print_pmac(est)
     console.print(f"results: {folder.path / 'pmac.json'}")
@@ -148,6 +158,8 @@ def sweep_cmd(
     model: ModelOpt = None,
     basis: BasisOpt = "default",
     on_mac: OnMacOpt = None,
+    departure_error: DepartureErrorOpt = None,
+    speed_factor_sd: SpeedFactorSdOpt = 0.0,
     out: Annotated[
         Path | None, typer.Option(help="Study folder (default runs/capacity-sweep).")
     ] = None,
@@ -164,10 +176,19 @@ def sweep_cmd(
     methods = parse_names(tactical, sorted(TACTICAL_METHODS), "tactical method")
     check_runs(runs)
     check_pmac_runs(p_mac, pmac_runs)
+    noise = uncertainty(departure_error, speed_factor_sd)
     model_path = model_arg(model, detection)
     params = {"capacities": caps, "tactical": methods, "level": level}
     study = SweepStudy(
-        tuple(caps), tuple(methods), runs, level, detection, model_path, chosen, on_mac
+        tuple(caps),
+        tuple(methods),
+        runs,
+        level,
+        detection,
+        model_path,
+        chosen,
+        on_mac,
+        uncertainty=noise,
     )
     ctx, folder, result = run_study(
         study,
@@ -183,6 +204,7 @@ def sweep_cmd(
         chosen,
         on_mac,
         (workers, backend, address, chunk),
+        noise,
         overwrite,
     )
     if "table" not in result:
@@ -190,8 +212,14 @@ def sweep_cmd(
         return
     table, tls = result["table"], result["tls"]
     _print_sweep(table, tls)
+    _print_uncertainty(noise)
     console.print(f"results: {folder.path}/capacity_sweep.csv, tls.csv, capacity_sweep.png")
     report_failures(ctx, folder.path)
+
+
+def _print_uncertainty(noise: Uncertainty) -> None:
+    if noise.active:
+        console.print(f"flown under ETA uncertainty: {noise.label()} (plans on the nominal one)")
 
 
 def _print_sweep(table: pd.DataFrame, tls: pd.DataFrame) -> None:
@@ -248,6 +276,8 @@ def comparison_cmd(
     model: ModelOpt = None,
     basis: BasisOpt = "default",
     on_mac: OnMacOpt = None,
+    departure_error: DepartureErrorOpt = None,
+    speed_factor_sd: SpeedFactorSdOpt = 0.0,
     out: Annotated[Path | None, typer.Option(help="Study folder (default runs/comparison).")] = (
         None
     ),
@@ -262,8 +292,11 @@ def comparison_cmd(
     lv = parse_names(levels, LEVELS, "demand level")
     check_runs(runs)
     check_pmac_runs(p_mac, pmac_runs)
+    noise = uncertainty(departure_error, speed_factor_sd)
     model_path = model_arg(model, detection)
-    study = ComparisonStudy(runs, tuple(lv), detection, model_path, chosen, on_mac)
+    study = ComparisonStudy(
+        runs, tuple(lv), detection, model_path, chosen, on_mac, uncertainty=noise
+    )
     ctx, folder, result = run_study(
         study,
         out,
@@ -278,6 +311,7 @@ def comparison_cmd(
         chosen,
         on_mac,
         (workers, backend, address, chunk),
+        noise,
         overwrite,
     )
     if "table" not in result:
@@ -285,6 +319,7 @@ def comparison_cmd(
         return
     table = result["table"]
     _print_comparison(table, lv)
+    _print_uncertainty(noise)
     console.print(f"results: {folder.path}/comparison.csv, comparison_summary.csv, comparison.png")
     report_failures(ctx, folder.path)
 

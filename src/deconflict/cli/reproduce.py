@@ -11,7 +11,14 @@ import typer
 
 from deconflict.checks import POSITIVE_INT
 from deconflict.cli import app
-from deconflict.cli.common import OverwriteOpt, console, ranged
+from deconflict.cli.common import (
+    DepartureErrorOpt,
+    OverwriteOpt,
+    SpeedFactorSdOpt,
+    console,
+    ranged,
+    uncertainty,
+)
 from deconflict.cli.grid import (
     AddressOpt,
     BackendOpt,
@@ -77,6 +84,8 @@ def reproduce(
         ),
     ] = None,
     overwrite: OverwriteOpt = False,
+    departure_error: DepartureErrorOpt = None,
+    speed_factor_sd: SpeedFactorSdOpt = 0.0,
 ) -> None:
     """P(MAC|NMAC), the capacity sweep, the six-method comparison, an ETA sensitivity study,
     speed curves, DCB and learning-curve figures, and report.md comparing all with the paper."""
@@ -90,6 +99,7 @@ def reproduce(
         from deconflict.metrics.basis import BASES, parse_p_mac
 
         parse_p_mac(p_mac, BASES["default"], "icm-paper-v1")
+    noise = uncertainty(departure_error, speed_factor_sd)
     if report_only:
         console.print(f"report written to {build_report(out_dir(out, 'report'))}")
         return
@@ -103,7 +113,9 @@ def reproduce(
         check_runs(runs)
         spec = dataclasses.replace(spec, runs=runs)
     checked = model_arg(model, detection)
-    spec = dataclasses.replace(spec, detection=detection, model=checked, bases=bases, p_mac=p_mac)
+    spec = dataclasses.replace(
+        spec, detection=detection, model=checked, bases=bases, p_mac=p_mac, uncertainty=noise
+    )
     params = {
         **dataclasses.asdict(spec),
         "seed": seed,
