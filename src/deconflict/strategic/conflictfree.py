@@ -14,7 +14,9 @@ exactly from the route geometry (:mod:`.pairs`). Two planners use them:
   interval: "before it or after it"), with big-M rows whose M is the pair's own offset reach.
   Pairs enter lazily (constraint generation). The first-come plan gives the MILP its start
   and a valid horizon: no flight of an optimal plan is delayed by more than the whole
-  first-come plan's total delay. That horizon is the weakness of the model: M is hundreds of
+  first-come plan's total delay. Two flights with the same route and cruise speed keep their
+  scheduled order (an exchange argument: swapping twins changes nothing), which removes their
+  binaries. The horizon is the weakness of the model: M is hundreds of
   seconds against forbidden intervals of seconds, so the LP bound is weak and proofs are
   slow; the plan returned at the time limit states its gap.
 
@@ -24,6 +26,7 @@ of linear motion on every leg pair of every pair that is airborne together).
 
 from __future__ import annotations
 
+import bisect
 import math
 import time
 
@@ -37,9 +40,16 @@ from deconflict.strategic.pairs import (
 )
 from deconflict.strategic.verify import RELEASE_TOLERANCE_S, PlanError
 
+MAX_CLASSES = 400
+"""Most (route, cruise speed) classes whose pair offsets the first-come book tabulates."""
+SEARCH_WINDOW_S = 600.0
+"""Stretch of release times that the first-come book searches at once [s]."""
 MARGIN_S = 1e-3
 """Every forbidden interval is widened by this much on each side [s], so that a release on an
 interval's end keeps a distance of D plus a hair, not D minus float round-off."""
+FULL_MODEL_PAIRS = 2000
+"""Up to this many constrained pairs the optimal plan's MILP holds them all from the start
+(30 flights: ≤ 435); beyond, pairs are added lazily (measured in benchmarks/conflict_free.py)."""
 DISTANCE_TOLERANCE_M = 1e-6
 """Shortfall below D that the verifier forgives [m] (round-off; the margin gives ~0.03 m)."""
 
@@ -58,31 +68,68 @@ def _earliest(t0: float, lo: np.ndarray, hi: np.ndarray) -> float:
 
 
 class ConflictFreeBook:
-    """Online first-come-first-served conflict-free booking of one schedule's flights."""
+    """Online first-come-first-served conflict-free booking of one schedule's flights.
+
+    Booked releases are kept sorted, and a search looks at one window of
+    :data:`SEARCH_WINDOW_S` at a time: a release r can only conflict with a flight g released
+    in (r − T_g, r + T_f), so the earliest free release inside [r0, r0 + W] needs only the
+    flights released in (r0 − T_max, r0 + W + T_f). The cost of an admission follows the
+    traffic near it, not the flights of the day.
+    """
 
     def __init__(self, traj: Trajectories, distance_m: float) -> None:
         self.traj = traj
         self.distance_m = float(distance_m)
         self.release_s = np.full(len(traj), np.nan)
         self._end = traj.duration_s
-        self._booked = np.zeros(len(traj), dtype=bool)
+        self._max_duration = float(self._end.max()) if len(traj) else 0.0
+        self._times: list[float] = []  # booked releases, sorted
+        self._flights: list[int] = []  # the flight of each
+        # Forbidden offsets depend on (route, speed) alone: with few such classes (the paper's
+        # 3 routes × 4 speeds), compute them once per class pair instead of once per booking.
+        keys = np.stack([traj.route.astype(float), traj.speed_mps])
+        classes, self._class = np.unique(keys, axis=1, return_inverse=True)
+        self._table: tuple[np.ndarray, np.ndarray] | None = None
+        k = classes.shape[1]
+        if 0 < k <= MAX_CLASSES:
+            rep = np.array([np.flatnonzero(self._class == c)[0] for c in range(k)])
+            a, b = np.repeat(rep, k), np.tile(rep, k)
+            lo, hi = leg_pair_offsets(traj, a, b, self.distance_m)
+            self._table = (lo.reshape(k, k, *lo.shape[1:]), hi.reshape(k, k, *hi.shape[1:]))
 
     def earliest(self, flight: int, now_s: float = -math.inf) -> float:
         """The earliest conflict-free release of ``flight`` at or after max(S_f, now)."""
         t0 = max(float(self.traj.scheduled_s[flight]), now_s)
-        # a booked flight that has arrived before t0 cannot meet one released after t0
-        others = np.flatnonzero(self._booked & (self.release_s + self._end > t0))
-        if not others.size:
-            return t0
-        lo, hi = leg_pair_offsets(self.traj, others, np.full(others.size, flight), self.distance_m)
-        base = self.release_s[others][:, None, None]
-        ok = ~np.isnan(lo)
-        return _earliest(t0, (base + lo)[ok] - MARGIN_S, (base + hi)[ok] + MARGIN_S)
+        own = float(self._end[flight])
+        while True:
+            first = bisect.bisect_right(self._times, t0 - self._max_duration)
+            last = bisect.bisect_left(self._times, t0 + SEARCH_WINDOW_S + own)
+            if first == last:
+                return t0
+            others = np.asarray(self._flights[first:last])
+            lo, hi = self._offsets(others, flight)
+            base = self.release_s[others][:, None, None]
+            ok = ~np.isnan(lo)
+            r = _earliest(t0, (base + lo)[ok] - MARGIN_S, (base + hi)[ok] + MARGIN_S)
+            if r <= t0 + SEARCH_WINDOW_S:
+                return r
+            t0 += SEARCH_WINDOW_S  # [t0, t0 + W] is taken: look at the next window
+
+    def _offsets(self, others: np.ndarray, flight: int) -> tuple[np.ndarray, np.ndarray]:
+        """Forbidden offsets R_flight − R_g for every g of ``others``, per leg pair."""
+        if self._table is None:
+            return leg_pair_offsets(
+                self.traj, others, np.full(others.size, flight), self.distance_m
+            )
+        ci, cj = self._class[others], self._class[flight]
+        return self._table[0][ci, cj], self._table[1][ci, cj]
 
     def book(self, flight: int, release_s: float) -> None:
         """Record ``flight`` as released at ``release_s``."""
         self.release_s[flight] = release_s
-        self._booked[flight] = True
+        k = bisect.bisect_right(self._times, release_s)
+        self._times.insert(k, release_s)
+        self._flights.insert(k, flight)
 
     def admit(self, flight: int, now_s: float = -math.inf) -> float:
         """Book ``flight`` at its earliest conflict-free release and return it [s]."""
@@ -163,9 +210,16 @@ def _pair_pieces(traj: Trajectories, horizon_s: np.ndarray, distance_m: float) -
             continue
         i = np.full(partners.size, order[a])
         lo, hi = leg_pair_offsets(traj, i, partners, distance_m)
+        twin = (traj.route[partners] == traj.route[i]) & (
+            traj.speed_mps[partners] == traj.speed_mps[i]
+        )
         for k, j in enumerate(partners.tolist()):
             forbidden = merged_intervals(lo[k].ravel() - MARGIN_S, hi[k].ravel() + MARGIN_S)
             d_lo, d_hi = s[j] - latest[i[0]], latest[j] - s[i[0]]
+            if twin[k]:
+                # Identical trajectories and S_i ≤ S_j: some optimal plan releases j no earlier
+                # than i (swapping two twins' releases keeps the plan feasible and its delay).
+                d_lo = max(d_lo, 0.0)
             forbidden = [(x, y) for x, y in forbidden if y > d_lo and x < d_hi]
             if not forbidden:
                 continue
@@ -231,7 +285,9 @@ def solve_conflict_free_milp(
 ) -> tuple[np.ndarray, dict[str, float | str]]:
     """Minimum-total-delay conflict-free releases (see the module docstring).
 
-    Pairs enter the model lazily: first those that the unplanned schedule violates, then,
+    Up to :data:`FULL_MODEL_PAIRS` constrained pairs, the whole model is solved at once (its
+    incumbents at a time limit are better). Beyond, pairs enter lazily: first those that the
+    unplanned schedule violates, then,
     round by round, every pair that the last solution violates. A round whose solution
     violates no pair is optimal for the full model (it solved a relaxation of it); a round
     whose solution does is repaired by booking first come, first served in its order. The
@@ -245,7 +301,10 @@ def solve_conflict_free_milp(
     total_first = float(np.sum(first - s))
     horizon = np.full(n, total_first + 1.0)
     pieces = _pair_pieces(traj, horizon, distance_m)
-    active = set(_violated(pieces, s))
+    if len(pieces) <= FULL_MODEL_PAIRS:
+        active = set(range(len(pieces)))
+    else:
+        active = set(_violated(pieces, s))
     rounds, best, bound, status = 0, first, -math.inf, "first_come"
     while True:
         rounds += 1
