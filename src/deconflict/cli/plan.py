@@ -215,7 +215,7 @@ def plan(
         typer.Option(
             "--min-spacing",
             help="Minimum time between consecutive planned passages at every resource (s), "
-            "alongside --capacity or alone; heuristic only. Range: (0, 3600] s.",
+            "alongside --capacity or alone (--method heuristic or milp). Range: (0, 3600] s.",
         ),
     ] = None,
     mip_gap: MipGapOpt = 0.0,
@@ -249,7 +249,9 @@ def plan(
         min_spacing_s=min_spacing_s,
     )
     if method == "separation" and min_spacing_s is not None:
-        raise InputError("--min-spacing needs a DCB method: add --method heuristic")
+        raise InputError(
+            "--min-spacing needs a DCB method: add --method heuristic or --method milp"
+        )
     if method == "separation" and (capacity is not None or resource_capacity):
         raise InputError("a capacity needs a DCB method: add --method milp or --method heuristic")
     for name, given in (("--time-limit", time_limit_s is not None), ("--mip-gap", mip_gap != 0)):

@@ -80,7 +80,7 @@ def simulate(
         typer.Option(
             "--min-spacing",
             help="Minimum time between consecutive planned passages at every resource (s), "
-            "alongside --capacity or alone; heuristic DCB only. Range: (0, 3600] s.",
+            "alongside --capacity or alone (--strategic heuristic or milp). Range: (0, 3600] s.",
         ),
     ] = None,
     window_s: Annotated[

@@ -152,8 +152,8 @@ class ExperimentConfig:
             )
         if self.strategic_method == "separation" and self.strategic.min_spacing_s:
             raise InputError(
-                "--min-spacing needs a DCB method: add --strategic heuristic (spacing alone, or "
-                "with --capacity)"
+                "--min-spacing needs a DCB method: add --strategic heuristic or --strategic milp "
+                "(spacing alone, or with --capacity)"
             )
         if self.tactical.model is not None and self.tactical_method != "marl":
             raise InputError(

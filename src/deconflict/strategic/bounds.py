@@ -7,7 +7,8 @@ flights, in order of ready time, the earliest window with room (an exchange
 argument: max(r, t) has decreasing differences in r, so the earlier-ready flight
 never loses by taking the earlier window).
 
-Upper bounds on each release in every optimal plan, from two arguments:
+Upper bounds on each release in every optimal plan, from two arguments (only the second with a
+minimum spacing):
 
 * *blocking*: in an optimum no flight can be moved earlier, so every instant between
   a flight's earliest possible release (given its predecessor) and its release is
@@ -28,23 +29,32 @@ from deconflict.strategic.problem import DCBProblem, window_index
 
 
 def single_resource_lower_bound(problem: DCBProblem) -> float:
-    """Largest over resources of the exact single-resource relaxation's total delay [s]."""
+    """Largest over resources of the exact single-resource relaxation's total delay [s].
+
+    With a minimum spacing s the single-resource problem also keeps passages s apart; the
+    greedy (each flight, in order of ready time, at the earliest time ≥ its ready time and
+    s after the one before that has room in its window) is still exact: by induction its
+    i-th passage is no later than the i-th of any feasible plan, since every earlier greedy
+    passage in that plan's window would be in that window in the plan too.
+    """
     base = float(np.sum(problem.earliest_s - problem.scheduled_s))
     best = base
-    w = problem.window_s
+    w, s = problem.window_s, problem.min_spacing_s
     for j in range(len(problem.resource_ids)):
         on = problem.passes[:, j]
         ready = np.sort(problem.earliest_s[on] + problem.eta_s[on, j])
-        k_ready = window_index(ready, w)
         cap = int(problem.capacity[j])
-        extra, k, used = 0.0, np.iinfo(np.int64).min, 0
-        for r, kr in zip(ready, k_ready, strict=True):
-            if kr > k:
-                k, used = int(kr), 0
-            elif used == cap:
-                k, used = k + 1, 0
+        extra, k, used, last = 0.0, np.iinfo(np.int64).min, 0, -np.inf
+        for r in ready:
+            t = max(float(r), last + s)
+            kt = int(window_index(t, w))
+            if kt == k and used == cap:
+                kt, t = k + 1, (k + 1) * w
+            if kt != k:
+                k, used = kt, 0
             used += 1
-            extra += max(0.0, k * w - r)
+            last = t
+            extra += t - r
         best = max(best, base + extra)
     return best
 
@@ -112,5 +122,7 @@ def release_upper_bounds(problem: DCBProblem, heuristic_release_s: np.ndarray) -
         Upper bound per flight, shape (n,) [s].
     """
     budget = _budget_bound(problem, problem.total_delay_s(heuristic_release_s))
-    blocking = _blocking_bound(problem, budget)
+    # A flight held by spacing waits behind a passage, not a full window: the blocking
+    # argument does not hold then, the budget does.
+    blocking = _blocking_bound(problem, budget) if problem.min_spacing_s == 0 else budget
     return np.maximum(np.minimum(budget, blocking), heuristic_release_s)

@@ -15,6 +15,14 @@
 
 The plan returned is always the best one found; ``info`` states its gap against
 the best proven lower bound, so a time limit never hides how far from optimal it is.
+
+With a minimum spacing (``min_spacing_s``) the same search runs on the candidate model
+with spacing rows (:mod:`.timeindexed`): the candidates add a release grid of
+:data:`~.timeindexed.SPACING_GRID_S` and the heuristic's and incumbent's releases, the
+ranges come from the delay budget alone (:mod:`.bounds`), and the bounds, which ignore the
+spacing rows or keep them exactly, stay valid. ``optimal`` then means optimal over the
+model's release times (``grid_s`` in ``info``); ``continuous_lower_bound_s`` is the bound
+proven before the last model, which holds for releases at any instant.
 """
 
 from __future__ import annotations
@@ -33,8 +41,14 @@ from deconflict.strategic.highs import solve_model
 from deconflict.strategic.lagrangian import Prices, improve_bound
 from deconflict.strategic.options import StrategicOptions
 from deconflict.strategic.problem import DCBProblem
-from deconflict.strategic.ranges import WindowRanges, narrowed_ranges, proven_ranges
+from deconflict.strategic.ranges import (
+    WindowRanges,
+    narrowed_by_time,
+    narrowed_ranges,
+    proven_ranges,
+)
 from deconflict.strategic.timeindexed import (
+    SPACING_GRID_S,
     CandidateModel,
     build_candidate_model,
     candidate_releases,
@@ -64,6 +78,16 @@ LOCAL_STEP_S = 2.0
 SLICE_FLIGHTS = 60
 """Flights free in one local model of a large problem (stretches overlap by half)."""
 
+SPACED_SLICE_FLIGHTS = 12
+"""Flights free in one local model of a problem with spacing (its models are denser)."""
+
+SPACED_MARGIN_S = 30.0
+"""Half-width of a local model of a problem with spacing, per step of the margin [s]."""
+
+SWEEP_GAIN = 1e-3
+"""With spacing, a sweep of local models that gains less than this share of the total delay
+ends the search at that margin (the grid lets sweeps creep down by a second at a time)."""
+
 BOUND_SHARE = 0.35
 """Share of a time limit kept for the lower bounds and the proof after the local search."""
 
@@ -81,9 +105,20 @@ class _Search:
     binaries: int = 0
     """Largest model solved so far."""
 
+    heuristic: np.ndarray = field(default_factory=lambda: np.empty(0))
+    """The first incumbent (a release set every model with spacing holds)."""
+
     @property
     def upper(self) -> float:
         return self.problem.total_delay_s(self.incumbent)
+
+    @property
+    def anchors(self) -> tuple[np.ndarray, ...]:
+        """Plans whose releases the candidates must hold (spacing only: otherwise every plan
+        the search meets is made of candidates already)."""
+        if self.problem.min_spacing_s == 0:
+            return ()
+        return (self.heuristic, self.incumbent)
 
     def left_s(self) -> float:
         if self.options.time_limit_s is None:
@@ -133,13 +168,14 @@ class _Search:
 def _slices(s: _Search) -> list[np.ndarray | None]:
     """Flight masks of the local models: everything, or overlapping stretches in time."""
     n = len(s.problem)
-    if n <= SLICE_FLIGHTS:
+    size = SPACED_SLICE_FLIGHTS if s.problem.min_spacing_s > 0 else SLICE_FLIGHTS
+    if n <= size:
         return [None]
     order = np.argsort(s.incumbent, kind="stable")
     out: list[np.ndarray | None] = []
-    for first in range(0, n - SLICE_FLIGHTS // 2, SLICE_FLIGHTS // 2):
+    for first in range(0, n - size // 2, size // 2):
         mask = np.zeros(n, dtype=bool)
-        mask[order[first : first + SLICE_FLIGHTS]] = True
+        mask[order[first : first + size]] = True
         out.append(mask)
     return out
 
@@ -148,10 +184,13 @@ def _local_step(
     s: _Search, proven: WindowRanges, margin: int, free: np.ndarray | None, limit_s: float
 ) -> bool:
     """Solve one local model; False when it is too large to build."""
-    ranges = narrowed_ranges(s.problem, proven, s.incumbent, margin, free)
-    if count_candidates(s.problem, ranges, s.options.milp_max_binaries) is None:
+    if s.problem.min_spacing_s > 0:
+        ranges = narrowed_by_time(s.problem, proven, s.incumbent, margin * SPACED_MARGIN_S, free)
+    else:
+        ranges = narrowed_ranges(s.problem, proven, s.incumbent, margin, free)
+    if count_candidates(s.problem, ranges, s.options.milp_max_binaries, s.anchors) is None:
         return False
-    cm = build_candidate_model(s.problem, ranges)
+    cm = build_candidate_model(s.problem, ranges, anchors=s.anchors)
     before = s.upper
     s.solve(cm, limit_s)
     log.debug(
@@ -177,7 +216,7 @@ def _local_search(s: _Search, proven: WindowRanges) -> None:
                     or not _local_step(s, proven, margin, free, min(step, LOCAL_STEP_S))
                 ):
                     return
-            if s.upper >= before - 1e-9:
+            if s.upper >= before - 1e-9 - SWEEP_GAIN * s.upper * (s.problem.min_spacing_s > 0):
                 break
 
 
@@ -185,9 +224,12 @@ def _lagrangian_lower(s: _Search, proven: WindowRanges) -> Prices | None:
     """Raise ``s.lower`` by the Lagrangian bound priced with the LP duals of a local model
     around the incumbent; returns the best prices (None when no LP could be solved)."""
     ranges = narrowed_ranges(s.problem, proven, s.incumbent, LOCAL_MARGINS[0])
-    if not s.problem.passes.any() or count_candidates(s.problem, ranges, DUAL_MODEL_MAX) is None:
+    if (
+        not s.problem.passes.any()
+        or count_candidates(s.problem, ranges, DUAL_MODEL_MAX, s.anchors) is None
+    ):
         return None
-    cm = build_candidate_model(s.problem, ranges)
+    cm = build_candidate_model(s.problem, ranges, anchors=s.anchors)
     left = s.left_s()
     lp = solve_model(cm.model, relax=True, time_limit_s=None if math.isinf(left) else 0.8 * left)
     if lp.row_dual is None:
@@ -210,7 +252,7 @@ def _prove(s: _Search, prices: Prices | None) -> None:
     """Fix candidates by the Lagrangian prices, then solve what is left over proven ranges."""
     problem, options = s.problem, s.options
     proven = proven_ranges(problem, s.incumbent)
-    cands = candidate_releases(problem, proven, FIXING_MAX)
+    cands = candidate_releases(problem, proven, FIXING_MAX, s.anchors)
     if cands is None:
         return
     if prices is not None:
@@ -240,9 +282,14 @@ def solve_milp(
     """
     heuristic = heuristic_releases(problem)
     s = _Search(problem, options, heuristic, single_resource_lower_bound(problem))
+    s.heuristic = heuristic
     proven = proven_ranges(problem, heuristic)
     _local_search(s, proven)
-    prices = _lagrangian_lower(s, proven) if not s.closed() and s.left_s() > 0 else None
+    # With spacing, the LP of a local model is slow (its packing rows are many and
+    # degenerate) and prices only the window rows: the Lagrangian bound is left out.
+    priced = problem.min_spacing_s == 0 and not s.closed() and s.left_s() > 0
+    prices = _lagrangian_lower(s, proven) if priced else None
+    continuous_lower = min(s.lower, s.upper)
     if not s.closed() and s.left_s() > 0:
         _prove(s, prices)
     if s.left_s() <= 0:
@@ -264,6 +311,9 @@ def solve_milp(
         "binaries": float(s.binaries),
         "solve_time_s": time.perf_counter() - s.start,
     }
+    if problem.min_spacing_s > 0:
+        info["grid_s"] = SPACING_GRID_S
+        info["continuous_lower_bound_s"] = continuous_lower
     log.info(
         "MILP %s: total delay %.1f s, gap %.3g, %d binaries, %.2f s",
         status,

@@ -89,3 +89,20 @@ def narrowed_ranges(
     if free is not None:
         r_lo, r_hi = np.where(free, r_lo, center_s), np.where(free, r_hi, center_s)
     return consistent_ranges(problem, r_lo, r_hi, proven=False)
+
+
+def narrowed_by_time(
+    problem: DCBProblem,
+    around: WindowRanges,
+    center_s: np.ndarray,
+    half_width_s: float,
+    free: np.ndarray | None = None,
+) -> WindowRanges:
+    """``around`` cut to ``half_width_s`` either side of the plan ``center_s`` (the local
+    models of a spacing problem, whose flights wait seconds behind passages, not windows);
+    flights outside the mask ``free`` are fixed at ``center_s``."""
+    r_lo = np.minimum(np.maximum(around.release_lo_s, center_s - half_width_s), center_s)
+    r_hi = np.maximum(np.minimum(around.release_hi_s, center_s + half_width_s), center_s)
+    if free is not None:
+        r_lo, r_hi = np.where(free, r_lo, center_s), np.where(free, r_hi, center_s)
+    return consistent_ranges(problem, r_lo, r_hi, proven=False)

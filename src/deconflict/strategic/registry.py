@@ -55,12 +55,6 @@ def _dcb(method: str, options: StrategicOptions, solve: Solver) -> Planner:
 
 
 def _milp(options: StrategicOptions) -> Planner:
-    if options.min_spacing_s:
-        raise InputError(
-            "--min-spacing is planned by the heuristic (--strategic heuristic); the MILP "
-            "does not model spacing yet"
-        )
-
     def solve(problem: DCBProblem) -> tuple[np.ndarray, dict[str, float | str]]:
         from deconflict.strategic.milp import solve_milp
 

@@ -15,11 +15,33 @@ Every row but capacity is a difference of two binaries, so each origin's own
 polytope is integral: the LP relaxation prices every origin's chain exactly and is
 only relaxed where origins share a window. The paper's bilinear window constraints
 (R + T − B_n) ω ≥ 0 ... ≤ W disappear: a candidate's windows are known in advance.
+
+**Minimum spacing s at resources** (``min_spacing_s``). Consecutive passages at p at least s
+apart is the same as: every half-open interval [τ, τ + s) holds at most one passage at p. It
+suffices to take τ at the candidate passage times (two passages closer than s both lie in the
+interval that starts at the earlier one), and for each flight the candidates passing p inside
+[τ, τ + s) are a run q ∈ [a, b) of its sorted candidates, so each interval is one packing row
+
+    Σ_f (u_{f,a_f(τ)} − u_{f,b_f(τ)}) ≤ 1                   (spacing at p from τ)
+
+of the capacity rows' shape (a window of length s and capacity 1, sliding). These are clique
+inequalities of the conflict graph of (flight, release) pairs: the LP relaxation stays tight
+(big-M disjunctions with one ordering binary per pair, the alternative, relax to nothing and
+leave the search to branching). A row is kept only where a new passage enters the interval
+(the others are contained in the row before them). Spacing makes a flight wait behind
+another flight's passage, at R_g + T_{g,p} − T_{f,p} + s: such times chain across flights
+without end, so with spacing the candidates also hold every multiple of
+:data:`SPACING_GRID_S` in the range, and the releases of given plans (``anchors``: the
+heuristic's and the incumbent's, so a warm start is always a point of the model). The
+optimum is then exact on that set of release times; what the continuous optimum could still
+gain is bounded by the lower bounds of :mod:`.bounds` and :mod:`.lagrangian` (they ignore the
+grid), and the solve reports both.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,6 +53,8 @@ from deconflict.strategic.ranges import WindowRanges
 
 MERGE_S = 1e-7
 """Candidates closer than this are one [s] (float noise of different constructions)."""
+SPACING_GRID_S = 1.0
+"""Step of the release grid added to the candidates when a minimum spacing is planned [s]."""
 
 
 @dataclass(frozen=True)
@@ -69,14 +93,22 @@ class CandidateModel:
 
 
 def candidate_releases(
-    problem: DCBProblem, ranges: WindowRanges, limit: int | None = None
+    problem: DCBProblem,
+    ranges: WindowRanges,
+    limit: int | None = None,
+    anchors: Sequence[np.ndarray] = (),
+    grid_s: float = SPACING_GRID_S,
 ) -> tuple[np.ndarray, ...] | None:
     """Sorted candidate releases per flight inside ``ranges`` (see the module docstring).
+
+    With a minimum spacing, every multiple of ``grid_s`` and the release of each plan of
+    ``anchors`` (shape (n,) [s] each) inside the range is a candidate too.
 
     Returns None as soon as more than ``limit`` binaries (candidates beyond each flight's
     first) would be needed.
     """
     w, delta = problem.window_s, problem.separation_s
+    spaced = problem.min_spacing_s > 0
     out: list[np.ndarray] = [np.empty(0)] * len(problem)
     total = 0
     for seq in problem.sequences:
@@ -84,6 +116,11 @@ def candidate_releases(
         for f in seq:
             lo, hi = float(ranges.release_lo_s[f]), float(ranges.release_hi_s[f])
             parts = [np.array([lo])]
+            if spaced:
+                parts.append(
+                    np.arange(math.ceil(lo / grid_s), math.floor(hi / grid_s) + 1) * grid_s
+                )
+                parts += [np.asarray(a, dtype=float)[[f]] for a in anchors]
             for j in np.flatnonzero(problem.passes[f]):
                 eta = float(problem.eta_s[f, j])
                 k = np.arange(math.ceil((lo + eta) / w), math.floor((hi + eta) / w) + 1)
@@ -102,9 +139,11 @@ def candidate_releases(
     return tuple(out)
 
 
-def count_candidates(problem: DCBProblem, ranges: WindowRanges, limit: int) -> int | None:
+def count_candidates(
+    problem: DCBProblem, ranges: WindowRanges, limit: int, anchors: Sequence[np.ndarray] = ()
+) -> int | None:
     """Binaries the model over ``ranges`` needs, or None when more than ``limit``."""
-    cands = candidate_releases(problem, ranges, limit)
+    cands = candidate_releases(problem, ranges, limit, anchors)
     return None if cands is None else sum(c.size - 1 for c in cands)
 
 
@@ -153,7 +192,7 @@ class _Rows:
         )
 
 
-def _col(first: int, size: int, q: np.ndarray) -> np.ndarray:
+def _col(first: int | np.ndarray, size: int | np.ndarray, q: np.ndarray) -> np.ndarray:
     """Column of u_{f,q} (flight with ``size`` candidates), -1 for q ≤ 0, -2 for q ≥ size."""
     return np.where(q <= 0, -1, np.where(q >= size, -2, first + q - 1))
 
@@ -162,10 +201,13 @@ def build_candidate_model(
     problem: DCBProblem,
     ranges: WindowRanges,
     candidates: tuple[np.ndarray, ...] | None = None,
+    anchors: Sequence[np.ndarray] = (),
 ) -> CandidateModel:
     """The MILP over the candidates inside ``ranges`` (or over ``candidates``, a subset that
     still holds an optimal plan: a flight's successor then takes its next candidate up)."""
-    cands = candidates if candidates is not None else candidate_releases(problem, ranges)
+    cands = (
+        candidates if candidates is not None else candidate_releases(problem, ranges, None, anchors)
+    )
     assert cands is not None
     sizes = np.array([c.size for c in cands])
     first = np.concatenate([[0], np.cumsum(sizes - 1)[:-1]])
@@ -183,6 +225,8 @@ def build_candidate_model(
     cap_rows: list[tuple[int, int, int]] = []
     for j in range(len(problem.resource_ids)):
         _capacity(problem, cands, first, j, rows, cap_rows)
+        if problem.min_spacing_s > 0:
+            _spacing(problem, cands, first, j, rows)
     offset = float(sum(c[0] for c in cands) - np.sum(problem.scheduled_s))
     model = MilpModel(
         cost,
@@ -247,3 +291,34 @@ def _capacity(
         coefs = np.tile([1.0, -1.0], len(members))
         if rows.add(pairs, coefs, -math.inf, cap):
             index.append((len(rows.lo) - 1, j, k))
+
+
+def _spacing(
+    problem: DCBProblem, cands: tuple[np.ndarray, ...], first: np.ndarray, j: int, rows: _Rows
+) -> None:
+    """At most one passage at resource j in [τ, τ + s) for every candidate passage time τ
+    where a passage enters the interval (the module docstring)."""
+    on = np.flatnonzero(problem.passes[:, j])
+    passage = [cands[f] + problem.eta_s[f, j] for f in on]  # sorted, as the candidates
+    if len(passage) < 2:
+        return
+    span = problem.min_spacing_s - MERGE_S  # passages s − MERGE_S apart pass verify_plan
+    taus = np.unique(np.concatenate(passage))
+    ends = np.searchsorted(taus, taus + span)
+    taus = taus[np.concatenate([[True], ends[1:] > ends[:-1]])]
+    a = np.stack([np.searchsorted(p, taus - MERGE_S) for p in passage])  # (flights, rows)
+    b = np.stack([np.searchsorted(p, taus + span) for p in passage])
+    sizes = np.array([p.size for p in passage])
+    for i in range(taus.size):
+        inside = np.flatnonzero(b[:, i] > a[:, i])
+        if inside.size < 2:
+            continue
+        fl = on[inside]
+        cols = np.stack(
+            [
+                _col(first[fl], sizes[inside], a[inside, i]),
+                _col(first[fl], sizes[inside], b[inside, i]),
+            ],
+            axis=1,
+        ).ravel()
+        rows.add(cols, np.tile([1.0, -1.0], inside.size), -math.inf, 1.0)
