@@ -29,14 +29,17 @@ def passage_gaps(p, release):
     return gaps
 
 
+def flight_lists(horizon_s: float, most: int) -> st.SearchStrategy:
+    """(route, scheduled departure) lists for the property tests."""
+    return st.lists(
+        st.tuples(st.sampled_from(["U", "D", "C"]), st.floats(0, horizon_s)),
+        min_size=2,
+        max_size=most,
+    )
+
+
 @settings(max_examples=60, deadline=None, derandomize=True)
-@given(
-    st.lists(
-        st.tuples(st.sampled_from(["U", "D", "C"]), st.floats(0, 600)), min_size=2, max_size=25
-    ),
-    st.sampled_from([None, 2, 4]),
-    st.floats(5.0, 60.0),
-)
+@given(flight_lists(600, 25), st.sampled_from([None, 2, 4]), st.floats(5.0, 60.0))
 def test_heuristic_plans_never_break_the_spacing(flights, capacity, spacing):
     routes, departures = zip(*flights, strict=True)
     p = problem(list(routes), list(departures), capacity=capacity, min_spacing_s=spacing)
@@ -155,14 +158,9 @@ def test_milp_with_spacing_is_the_optimum_over_its_own_release_grid(seed):
 
 
 @settings(max_examples=30, deadline=None, derandomize=True)
-@given(
-    st.lists(
-        st.tuples(st.sampled_from(["U", "D", "C"]), st.floats(0, 300)), min_size=2, max_size=10
-    ),
-    st.sampled_from([None, 2, 4]),
-    st.floats(5.0, 40.0),
-)
+@given(flight_lists(300, 10), st.sampled_from([None, 2, 4]), st.floats(5.0, 40.0))
 def test_milp_plans_never_break_the_spacing(flights, capacity, spacing):
+    # the planner verifies every plan (capacity, Δ, R >= S, spacing) before returning it
     routes, departures = zip(*flights, strict=True)
     p = problem(list(routes), list(departures), capacity=capacity, min_spacing_s=spacing)
     plan = make_planner("milp", StrategicOptions(capacity=capacity, min_spacing_s=spacing))(
