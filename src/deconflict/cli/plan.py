@@ -230,7 +230,7 @@ def plan(
         typer.Option(
             "--min-spacing",
             help="Minimum time between consecutive planned passages at every resource (s), "
-            "alongside --capacity or alone; heuristic only. Range: (0, 3600] s.",
+            "alongside --capacity or alone (--method heuristic or milp). Range: (0, 3600] s.",
         ),
     ] = None,
     mip_gap: MipGapOpt = 0.0,
