@@ -20,7 +20,7 @@ import pytest
 import torch
 
 from deconflict.rl.model import load_model
-from tests.cli_helpers import run_cli
+from tests.cli_helpers import kill_at_every_write, run_cli
 
 SWEEP = ["experiment", "capacity-sweep", "--capacities", "1", "--tactical", "none,rule"]
 SWEEP += ["--runs", "1", "--chunk", "1", "--workers", "1"]
@@ -30,10 +30,6 @@ TRAIN += ["--eval-every", "1", "--eval-episodes", "2", "--episodes", "6", "--no-
 REPRODUCE = ["reproduce", "--quick", "--basis", "default", "--workers", "1", "--chunk", "2"]
 REPRODUCE_TABLES = ("episodes.csv", "pmac.json", "capacity_sweep.csv", "comparison.csv")
 REPRODUCE_TABLES += ("sensitivity.csv",)
-
-
-class Killed(BaseException):
-    """Stands for the process being killed."""
 
 
 def tables(folder: Path, names) -> dict[str, bytes]:
@@ -49,39 +45,6 @@ def weights(path: Path) -> dict[str, torch.Tensor]:
 def same_weights(a: Path, b: Path) -> bool:
     wa, wb = weights(a), weights(b)
     return wa.keys() == wb.keys() and all(torch.equal(wa[k], wb[k]) for k in wa)
-
-
-def kill_at_every_write(args, tmp_path, capsys, monkeypatch, check, step: int = 1) -> int:
-    """Run ``args`` into a new folder killed at its n-th rename, for n = 1, 1 + step, ...
-    until it finishes untouched; after each kill, resume it and ``check(folder)``. Returns
-    the kills."""
-    real = os.replace
-    killed_at: list[int] = []
-    for n in range(1, 400, step):
-        folder = tmp_path / f"k{n}"
-        calls = {"n": 0}
-
-        def replace(src, dst, n=n, calls=calls):
-            calls["n"] += 1
-            if calls["n"] == n:
-                raise Killed
-            real(src, dst)
-
-        monkeypatch.setattr(os, "replace", replace)
-        try:
-            res = run_cli([*args, "--out", str(folder)], capsys)
-        except Killed:
-            res = None
-        finally:
-            monkeypatch.setattr(os, "replace", real)
-        if res is not None:  # n is past the last write: the run finished untouched
-            assert res.code == 0, res.err
-            return len(killed_at)
-        killed_at.append(n)
-        res = run_cli([*args, "--out", str(folder)], capsys)
-        assert res.code == 0, (n, res.err)
-        check(folder, n)
-    raise AssertionError("the command never finished")
 
 
 @pytest.fixture

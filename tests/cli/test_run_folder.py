@@ -17,15 +17,10 @@ import time
 
 import pytest
 
-import deconflict.experiments.rundir as rundir
-from tests.cli_helpers import run_cli
+from tests.cli_helpers import kill_at_every_write, run_cli
 
 ARGS = ["simulate", "--runs", "24", "--batch-size", "2", "--seed", "5", "--json"]
 TABLES = ("flights.csv", "events.csv", "episodes.csv")
-
-
-class Killed(BaseException):
-    """Stands for the process being killed."""
 
 
 def tables(folder):
@@ -49,36 +44,13 @@ def test_a_kill_at_every_write_resumes_to_identical_tables(
     reference, tmp_path, capsys, monkeypatch
 ):
     capsys.readouterr()
-    real = os.replace
-    kills = 0
-    for n in range(1, 200):
-        folder = tmp_path / f"k{n}"
-        calls = {"n": 0}
 
-        def replace(src, dst, n=n, calls=calls):
-            calls["n"] += 1
-            if calls["n"] == n:
-                raise Killed
-            real(src, dst)
-
-        monkeypatch.setattr(rundir.os, "replace", replace)
-        try:
-            res = run_cli([*ARGS, "--out", str(folder)], capsys)
-        except Killed:
-            res = None
-        monkeypatch.setattr(rundir.os, "replace", real)
-        if res is not None:  # n is past the last write: the run finished untouched
-            assert res.code == 0
-            break
-        kills += 1
-        # the folder is resumable: the same command finishes it, to the same bytes
-        res = run_cli([*ARGS, "--out", str(folder)], capsys)
-        assert res.code == 0, (n, res.err)
+    def check(folder, n):  # the resumed folder holds the same bytes as the uninterrupted one
         assert tables(folder) == tables(reference), f"kill at write {n}"
         assert not (folder / "parts").exists()
-        summary = json.loads((folder / "summary.json").read_text())
-        assert summary["runs"] == 24
-    assert kills >= 50
+        assert json.loads((folder / "summary.json").read_text())["runs"] == 24
+
+    assert kill_at_every_write(ARGS, tmp_path, capsys, monkeypatch, check) >= 50
 
 
 def test_rerun_is_complete_other_experiment_refused_overwrite_replaces(reference, tmp_path, capsys):
