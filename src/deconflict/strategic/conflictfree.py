@@ -30,6 +30,7 @@ import time
 import numpy as np
 
 from deconflict.strategic.pairs import (
+    Buffer,
     Trajectories,
     leg_pair_offsets,
     min_distances,
@@ -60,9 +61,12 @@ def _earliest(t0: float, lo: np.ndarray, hi: np.ndarray) -> float:
 class ConflictFreeBook:
     """Online first-come-first-served conflict-free booking of one schedule's flights."""
 
-    def __init__(self, traj: Trajectories, distance_m: float) -> None:
+    def __init__(self, traj: Trajectories, distance_m: float, buffer: Buffer | None = None) -> None:
         self.traj = traj
         self.distance_m = float(distance_m)
+        self.buffer = buffer
+        """Widening of every forbidden interval (a robust plan); None = the nominal ones."""
+        self._reach_s = 0.0 if buffer is None else buffer.max_s
         self.release_s = np.full(len(traj), np.nan)
         self._end = traj.duration_s
         self._booked = np.zeros(len(traj), dtype=bool)
@@ -71,10 +75,13 @@ class ConflictFreeBook:
         """The earliest conflict-free release of ``flight`` at or after max(S_f, now)."""
         t0 = max(float(self.traj.scheduled_s[flight]), now_s)
         # a booked flight that has arrived before t0 cannot meet one released after t0
-        others = np.flatnonzero(self._booked & (self.release_s + self._end > t0))
+        # (nor, in a robust plan, come within the buffer of doing so)
+        others = np.flatnonzero(self._booked & (self.release_s + self._end + self._reach_s > t0))
         if not others.size:
             return t0
-        lo, hi = leg_pair_offsets(self.traj, others, np.full(others.size, flight), self.distance_m)
+        lo, hi = leg_pair_offsets(
+            self.traj, others, np.full(others.size, flight), self.distance_m, self.buffer
+        )
         base = self.release_s[others][:, None, None]
         ok = ~np.isnan(lo)
         return _earliest(t0, (base + lo)[ok] - MARGIN_S, (base + hi)[ok] + MARGIN_S)
@@ -92,11 +99,14 @@ class ConflictFreeBook:
 
 
 def first_come_releases(
-    traj: Trajectories, distance_m: float, order: np.ndarray | None = None
+    traj: Trajectories,
+    distance_m: float,
+    order: np.ndarray | None = None,
+    buffer: Buffer | None = None,
 ) -> np.ndarray:
     """Admit every flight at its earliest free release, in ``order`` (default: scheduled
-    order, ties by index)."""
-    book = ConflictFreeBook(traj, distance_m)
+    order, ties by index); with ``buffer``, outside the widened intervals (robust)."""
+    book = ConflictFreeBook(traj, distance_m, buffer)
     if order is None:
         order = np.argsort(traj.scheduled_s, kind="stable")
     for f in order:
@@ -144,17 +154,45 @@ def verify_conflict_free(traj: Trajectories, release_s: np.ndarray, distance_m: 
     return int(i.size)
 
 
+def verify_buffered(
+    traj: Trajectories, release_s: np.ndarray, distance_m: float, buffer: Buffer
+) -> None:
+    """Raise :class:`PlanError` unless every pair's release offset lies outside its widened
+    forbidden intervals (a robust plan keeps its buffers, not only D)."""
+    release = np.asarray(release_s, dtype=float)
+    order = np.argsort(release, kind="stable")
+    rel = release[order]
+    last = np.searchsorted(rel, rel + traj.duration_s[order] + buffer.max_s, side="right")
+    for a in range(len(rel)):
+        partners = order[a + 1 : last[a]]
+        if not partners.size:
+            continue
+        i = np.full(partners.size, order[a])
+        lo, hi = leg_pair_offsets(traj, i, partners, distance_m, buffer)
+        delta = (release[partners] - release[i])[:, None, None]
+        inside = (delta > lo + RELEASE_TOLERANCE_S) & (delta < hi - RELEASE_TOLERANCE_S)
+        if np.any(inside):
+            k = int(np.flatnonzero(inside.any(axis=(1, 2)))[0])
+            raise PlanError(
+                f"robust conflict-free plan: flights {order[a]} and {partners[k]} are "
+                "released inside a buffered forbidden offset"
+            )
+
+
 _Pieces = tuple[int, int, list[tuple[float, float]], float, float]
 
 
-def _pair_pieces(traj: Trajectories, horizon_s: np.ndarray, distance_m: float) -> list[_Pieces]:
+def _pair_pieces(
+    traj: Trajectories, horizon_s: np.ndarray, distance_m: float, buffer: Buffer | None = None
+) -> list[_Pieces]:
     """Per pair (i, j) that can conflict within the horizon: the allowed pieces of its offset
     axis δ = R_j − R_i, and δ's range [lo, hi]."""
     s, n = traj.scheduled_s, len(traj)
     latest = s + horizon_s
     # pairs whose windows [S, latest + T] overlap: a sweep over the widened windows
     order = np.argsort(s, kind="stable")
-    end = latest[order] + traj.duration_s[order]
+    reach = 0.0 if buffer is None else buffer.max_s
+    end = latest[order] + traj.duration_s[order] + reach
     last = np.searchsorted(s[order], end, side="right")
     out = []
     for a in range(n):
@@ -162,7 +200,7 @@ def _pair_pieces(traj: Trajectories, horizon_s: np.ndarray, distance_m: float) -
         if not partners.size:
             continue
         i = np.full(partners.size, order[a])
-        lo, hi = leg_pair_offsets(traj, i, partners, distance_m)
+        lo, hi = leg_pair_offsets(traj, i, partners, distance_m, buffer)
         for k, j in enumerate(partners.tolist()):
             forbidden = merged_intervals(lo[k].ravel() - MARGIN_S, hi[k].ravel() + MARGIN_S)
             d_lo, d_hi = s[j] - latest[i[0]], latest[j] - s[i[0]]
@@ -228,6 +266,7 @@ def solve_conflict_free_milp(
     *,
     time_limit_s: float | None = None,
     mip_gap: float = 0.0,
+    buffer: Buffer | None = None,
 ) -> tuple[np.ndarray, dict[str, float | str]]:
     """Minimum-total-delay conflict-free releases (see the module docstring).
 
@@ -240,11 +279,11 @@ def solve_conflict_free_milp(
     from deconflict.strategic.highs import MilpModel, solve_model
 
     t_start = time.perf_counter()
-    first = first_come_releases(traj, distance_m)
+    first = first_come_releases(traj, distance_m, buffer=buffer)
     s, n = traj.scheduled_s, len(traj)
     total_first = float(np.sum(first - s))
     horizon = np.full(n, total_first + 1.0)
-    pieces = _pair_pieces(traj, horizon, distance_m)
+    pieces = _pair_pieces(traj, horizon, distance_m, buffer)
     active = set(_violated(pieces, s))
     rounds, best, bound, status = 0, first, -math.inf, "first_come"
     while True:
@@ -279,7 +318,9 @@ def solve_conflict_free_milp(
         candidate = np.maximum(result.x[:n], s)
         missing = _violated(pieces, candidate)
         if missing:  # repair: first come in the candidate's order, which is always feasible
-            candidate = first_come_releases(traj, distance_m, np.argsort(candidate, kind="stable"))
+            candidate = first_come_releases(
+                traj, distance_m, np.argsort(candidate, kind="stable"), buffer
+            )
         if np.sum(candidate - s) < np.sum(best - s):
             best = candidate
         if not missing or result.status != "optimal":

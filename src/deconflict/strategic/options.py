@@ -33,6 +33,10 @@ CONFLICT_FREE_TIME_LIMIT_S = 10.0
 proves optimality at 30 flights; the plan returned reports its gap)."""
 MIP_GAP = Range(0, 1, hi_open=True)
 """Allowed relative MILP gap."""
+ROBUST_QUANTILE = Range(0, 1, lo_open=True, hi_open=True)
+"""Allowed quantile q of a robust plan's buffers."""
+DEFAULT_ROBUST_QUANTILE = 0.95
+"""q of a robust plan's buffers when an ETA model is given without one."""
 
 
 @dataclass(frozen=True)
@@ -64,6 +68,12 @@ class StrategicOptions:
     min_distance_m: float | None = None
     """Separation distance D that a conflict-free plan keeps between every pair of nominal
     trajectories [m]; None = :data:`DEFAULT_MIN_DISTANCE_M` (conflict-free methods only)."""
+    eta_model: str | None = None
+    """ETA-uncertainty model file (:mod:`.eta_model`) whose buffers widen every forbidden
+    offset of a conflict-free plan (a robust plan); None = the nominal plan."""
+    robust_quantile: float | None = None
+    """Quantile q of the pair's relative passage-time error that each buffer covers, in (0, 1);
+    None = :data:`DEFAULT_ROBUST_QUANTILE` (only with ``eta_model``)."""
 
     def __post_init__(self) -> None:
         POSITIVE_INT.check("capacity (--capacity, flights per window)", self.capacity)
@@ -83,6 +93,18 @@ class StrategicOptions:
         POSITIVE_INT.check("milp_max_binaries", self.milp_max_binaries)
         MIN_SPACING_S.check("min_spacing_s (--min-spacing)", self.min_spacing_s)
         MIN_DISTANCE_M.check("min_distance_m (--min-distance)", self.min_distance_m)
+        ROBUST_QUANTILE.check("robust_quantile (--robust-quantile)", self.robust_quantile)
+        if self.robust_quantile is not None and self.eta_model is None:
+            raise InputError(
+                "--robust-quantile sizes the buffers of an ETA model: add --eta-model FILE "
+                "(learnt with 'deconflict eta-model') or leave --robust-quantile out"
+            )
+
+    @property
+    def resolved_robust_quantile(self) -> float:
+        """q actually used by a robust plan."""
+        q = self.robust_quantile
+        return q if q is not None else DEFAULT_ROBUST_QUANTILE
 
     @property
     def resolved_min_distance_m(self) -> float:
@@ -111,6 +133,7 @@ _APPLIES: tuple[tuple[str, str, frozenset[str]], ...] = (
     ("--eta-mode", "eta_mode", frozenset({"milp", "heuristic"})),
     ("--separation", "separation_s", frozenset({"separation", "milp", "heuristic"})),
     ("--min-distance", "min_distance_m", frozenset({"conflict-free", "conflict-free-online"})),
+    ("--eta-model", "eta_model", frozenset({"conflict-free", "conflict-free-online"})),
     ("--time-limit", "time_limit_s", frozenset({"milp", "conflict-free"})),
     ("--mip-gap", "mip_gap", frozenset({"milp", "conflict-free"})),
     ("milp_max_binaries", "milp_max_binaries", frozenset({"milp"})),

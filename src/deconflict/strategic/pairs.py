@@ -24,6 +24,7 @@ overtakes of different cruise speeds are all the same case here.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -33,6 +34,20 @@ from deconflict.errors import InputError
 from deconflict.sim.routes import RouteTable
 
 _EPS = 1e-12
+
+
+class Buffer(Protocol):
+    """A time buffer per leg pair from the planned times at which each flight leaves its leg
+    (:class:`~deconflict.strategic.eta_model.PairBuffers` is one)."""
+
+    @property
+    def max_s(self) -> float:
+        """The largest buffer it gives [s]."""
+        ...
+
+    def __call__(self, tau_i_s: np.ndarray, tau_j_s: np.ndarray) -> np.ndarray:
+        """Buffer [s] per element of the broadcast of the two arrays of times [s]."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -103,13 +118,19 @@ def _quadratic_range(
 
 
 def leg_pair_offsets(
-    traj: Trajectories, i: np.ndarray, j: np.ndarray, distance_m: float
+    traj: Trajectories,
+    i: np.ndarray,
+    j: np.ndarray,
+    distance_m: float,
+    buffer: Buffer | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Forbidden release offsets R_j − R_i of flight pairs (i, j), per leg pair.
 
     Returns (lo, hi), each of shape (m, L, L) [s]: the pair comes closer than ``distance_m``
     exactly for offsets in the open interval (lo, hi) of some leg pair; NaN = never on that
-    leg pair. The union over the last two axes is the pair's forbidden set.
+    leg pair. The union over the last two axes is the pair's forbidden set. With ``buffer``,
+    each interval is widened on both sides by ``buffer(τ_i, τ_j)``, τ being the planned time
+    since release at which each flight leaves its leg (a robust plan, :mod:`.eta_model`).
     """
     i, j = np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64)
     pa, va, ta, a0, ea = traj.legs(i)
@@ -151,6 +172,9 @@ def leg_pair_offsets(
     with np.errstate(all="ignore"):
         lo = np.nanmin(np.where(present[..., None], stack, 0.0), axis=-1) + shift
         hi = np.nanmax(np.where(present[..., None], stack, 0.0), axis=-1) + shift
+    if buffer is not None:
+        pad = buffer((a0 + ta)[:, :, None], (b0 + tb)[:, None, :])
+        lo, hi = lo - pad, hi + pad
     return np.where(present, lo, np.nan), np.where(present, hi, np.nan)
 
 

@@ -85,29 +85,46 @@ def _heuristic(options: StrategicOptions) -> Planner:
 
 
 def _conflict_free(method: str, options: StrategicOptions) -> Planner:
-    """A conflict-free planner (:mod:`.conflictfree`): optimal or first come, first served."""
+    """A conflict-free planner (:mod:`.conflictfree`): optimal or first come, first served;
+    robust (every forbidden offset widened by an ETA model's buffers) with ``eta_model``."""
+    from pathlib import Path
+
     distance = options.resolved_min_distance_m
+    model = None
+    if options.eta_model is not None:
+        from deconflict.strategic.eta_model import EtaModel
+
+        model = EtaModel.load(Path(options.eta_model))
+        buffer = model.pair_buffers(options.resolved_robust_quantile)
 
     def plan(schedule: Schedule, network: Network) -> DelayPlan:
         from deconflict.strategic.conflictfree import (
             first_come_releases,
             solve_conflict_free_milp,
+            verify_buffered,
             verify_conflict_free,
         )
         from deconflict.strategic.pairs import Trajectories
 
+        robust = None
+        if model is not None:
+            model.check_matches(str(options.eta_model), network)
+            robust = buffer
         traj = Trajectories.of(schedule, network)
         if method == "conflict-free":
             limit = options.time_limit_s or CONFLICT_FREE_TIME_LIMIT_S
             release, info = solve_conflict_free_milp(
-                traj, distance, time_limit_s=limit, mip_gap=options.mip_gap
+                traj, distance, time_limit_s=limit, mip_gap=options.mip_gap, buffer=robust
             )
         else:
             t0 = time.perf_counter()
-            release = first_come_releases(traj, distance)
+            release = first_come_releases(traj, distance, buffer=robust)
             info = {"solve_time_s": time.perf_counter() - t0}
         pairs = verify_conflict_free(traj, release, distance)
         info = {**info, "min_distance_m": distance, "pairs_checked": float(pairs)}
+        if robust is not None:
+            verify_buffered(traj, release, distance, robust)
+            info = {**info, "robust_quantile": robust.q, "max_buffer_s": robust.max_s}
         return DelayPlan(release, method, info)
 
     return plan
