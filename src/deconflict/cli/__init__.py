@@ -56,6 +56,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "deconflict.cli.experiment",
         "The paper's studies: P(MAC|NMAC), capacity sweep, comparison, speed curves.",
     ),
+    "eta-model": (
+        "deconflict.cli.eta",
+        "Learn an ETA-uncertainty model from simulated episodes; save it (JSON) and plot it.",
+    ),
     "plot": ("deconflict.cli.plot", "Figures rebuilt from saved runs."),
     "scenario": ("deconflict.cli.scenario", "List, inspect and export route networks."),
 }

@@ -14,7 +14,7 @@ from rich.console import Console
 from deconflict.checks import FLIGHTS_PER_ROUTE, INTERVAL_S, SEED, Range
 from deconflict.demand.levels import DEMAND_LEVELS_S, resolve_interval_s
 from deconflict.errors import InputError
-from deconflict.strategic.options import MIN_DISTANCE_M
+from deconflict.strategic.options import MIN_DISTANCE_M, ROBUST_QUANTILE
 
 if TYPE_CHECKING:
     from deconflict.airspace import Network
@@ -61,6 +61,24 @@ def _exclusive(other: str) -> Callable[..., Any]:
     return check
 
 
+EtaModelOpt = Annotated[
+    Path | None,
+    typer.Option(
+        help="ETA-uncertainty model (JSON from 'deconflict eta-model', learnt on the same "
+        "network, tactical method and uncertainty): every forbidden release offset of a "
+        "conflict-free plan is widened by its buffer (a robust plan; conflict-free methods "
+        "only).",
+    ),
+]
+RobustQuantileOpt = Annotated[
+    float | None,
+    ranged(
+        ROBUST_QUANTILE,
+        "Quantile of a pair's relative passage-time error that each buffer of --eta-model "
+        "covers (default 0.95; only with --eta-model).",
+    ),
+]
+"""A robust conflict-free plan (``plan``, ``simulate``)."""
 MinDistanceOpt = Annotated[
     float | None,
     ranged(

@@ -107,6 +107,10 @@ def execute(cfg: Any, out: Path | None, json_: bool, overwrite: bool = False) ->
         "batch_size": cfg.batch_size,
     }
     write_json(run_dir / "config.json", config)
+    if cfg.strategic.eta_model is not None:  # the robust plan's model, saved with the run
+        import shutil
+
+        shutil.copyfile(cfg.strategic.eta_model, run_dir / "eta-model.json")
     if folder.state == "new":
         write_json(run_dir / "manifest.json", manifest(cfg.seed))
     elif not json_:

@@ -11,11 +11,13 @@ from deconflict.checks import POSITIVE_INT
 from deconflict.cli import app
 from deconflict.cli.common import (
     IMAGE_FORMATS,
+    EtaModelOpt,
     FlightsOpt,
     GeneratorOpt,
     IntervalOpt,
     LevelOpt,
     MinDistanceOpt,
+    RobustQuantileOpt,
     ScenarioOpt,
     SeedOpt,
     console,
@@ -148,7 +150,8 @@ def _summary(
         "solve_time_s": float(info.get("solve_time_s", wall_s)),
     }
     keys = ("status", "gap", "lower_bound_s", "separation_s", "binaries", "heuristic_s")
-    for key in (*keys, "min_distance_m", "pairs_checked", "rounds", "first_come_delay_s"):
+    more = ("min_distance_m", "pairs_checked", "rounds", "first_come_delay_s")
+    for key in (*keys, *more, "robust_quantile", "max_buffer_s"):
         if key in info:
             out[key] = info[key]
     out["resources"] = occupancy.to_dict(orient="records")
@@ -167,6 +170,11 @@ def _print(summary: dict[str, Any], note: str, capacity_note: str) -> None:
             "nominal trajectories apart by",
             f"≥ {summary['min_distance_m']:g} m ({summary['pairs_checked']:.0f} pairs checked)",
         )
+        if "robust_quantile" in summary:
+            head.add_row(
+                "robust buffers",
+                f"q = {summary['robust_quantile']:g}, up to {summary['max_buffer_s']:.1f} s",
+            )
     else:
         head.add_row("departure separation Δ", f"{summary.get('separation_s', float('nan')):g} s")
     head.add_row("solve time", f"{summary['solve_time_s']:.3f} s")
@@ -235,6 +243,8 @@ def plan(
     ] = None,
     mip_gap: MipGapOpt = 0.0,
     min_distance_m: MinDistanceOpt = None,
+    eta_model: EtaModelOpt = None,
+    robust_quantile: RobustQuantileOpt = None,
     out: OutOpt = None,
     plot: PlotOpt = None,
     json_: JsonOpt = False,
@@ -265,6 +275,8 @@ def plan(
         mip_gap=mip_gap,
         min_spacing_s=min_spacing_s,
         min_distance_m=min_distance_m,
+        eta_model=None if eta_model is None else str(eta_model),
+        robust_quantile=robust_quantile,
     )
     check_method_options(method, options, "--method")
     planner = make_planner(method, options)

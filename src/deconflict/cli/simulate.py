@@ -12,6 +12,7 @@ from deconflict.cli import app
 from deconflict.cli.common import (
     BasisOpt,
     DepartureErrorOpt,
+    EtaModelOpt,
     FlightsOpt,
     GeneratorOpt,
     IntervalOpt,
@@ -21,6 +22,7 @@ from deconflict.cli.common import (
     OnMacOpt,
     OverwriteOpt,
     PMacOpt,
+    RobustQuantileOpt,
     RunOutOpt,
     ScenarioOpt,
     SeedOpt,
@@ -89,6 +91,8 @@ def simulate(
         ),
     ] = None,
     min_distance_m: MinDistanceOpt = None,
+    eta_model: EtaModelOpt = None,
+    robust_quantile: RobustQuantileOpt = None,
     window_s: Annotated[
         float, ranged(WINDOW_S, "DCB window length W (s) (DCB only).", "--window")
     ] = 200.0,
@@ -193,6 +197,8 @@ def simulate(
             time_limit_s=time_limit_s,
             min_spacing_s=min_spacing_s,
             min_distance_m=min_distance_m,
+            eta_model=None if eta_model is None else str(eta_model.resolve()),
+            robust_quantile=robust_quantile,
         ),
         tactical_method=tactical,
         tactical=TacticalOptions(

@@ -244,6 +244,15 @@ class ExperimentConfig:
             schedules=tables if len(tables) > 1 else (),
             sources=d.files if len(tables) > 1 else (),
         )
+        if self.strategic.eta_model is not None:  # refused before any episode flies
+            from deconflict.strategic.eta_model import EtaModel
+
+            EtaModel.load(Path(self.strategic.eta_model)).check_matches(
+                self.strategic.eta_model,
+                net,
+                self.tactical_method,
+                dataclasses.asdict(self.uncertainty),
+            )
         return MonteCarloSpec(
             network=net,
             demand=demand,

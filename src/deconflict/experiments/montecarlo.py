@@ -141,19 +141,26 @@ def episode_seeds(seed: int, runs: int, first: int = 0) -> list[np.random.SeedSe
     return [np.random.SeedSequence(seed, spawn_key=(k,)) for k in range(first, first + runs)]
 
 
-def build_episode(spec: MonteCarloSpec, seq: np.random.SeedSequence) -> Episode:
-    """Draw one episode's demand and plan its releases."""
+def plan_episode(spec: MonteCarloSpec, seq: np.random.SeedSequence) -> tuple[Episode, Episode]:
+    """One episode as planned (nominal schedule, planned releases) and as flown (with the
+    spec's ETA uncertainty; the same episode when there is none)."""
     rng = np.random.default_rng(seq)
     schedule = spec.demand.draw(spec.network, rng, int(seq.spawn_key[-1]))
     plan = spec.planner(schedule, spec.network)
+    planned = Episode(schedule, plan.release_s)
     if not spec.uncertainty.active:
-        return Episode(schedule, plan.release_s)
+        return planned, planned
     # its own stream (child 1 of the run's seed): the demand draws above stay the same
     noise = np.random.default_rng(
         np.random.SeedSequence(seq.entropy, spawn_key=(*seq.spawn_key, 1))
     )
     flown, release = spec.uncertainty.apply(schedule, plan.release_s, noise, spec.network.aircraft)
-    return Episode(flown, release)
+    return planned, Episode(flown, release)
+
+
+def build_episode(spec: MonteCarloSpec, seq: np.random.SeedSequence) -> Episode:
+    """Draw one episode's demand and plan its releases (as flown)."""
+    return plan_episode(spec, seq)[1]
 
 
 def iter_batches(spec: MonteCarloSpec, cache: BatchCache | None = None) -> Iterator[BatchOutput]:
