@@ -2,11 +2,10 @@
 episodes: each flight's actual passage time at every waypoint of its route against the
 planned one, under a configuration's plan, tactical method and uncertainty.
 
-Passage times are read from the recorded trajectories: the distance flown is the origin
-distance of the first airborne position plus the length of every step's displacement (on a
-straight leg exactly the arc length; a step across a turn cuts the corner by centimetres), and
-the time at a waypoint's arc length is interpolated inside the step that reaches it. This holds
-for any tactical method that changes speed along the route, holds included.
+Passage times are read from the recorded trajectories: each recorded position is projected on
+its route to its arc length, and the time at a waypoint's arc length is interpolated inside the
+step that reaches it (linearly: within a second of a turn, off by a few hundredths of a
+second). This holds for any tactical method that changes speed along the route, holds included.
 """
 
 from __future__ import annotations
@@ -41,6 +40,21 @@ def _crossing_times(t_s: np.ndarray, s_m: np.ndarray, at_m: np.ndarray) -> np.nd
     return np.where(ok, t, np.nan)
 
 
+def _arc_length(routes: RouteTable, r: int, xy_m: np.ndarray) -> np.ndarray:
+    """Arc length along route ``r`` of positions on it, (k, 2) -> (k,) [m]: the projection on
+    the nearest leg (positions lie on their route; a tactical method changes only speed)."""
+    n = int(routes.n_legs[r])
+    start = routes.vertices_m[r, :n]  # (L, 2)
+    unit = routes.direction[r, :n]
+    length = np.diff(routes.cumulative_m[r, : n + 1])
+    rel = xy_m[:, None, :] - start[None]  # (k, L, 2)
+    along = np.clip(np.einsum("kld,ld->kl", rel, unit), 0.0, length)
+    off = np.hypot(*(rel - along[..., None] * unit[None]).transpose(2, 0, 1))
+    leg = np.argmin(off, axis=1)
+    rows = np.arange(len(xy_m))
+    return routes.cumulative_m[r, leg] + along[rows, leg]
+
+
 def passage_errors(
     result: SimResult, planned: list[Episode], routes: RouteTable
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -65,11 +79,7 @@ def passage_errors(
             air = ~np.isnan(xy[:, 0])
             t = np.concatenate(([depart], rec.t_s[air]))
             path = xy[air]
-            s = np.zeros(1)
-            if path.size:
-                first = float(np.hypot(*(path[0] - routes.vertices_m[r, 0])))
-                steps = np.hypot(*np.diff(path, axis=0).T)
-                s = np.concatenate(([0.0], first + np.concatenate(([0.0], np.cumsum(steps)))))
+            s = np.concatenate(([0.0], _arc_length(routes, r, path)))
             if not np.isnan(st.arrive_s[b, n]):
                 t, s = np.append(t, st.arrive_s[b, n]), np.append(s, at[-1])
             actual = _crossing_times(t, np.maximum.accumulate(s), at[1:])
