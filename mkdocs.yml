@@ -63,6 +63,7 @@ nav:
       - Overview and exit codes: commands/index.md
       - simulate and run: commands/simulate.md
       - plan: commands/plan.md
+      - eta-model: commands/eta-model.md
       - demand: commands/demand.md
       - scenario: commands/scenario.md
       - train: commands/train.md
