@@ -36,7 +36,8 @@ def _model(path, tactical="none", sd=15.0, network=None):
 
 def test_eta_model_learns_saves_and_plots(tmp_path, capsys):
     out = tmp_path / "m.json"
-    r = run_cli(["eta-model", *SMALL, *NOISE, "--seed", "5", "--out", str(out)], capsys)
+    args = ["eta-model", *SMALL, *NOISE, "--seed", "5", "--robust-quantile", "0.9"]
+    r = run_cli([*args, "--out", str(out)], capsys)
     assert r.code == 0, r.err
     assert out.with_suffix(".png").stat().st_size > 0
     model = EtaModel.load(out)
@@ -45,7 +46,7 @@ def test_eta_model_learns_saves_and_plots(tmp_path, capsys):
     assert p["uncertainty"]["departure_sd_s"] == 15.0
     assert p["strategic"]["method"] == "conflict-free-online"
     assert sum(model.samples) > 0
-    assert "buffer q=0.95" in r.out
+    assert "buffer q=0.9 " in r.out
 
 
 def test_a_robust_simulate_saves_its_model_with_the_run(tmp_path, capsys):

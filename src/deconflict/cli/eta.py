@@ -18,7 +18,6 @@ from deconflict.cli.common import (
     IntervalOpt,
     LevelOpt,
     MinDistanceOpt,
-    RobustQuantileOpt,
     ScenarioOpt,
     SpeedFactorSdOpt,
     console,
@@ -27,6 +26,7 @@ from deconflict.cli.common import (
     ranged,
     uncertainty,
 )
+from deconflict.strategic.options import ROBUST_QUANTILE
 
 if TYPE_CHECKING:
     from deconflict.strategic.eta_model import EtaModel
@@ -58,7 +58,14 @@ def eta_model(
             "a model towards the robust plan that uses it; conflict-free methods only).",
         ),
     ] = None,
-    robust_quantile: RobustQuantileOpt = None,
+    robust_quantile: Annotated[
+        float | None,
+        ranged(
+            ROBUST_QUANTILE,
+            "Quantile of the buffers printed and plotted (default 0.95), and of the plan of "
+            "--plan-eta-model.",
+        ),
+    ] = None,
     tactical: Annotated[
         str, typer.Option(help="Tactical method flown: none, rule, marl (recorded).")
     ] = "none",
@@ -97,7 +104,7 @@ def eta_model(
         strategic=StrategicOptions(
             min_distance_m=min_distance_m,
             eta_model=None if plan_eta_model is None else str(plan_eta_model),
-            robust_quantile=robust_quantile,
+            robust_quantile=None if plan_eta_model is None else robust_quantile,
         ),
         tactical_method=tactical,
         uncertainty=uncertainty(departure_error, speed_factor_sd),
