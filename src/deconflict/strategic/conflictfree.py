@@ -33,6 +33,7 @@ import time
 import numpy as np
 
 from deconflict.strategic.pairs import (
+    Buffer,
     Trajectories,
     leg_pair_offsets,
     min_distances,
@@ -77,9 +78,12 @@ class ConflictFreeBook:
     traffic near it, not the flights of the day.
     """
 
-    def __init__(self, traj: Trajectories, distance_m: float) -> None:
+    def __init__(self, traj: Trajectories, distance_m: float, buffer: Buffer | None = None) -> None:
         self.traj = traj
         self.distance_m = float(distance_m)
+        self.buffer = buffer
+        """Widening of every forbidden interval (a robust plan); None = the nominal ones."""
+        self._reach_s = 0.0 if buffer is None else buffer.max_s
         self.release_s = np.full(len(traj), np.nan)
         self._end = traj.duration_s
         self._max_duration = float(self._end.max()) if len(traj) else 0.0
@@ -94,7 +98,7 @@ class ConflictFreeBook:
         if 0 < k <= MAX_CLASSES:
             rep = np.array([np.flatnonzero(self._class == c)[0] for c in range(k)])
             a, b = np.repeat(rep, k), np.tile(rep, k)
-            lo, hi = leg_pair_offsets(traj, a, b, self.distance_m)
+            lo, hi = leg_pair_offsets(traj, a, b, self.distance_m, buffer)
             self._table = (lo.reshape(k, k, *lo.shape[1:]), hi.reshape(k, k, *hi.shape[1:]))
 
     def earliest(self, flight: int, now_s: float = -math.inf) -> float:
@@ -102,8 +106,8 @@ class ConflictFreeBook:
         t0 = max(float(self.traj.scheduled_s[flight]), now_s)
         own = float(self._end[flight])
         while True:
-            first = bisect.bisect_right(self._times, t0 - self._max_duration)
-            last = bisect.bisect_left(self._times, t0 + SEARCH_WINDOW_S + own)
+            first = bisect.bisect_right(self._times, t0 - self._max_duration - self._reach_s)
+            last = bisect.bisect_left(self._times, t0 + SEARCH_WINDOW_S + own + self._reach_s)
             if first == last:
                 return t0
             others = np.asarray(self._flights[first:last])
@@ -119,7 +123,7 @@ class ConflictFreeBook:
         """Forbidden offsets R_flight − R_g for every g of ``others``, per leg pair."""
         if self._table is None:
             return leg_pair_offsets(
-                self.traj, others, np.full(others.size, flight), self.distance_m
+                self.traj, others, np.full(others.size, flight), self.distance_m, self.buffer
             )
         ci, cj = self._class[others], self._class[flight]
         return self._table[0][ci, cj], self._table[1][ci, cj]
@@ -139,11 +143,14 @@ class ConflictFreeBook:
 
 
 def first_come_releases(
-    traj: Trajectories, distance_m: float, order: np.ndarray | None = None
+    traj: Trajectories,
+    distance_m: float,
+    order: np.ndarray | None = None,
+    buffer: Buffer | None = None,
 ) -> np.ndarray:
     """Admit every flight at its earliest free release, in ``order`` (default: scheduled
-    order, ties by index)."""
-    book = ConflictFreeBook(traj, distance_m)
+    order, ties by index); with ``buffer``, outside the widened intervals (robust)."""
+    book = ConflictFreeBook(traj, distance_m, buffer)
     if order is None:
         order = np.argsort(traj.scheduled_s, kind="stable")
     for f in order:
@@ -191,17 +198,45 @@ def verify_conflict_free(traj: Trajectories, release_s: np.ndarray, distance_m: 
     return int(i.size)
 
 
+def verify_buffered(
+    traj: Trajectories, release_s: np.ndarray, distance_m: float, buffer: Buffer
+) -> None:
+    """Raise :class:`PlanError` unless every pair's release offset lies outside its widened
+    forbidden intervals (a robust plan keeps its buffers, not only D)."""
+    release = np.asarray(release_s, dtype=float)
+    order = np.argsort(release, kind="stable")
+    rel = release[order]
+    last = np.searchsorted(rel, rel + traj.duration_s[order] + buffer.max_s, side="right")
+    for a in range(len(rel)):
+        partners = order[a + 1 : last[a]]
+        if not partners.size:
+            continue
+        i = np.full(partners.size, order[a])
+        lo, hi = leg_pair_offsets(traj, i, partners, distance_m, buffer)
+        delta = (release[partners] - release[i])[:, None, None]
+        inside = (delta > lo + RELEASE_TOLERANCE_S) & (delta < hi - RELEASE_TOLERANCE_S)
+        if np.any(inside):
+            k = int(np.flatnonzero(inside.any(axis=(1, 2)))[0])
+            raise PlanError(
+                f"robust conflict-free plan: flights {order[a]} and {partners[k]} are "
+                "released inside a buffered forbidden offset"
+            )
+
+
 _Pieces = tuple[int, int, list[tuple[float, float]], float, float]
 
 
-def _pair_pieces(traj: Trajectories, horizon_s: np.ndarray, distance_m: float) -> list[_Pieces]:
+def _pair_pieces(
+    traj: Trajectories, horizon_s: np.ndarray, distance_m: float, buffer: Buffer | None = None
+) -> list[_Pieces]:
     """Per pair (i, j) that can conflict within the horizon: the allowed pieces of its offset
     axis δ = R_j − R_i, and δ's range [lo, hi]."""
     s, n = traj.scheduled_s, len(traj)
     latest = s + horizon_s
     # pairs whose windows [S, latest + T] overlap: a sweep over the widened windows
     order = np.argsort(s, kind="stable")
-    end = latest[order] + traj.duration_s[order]
+    reach = 0.0 if buffer is None else buffer.max_s
+    end = latest[order] + traj.duration_s[order] + reach
     last = np.searchsorted(s[order], end, side="right")
     out = []
     for a in range(n):
@@ -209,7 +244,7 @@ def _pair_pieces(traj: Trajectories, horizon_s: np.ndarray, distance_m: float) -
         if not partners.size:
             continue
         i = np.full(partners.size, order[a])
-        lo, hi = leg_pair_offsets(traj, i, partners, distance_m)
+        lo, hi = leg_pair_offsets(traj, i, partners, distance_m, buffer)
         twin = (traj.route[partners] == traj.route[i]) & (
             traj.speed_mps[partners] == traj.speed_mps[i]
         )
@@ -282,6 +317,7 @@ def solve_conflict_free_milp(
     *,
     time_limit_s: float | None = None,
     mip_gap: float = 0.0,
+    buffer: Buffer | None = None,
 ) -> tuple[np.ndarray, dict[str, float | str]]:
     """Minimum-total-delay conflict-free releases (see the module docstring).
 
@@ -296,11 +332,11 @@ def solve_conflict_free_milp(
     from deconflict.strategic.highs import MilpModel, solve_model
 
     t_start = time.perf_counter()
-    first = first_come_releases(traj, distance_m)
+    first = first_come_releases(traj, distance_m, buffer=buffer)
     s, n = traj.scheduled_s, len(traj)
     total_first = float(np.sum(first - s))
     horizon = np.full(n, total_first + 1.0)
-    pieces = _pair_pieces(traj, horizon, distance_m)
+    pieces = _pair_pieces(traj, horizon, distance_m, buffer)
     if len(pieces) <= FULL_MODEL_PAIRS:
         active = set(range(len(pieces)))
     else:
@@ -338,7 +374,9 @@ def solve_conflict_free_milp(
         candidate = np.maximum(result.x[:n], s)
         missing = _violated(pieces, candidate)
         if missing:  # repair: first come in the candidate's order, which is always feasible
-            candidate = first_come_releases(traj, distance_m, np.argsort(candidate, kind="stable"))
+            candidate = first_come_releases(
+                traj, distance_m, np.argsort(candidate, kind="stable"), buffer
+            )
         if np.sum(candidate - s) < np.sum(best - s):
             best = candidate
         if not missing or result.status != "optimal":
