@@ -16,7 +16,9 @@ def builtin_scenarios() -> list[str]:
     """Names of the scenarios shipped with the package."""
     folder = resources.files(_PACKAGE) / "scenarios"
     return sorted(
-        p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml")
+        p.name.removesuffix(".toml")
+        for p in folder.iterdir()
+        if p.name.endswith(".toml") and not p.name.endswith(".demand.toml")
     )
 
 
@@ -46,4 +48,19 @@ def safety_constants_path(name_or_path: str | Path) -> Path | None:
         path = Path(str(resources.files(_PACKAGE) / "scenarios" / f"{text}.pmac.json"))
     else:
         path = Path(text).with_suffix(".pmac.json")
+    return path if path.is_file() else None
+
+
+def demand_model_path(name_or_path: str | Path) -> Path | None:
+    """The OD demand model stored with a scenario, if it has one.
+
+    A built-in scenario may ship ``<name>.demand.toml`` beside its ``.toml`` (an
+    origin-destination matrix and a time-of-day profile, :mod:`deconflict.demand.od`); a
+    network file may have ``<stem>.demand.toml`` beside it.
+    """
+    text = str(name_or_path)
+    if text in builtin_scenarios():
+        path = Path(str(resources.files(_PACKAGE) / "scenarios" / f"{text}.demand.toml"))
+    else:
+        path = Path(text).with_suffix(".demand.toml")
     return path if path.is_file() else None

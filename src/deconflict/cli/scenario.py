@@ -1,4 +1,4 @@
-"""``deconflict scenario``: list, show and export route networks."""
+"""``deconflict scenario``: list, show, export and build route networks; draw a city day."""
 
 from __future__ import annotations
 
@@ -7,10 +7,21 @@ from typing import Annotated
 
 import typer
 
+from deconflict.airspace.vertiports import (
+    CAPACITY,
+    OFFSET_M,
+    PARALLEL_DEG,
+    SEPARATION_M,
+    TOLERANCE_M,
+    WITHIN_KM,
+)
 from deconflict.cli import app
-from deconflict.cli.common import console, output_path, print_json, scenario
+from deconflict.cli.common import SeedOpt, console, output_path, print_json, ranged, scenario
+from deconflict.errors import InputError
 
-scenario_app = typer.Typer(help="List, inspect and export route networks.", no_args_is_help=True)
+scenario_app = typer.Typer(
+    help="List, inspect, export and build route networks.", no_args_is_help=True
+)
 app.add_typer(scenario_app, name="scenario")
 
 
@@ -105,3 +116,145 @@ def export(
     output_path(out, "the network file")
     save_network(scenario(name), out)
     console.print(f"network written to {out}")
+
+
+@scenario_app.command("build")
+def build(
+    vertiports: Annotated[
+        Path, typer.Option(help="Vertiport CSV: name,lat,lon[,site] (lat/lon in degrees).")
+    ],
+    out: Annotated[Path, typer.Option(help="Network file to write (.toml).")],
+    routes: Annotated[
+        Path | None,
+        typer.Option(
+            help="Route CSV: origin,destination[,via] (via: point names separated by ';'). "
+            "One of --routes, --within-km, --hub."
+        ),
+    ] = None,
+    within_km: Annotated[
+        float | None,
+        ranged(
+            WITHIN_KM, "Rule: both directions between every pair this close (km).", "--within-km"
+        ),
+    ] = None,
+    hub: Annotated[
+        str | None, typer.Option(help="Rule: hub and spoke, both directions to this vertiport.")
+    ] = None,
+    name: Annotated[str | None, typer.Option(help="Network name (default: the file stem).")] = None,
+    description: Annotated[str, typer.Option(help="Free text stored in the network.")] = "",
+    offset: Annotated[
+        float,
+        ranged(
+            OFFSET_M,
+            "Right-hand offset of corridors without via points, so that A->B and B->A fly "
+            "apart (m); 0 = straight lines.",
+            "--offset",
+        ),
+    ] = 0.0,
+    separation: Annotated[
+        float,
+        ranged(
+            SEPARATION_M,
+            "Lateral separation required between nearly parallel corridors (m).",
+            "--separation",
+        ),
+    ] = 500.0,
+    parallel_deg: Annotated[
+        float,
+        ranged(
+            PARALLEL_DEG,
+            "Corridors closer in direction than this are nearly parallel (deg).",
+            "--parallel-deg",
+        ),
+    ] = 10.0,
+    tolerance: Annotated[
+        float, ranged(TOLERANCE_M, "Points closer than this are one waypoint (m).", "--tolerance")
+    ] = 50.0,
+    capacity: Annotated[
+        int | None,
+        ranged(
+            CAPACITY, "Capacity of every resource found (default: the planner's).", "--capacity"
+        ),
+    ] = None,
+) -> None:
+    """Build a network from vertiports and routes: find every corridor crossing and merge,
+    insert them as waypoints and resources, check lateral separation, write the TOML."""
+    from deconflict.airspace.vertiports import (
+        load_routes,
+        load_vertiports,
+        routes_hub,
+        routes_within,
+    )
+
+    given = [
+        o
+        for o, v in (("--routes", routes), ("--within-km", within_km), ("--hub", hub))
+        if v is not None
+    ]
+    if len(given) != 1:
+        raise InputError(
+            "give exactly one of --routes FILE, --within-km R or --hub NAME "
+            f"(got {', '.join(given) if given else 'none'})"
+        )
+    output_path(out, "the network file", (".toml",))
+    points = load_vertiports(vertiports)
+    if routes is not None:
+        specs = load_routes(routes, points)
+    elif within_km is not None:
+        specs = routes_within(points, within_km)
+    else:
+        assert hub is not None
+        specs = routes_hub(points, hub)
+
+    from deconflict.airspace.build import BuildOptions, build_network, network_toml
+
+    options = BuildOptions(separation, parallel_deg, tolerance, offset, capacity)
+    result = build_network(name or out.stem, points, specs, options, description)
+    out.write_text(network_toml(result.data), encoding="utf-8")
+    net = result.network
+    console.print(
+        f"{len(net.routes)} routes, {len(net.resources)} resources ({len(result.crossings)} "
+        f"crossings, {len(result.merges)} merges), {len(net.waypoints)} waypoints; "
+        f"shortest leg {net.min_leg_length_m:.0f} m; written to {out}"
+    )
+
+
+@scenario_app.command("demand")
+def demand(
+    name: Annotated[str, typer.Argument(help="Built-in scenario name or network .toml path.")],
+    out: Annotated[Path, typer.Option(help="Demand CSV to write.")],
+    model: Annotated[
+        Path | None,
+        typer.Option(
+            help="OD demand model (.toml: matrix and time-of-day profile); default: the one "
+            "stored with the scenario (<name>.demand.toml)."
+        ),
+    ] = None,
+    seed: SeedOpt = 0,
+) -> None:
+    """Draw one day of a scenario's origin-destination demand model as a demand CSV, for
+    ``simulate --demand`` and ``plan --demand``."""
+    from deconflict.airspace.scenarios import demand_model_path
+
+    output_path(out, "the demand file")
+    net = scenario(name)
+    path = model if model is not None else demand_model_path(name)
+    if path is None:
+        raise InputError(
+            f"scenario '{name}' has no demand model (<name>.demand.toml beside it): "
+            "give one with --model"
+        )
+    import numpy as np
+
+    from deconflict.demand import save_schedule
+    from deconflict.demand.od import generate_od_schedule, load_od_demand, peak_airborne
+
+    od = load_od_demand(path)
+    schedule = generate_od_schedule(od, net, np.random.default_rng(seed), source=str(path))
+    save_schedule(schedule, net, out)
+    peak, when = peak_airborne(schedule, net)
+    console.print(
+        f"{len(schedule)} flights on {len({int(r) for r in schedule.route})} routes over "
+        f"{od.duration_s / 3600:g} h (seed {seed}); nominal peak {peak} airborne at "
+        f"t = {when:.0f} s; written to {out}"
+    )

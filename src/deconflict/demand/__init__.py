@@ -1,4 +1,4 @@
-"""Demand: flight schedules, generators (beta, Poisson, uniform) and CSV files."""
+"""Demand: flight schedules, generators (beta, Poisson, uniform, OD matrix) and CSV files."""
 
 from deconflict._lazy import attach
 
@@ -8,6 +8,10 @@ __getattr__, __dir__, __all__ = attach(
         "load_schedule": "files",
         "save_schedule": "files",
         "DEMAND_LEVELS_S": "levels",
+        "ODDemand": "od",
+        "generate_od_schedule": "od",
+        "load_od_demand": "od",
+        "peak_airborne": "od",
         "GENERATORS": "schedule",
         "Schedule": "schedule",
         "generate_schedule": "schedule",

@@ -1,0 +1,377 @@
+"""Networks that build themselves: vertiports + routes -> crossings, merges, resources, TOML.
+
+Everything happens in the network's local metric frame (:func:`project_latlon` around the
+mean of the vertiports). The steps, in order:
+
+1. **Corridors.** A route is origin -> via points -> destination. A route without via points
+   may be offset to the right by ``offset_m`` (one-way corridors, so that A->B and B->A do not
+   share a line): it leaves the origin towards a point ``offset_m`` along and ``offset_m`` to
+   the right, flies parallel to the straight line and comes back to the destination the same
+   way.
+2. **Crossings.** Every pair of legs of two routes is intersected exactly (segment-segment, in
+   metres). A point within ``tolerance_m`` of an existing waypoint *is* that waypoint; others
+   become new waypoints ``X001``, ``X002`` ... in route order. Each is inserted on every leg
+   it lies on, splitting the leg.
+3. **Resources.** A waypoint that is not a vertiport, on two or more routes that arrive there
+   from different waypoints, is a merge or a crossing: it becomes a resource (capacity
+   ``capacity``, or the planner's default). A diverge (same predecessor) needs none; arrivals
+   at and departures from a vertiport are the vertiport's business, not a corridor resource.
+4. **Lateral separation.** Two legs of different routes that are nearly parallel (within
+   ``parallel_deg``) and come closer than ``separation_m`` without meeting at a waypoint are
+   refused, listing the pairs: nothing on such corridors would keep their aircraft apart.
+   The same leg flown both ways is such a pair.
+
+The result goes through :func:`~deconflict.airspace.files.parse_network`, so a built network
+passes every check that a hand-written file does.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from deconflict.airspace.files import MIN_LEG_M, parse_network
+from deconflict.airspace.network import Network, project_latlon
+from deconflict.airspace.vertiports import RouteSpec, Vertiport
+from deconflict.errors import InputError
+from deconflict.units import EARTH_RADIUS_M
+
+DEFAULT_AIRCRAFT: dict[str, Any] = {
+    "cruise_speeds_kt": [64, 66, 68, 70],
+    "min_speed_kt": 10,
+    "max_speed_kt": 70,
+    "speed_step_kt": 5,
+    "acceleration_mps2": 3.5,
+}
+"""Aircraft block of a built network: the EC135-like rotorcraft of ``icm-paper-v1``."""
+
+LATLON_DECIMALS = 7
+"""Decimals of the lat/lon written for a computed waypoint (1e-7 deg is about 1 cm)."""
+
+
+@dataclass(frozen=True)
+class BuildOptions:
+    """Settings of :func:`build_network`."""
+
+    separation_m: float = 500.0
+    """Lateral separation between nearly parallel corridors [m]; 500 m is the well-clear
+    distance that ``plan --method conflict-free`` keeps by default."""
+    parallel_deg: float = 10.0
+    """Corridors whose directions differ by less than this are nearly parallel [deg]."""
+    tolerance_m: float = 50.0
+    """Points closer than this are one waypoint [m]."""
+    offset_m: float = 0.0
+    """Right-hand offset of a corridor without via points [m]; 0 = the straight line."""
+    capacity: int | None = None
+    """Capacity of every resource found; ``None`` = the planner's default."""
+
+
+@dataclass(frozen=True)
+class BuildResult:
+    """A built network and what the builder found."""
+
+    network: Network
+    """The network (local frame around ``data['origin']``)."""
+    data: dict[str, Any]
+    """Its file representation, as written to TOML."""
+    crossings: tuple[str, ...]
+    """Waypoints made at corridor crossings."""
+    merges: tuple[str, ...]
+    """Resources at shared via points (routes joining)."""
+
+
+class _Points:
+    """Named points in the local frame, with snapping of new points to existing ones."""
+
+    def __init__(self, tolerance_m: float) -> None:
+        self.tol = tolerance_m
+        self.names: list[str] = []
+        self.xy: list[tuple[float, float]] = []
+        self.index: dict[str, int] = {}
+
+    def add(self, name: str, x: float, y: float) -> str:
+        self.index[name] = len(self.names)
+        self.names.append(name)
+        self.xy.append((x, y))
+        return name
+
+    def near(self, x: float, y: float) -> str | None:
+        """The first point within tolerance of (x, y), if any."""
+        if not self.xy:
+            return None
+        d = np.hypot(*(np.asarray(self.xy) - (x, y)).T)
+        k = int(np.argmin(d))
+        return self.names[k] if d[k] < self.tol else None
+
+    def at(self, name: str) -> np.ndarray:
+        return np.asarray(self.xy[self.index[name]])
+
+
+def build_network(
+    name: str,
+    vertiports: tuple[Vertiport, ...],
+    routes: tuple[RouteSpec, ...],
+    options: BuildOptions = BuildOptions(),  # noqa: B008 - frozen, so sharing it is safe
+    description: str = "",
+) -> BuildResult:
+    """Build a network from vertiports and routes (see the module docstring for the steps).
+
+    Raises:
+        InputError: two vertiports at one place, a route too short for its offset, or
+            nearly parallel corridors closer than ``options.separation_m``.
+    """
+    if not routes:
+        raise InputError("no routes to build: give a route list or a rule")
+    lat0 = round(float(np.mean([v.lat for v in vertiports])), 6)
+    lon0 = round(float(np.mean([v.lon for v in vertiports])), 6)
+    xy = project_latlon(
+        np.array([v.lat for v in vertiports]), np.array([v.lon for v in vertiports]), lat0, lon0
+    )
+    points = _Points(options.tolerance_m)
+    for v, (x, y) in zip(vertiports, xy, strict=True):
+        twin = points.near(float(x), float(y))
+        if twin is not None:
+            raise InputError(
+                f"vertiports '{twin}' and '{v.name}' are less than {options.tolerance_m:g} m "
+                "apart: they are one place; drop one or move it"
+            )
+        points.add(v.name, float(x), float(y))
+    paths = {r.id: _corridor(r, points, options.offset_m) for r in routes}
+    crossings = _insert_crossings(paths, points)
+    _check_lateral(paths, points, options)
+    resources = _resources(paths)
+    data = _file_data(name, description, (lat0, lon0), paths, points, resources, options)
+    network = parse_network(data, source=f"network '{name}'")
+    made = set(crossings)
+    return BuildResult(
+        network,
+        data,
+        tuple(r for r in resources if r in made),
+        tuple(r for r in resources if r not in made),
+    )
+
+
+def _corridor(route: RouteSpec, points: _Points, offset_m: float) -> list[str]:
+    """The waypoint names of ``route`` before crossings are inserted (offset points added)."""
+    if route.via or offset_m == 0:
+        return [route.origin, *route.via, route.destination]
+    a, b = points.at(route.origin), points.at(route.destination)
+    length = float(np.hypot(*(b - a)))
+    if length < 4 * offset_m:
+        raise InputError(
+            f"route {route.origin} -> {route.destination} is {length:.0f} m long, too short for "
+            f"a corridor offset of {offset_m:g} m (it needs 4 x the offset): give it via points "
+            "in a route list, or a smaller --offset"
+        )
+    along = (b - a) / length
+    right = np.array([along[1], -along[0]])
+    p1 = a + offset_m * (along + right)
+    p2 = b + offset_m * (right - along)
+    names = [f"{route.id}.1", f"{route.id}.2"]
+    for nm, p in zip(names, (p1, p2), strict=True):
+        points.add(nm, float(p[0]), float(p[1]))
+    return [route.origin, *names, route.destination]
+
+
+def _intersection(
+    p: np.ndarray, p2: np.ndarray, q: np.ndarray, q2: np.ndarray
+) -> np.ndarray | None:
+    """The point where segments p-p2 and q-q2 meet, or ``None`` (parallel ones: ``None``)."""
+    r, s = p2 - p, q2 - q
+    denom = r[0] * s[1] - r[1] * s[0]
+    if abs(denom) <= 1e-12 * float(np.hypot(*r) * np.hypot(*s)):
+        return None
+    d = q - p
+    t = (d[0] * s[1] - d[1] * s[0]) / denom
+    u = (d[0] * r[1] - d[1] * r[0]) / denom
+    if not (0.0 <= t <= 1.0 and 0.0 <= u <= 1.0):
+        return None
+    return p + t * r
+
+
+def _insert_crossings(paths: dict[str, list[str]], points: _Points) -> list[str]:
+    """Insert every corridor crossing into ``paths`` (in place); return the new points."""
+    ids = list(paths)
+    on_leg: dict[tuple[str, int], set[str]] = {}
+    created: list[str] = []
+    for i, ra in enumerate(ids):
+        for ka in range(len(paths[ra]) - 1):
+            a1, a2 = points.at(paths[ra][ka]), points.at(paths[ra][ka + 1])
+            for rb in ids[i + 1 :]:
+                for kb in range(len(paths[rb]) - 1):
+                    hit = _intersection(
+                        a1, a2, points.at(paths[rb][kb]), points.at(paths[rb][kb + 1])
+                    )
+                    if hit is None:
+                        continue
+                    name = points.near(float(hit[0]), float(hit[1]))
+                    if name is None:
+                        name = points.add(f"X{len(created) + 1:03d}", float(hit[0]), float(hit[1]))
+                        created.append(name)
+                    on_leg.setdefault((ra, ka), set()).add(name)
+                    on_leg.setdefault((rb, kb), set()).add(name)
+    for rid in ids:
+        old = paths[rid]
+        new = [old[0]]
+        for k in range(len(old) - 1):
+            start = points.at(old[k])
+            extra = on_leg.get((rid, k), set()) - {old[k], old[k + 1]}
+            new += sorted(extra, key=lambda n: (float(np.hypot(*(points.at(n) - start))), n))
+            new.append(old[k + 1])
+        paths[rid] = new
+    return created
+
+
+def _segment_distance(p: np.ndarray, p2: np.ndarray, q: np.ndarray, q2: np.ndarray) -> float:
+    """Smallest distance between segments p-p2 and q-q2 [m]."""
+    if _intersection(p, p2, q, q2) is not None:
+        return 0.0
+
+    def to_segment(x: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+        ab = b - a
+        t = float(np.clip(np.dot(x - a, ab) / np.dot(ab, ab), 0.0, 1.0))
+        return float(np.hypot(*(x - (a + t * ab))))
+
+    return min(
+        to_segment(p, q, q2), to_segment(p2, q, q2), to_segment(q, p, p2), to_segment(q2, p, p2)
+    )
+
+
+def _check_lateral(paths: dict[str, list[str]], points: _Points, options: BuildOptions) -> None:
+    """Refuse nearly parallel legs of different routes closer than the separation."""
+    legs = [
+        (rid, path[k], path[k + 1]) for rid, path in paths.items() for k in range(len(path) - 1)
+    ]
+    start = np.array([points.at(a) for _, a, _ in legs])  # (n_legs, 2) [m]
+    end = np.array([points.at(b) for _, _, b in legs])  # (n_legs, 2) [m]
+    unit = (end - start) / np.hypot(*(end - start).T)[:, None]
+    cos = np.abs(unit @ unit.T)
+    # bounding boxes grown by the separation: only overlapping ones can be that close
+    lo, hi = np.minimum(start, end), np.maximum(start, end)
+    overlap = np.all(
+        (lo[:, None, :] - options.separation_m <= hi[None, :, :])
+        & (lo[None, :, :] <= hi[:, None, :] + options.separation_m),
+        axis=-1,
+    )
+    cand = np.triu(overlap & (cos >= math.cos(math.radians(options.parallel_deg))), k=1)
+    close: list[str] = []
+    for i, j in zip(*np.nonzero(cand), strict=True):
+        (ra, a1, a2), (rb, b1, b2) = legs[i], legs[j]
+        if ra == rb or (a1, a2) == (b1, b2):
+            continue  # a shared corridor flown the same way is a merge, not a conflict
+        if len({a1, a2} & {b1, b2}) == 1:
+            continue  # legs meeting at a waypoint: a merge or diverge point
+        gap = _segment_distance(start[i], end[i], start[j], end[j])
+        if gap < options.separation_m:
+            angle = math.degrees(math.acos(min(float(cos[i, j]), 1.0)))
+            close.append(
+                f"{ra} leg {a1}->{a2} and {rb} leg {b1}->{b2} ({gap:.0f} m apart, {angle:.1f} deg)"
+            )
+    if close:
+        listed = "; ".join(close[:8]) + (f"; and {len(close) - 8} more" if len(close) > 8 else "")
+        raise InputError(
+            f"{len(close)} pair(s) of nearly parallel corridors (within "
+            f"{options.parallel_deg:g} deg) come closer than the lateral separation "
+            f"{options.separation_m:g} m with no waypoint between them: {listed}. "
+            "Separate them with via points or --offset (one-way corridors), join them at a "
+            "shared via point, or lower --separation"
+        )
+
+
+def _resources(paths: dict[str, list[str]]) -> list[str]:
+    """Merges and crossings, in route order: waypoints inside some route that routes reach
+    from two or more different waypoints."""
+    preds: dict[str, set[str]] = {}
+    interior: set[str] = set()
+    order: list[str] = []
+    for path in paths.values():
+        interior.update(path[1:-1])
+        for k in range(1, len(path)):
+            if path[k] not in preds:
+                order.append(path[k])
+            preds.setdefault(path[k], set()).add(path[k - 1])
+    return [w for w in order if w in interior and len(preds[w]) >= 2]
+
+
+def _latlon(xy: np.ndarray, lat0: float, lon0: float) -> tuple[float, float]:
+    """Inverse of :func:`project_latlon` [deg], rounded to :data:`LATLON_DECIMALS`."""
+    k = 180.0 / math.pi
+    lat = lat0 + float(xy[1]) / EARTH_RADIUS_M * k
+    lon = lon0 + float(xy[0]) / (EARTH_RADIUS_M * math.cos(lat0 / k)) * k
+    return round(lat, LATLON_DECIMALS), round(lon, LATLON_DECIMALS)
+
+
+def _file_data(
+    name: str,
+    description: str,
+    origin: tuple[float, float],
+    paths: dict[str, list[str]],
+    points: _Points,
+    resources: list[str],
+    options: BuildOptions,
+) -> dict[str, Any]:
+    used = list(dict.fromkeys(w for path in paths.values() for w in path))
+    waypoints = {}
+    for w in used:
+        lat, lon = _latlon(points.at(w), *origin)
+        waypoints[w] = {"lat": lat, "lon": lon}
+    data: dict[str, Any] = {"name": name}
+    if description:
+        data["description"] = description
+    data["origin"] = {"lat": origin[0], "lon": origin[1]}
+    data["aircraft"] = dict(DEFAULT_AIRCRAFT)
+    data["waypoints"] = waypoints
+    data["routes"] = {rid: path for rid, path in paths.items()}
+    cap = {} if options.capacity is None else {"capacity": options.capacity}
+    data["resources"] = {r: dict(cap) for r in resources}
+    for rid, path in paths.items():
+        xy = np.array([points.at(w) for w in path])
+        if np.hypot(*np.diff(xy, axis=0).T).min() < MIN_LEG_M:
+            raise InputError(
+                f"route {rid}: two of its waypoints are less than {MIN_LEG_M:g} m apart"
+            )
+    return data
+
+
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+
+
+def _key(key: str) -> str:
+    return key if _BARE_KEY.fullmatch(key) else json.dumps(key, ensure_ascii=False)
+
+
+def _value(value: Any) -> str:
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)  # JSON escapes are TOML basic-string escapes
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return repr(value)  # Python's shortest round-trip repr is valid TOML
+    if isinstance(value, list):
+        return "[" + ", ".join(_value(v) for v in value) + "]"
+    if not value:
+        return "{}"
+    return "{ " + ", ".join(f"{_key(k)} = {_value(v)}" for k, v in value.items()) + " }"
+
+
+def network_toml(data: dict[str, Any]) -> str:
+    """``data`` (a network's file representation) as compact TOML: one line per waypoint,
+    route and resource, as the hand-written ``icm-paper-v1.toml`` is laid out."""
+    lines = [f"name = {_value(data['name'])}"]
+    if "description" in data:
+        lines.append(f"description = {_value(data['description'])}")
+    if "origin" in data:
+        lines.append(f"origin = {_value(data['origin'])}")
+    for table in ("aircraft", "waypoints", "routes", "resources"):
+        lines += ["", f"[{table}]"]
+        lines += [f"{_key(k)} = {_value(v)}" for k, v in data.get(table, {}).items()]
+    text = "\n".join(lines) + "\n"
+    if tomllib.loads(text) != data:
+        raise AssertionError("network_toml wrote a file that reads back differently")
+    return text
