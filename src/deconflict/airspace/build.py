@@ -4,10 +4,11 @@ Everything happens in the network's local metric frame (:func:`project_latlon` a
 mean of the vertiports). The steps, in order:
 
 1. **Corridors.** A route is origin -> via points -> destination. A route without via points
-   may be offset to the right by ``offset_m`` (one-way corridors, so that A->B and B->A do not
-   share a line): it leaves the origin towards a point ``offset_m`` along and ``offset_m`` to
-   the right, flies parallel to the straight line and comes back to the destination the same
-   way.
+   may be offset to the right by ``offset_m`` (one-way corridors, so that A->B and B->A fly
+   ``2 offset_m`` apart): it leaves the origin towards a point ``2 offset_m`` along and
+   ``offset_m`` to the right (27 deg off the straight line), flies parallel to the straight
+   line and comes back to the destination the same way; it needs a route at least
+   ``5 offset_m`` long.
 2. **Crossings.** Every pair of legs of two routes is intersected exactly (segment-segment, in
    metres). A point within ``tolerance_m`` of an existing waypoint *is* that waypoint; others
    become new waypoints ``X001``, ``X002`` ... in route order. Each is inserted on every leg
@@ -19,7 +20,8 @@ mean of the vertiports). The steps, in order:
 4. **Lateral separation.** Two legs of different routes that are nearly parallel (within
    ``parallel_deg``) and come closer than ``separation_m`` without meeting at a waypoint are
    refused, listing the pairs: nothing on such corridors would keep their aircraft apart.
-   The same leg flown both ways is such a pair.
+   The same leg flown both ways is such a pair, and so is a leg leaving a waypoint back along
+   another route's leg arriving there (a head-on corridor).
 
 The result goes through :func:`~deconflict.airspace.files.parse_network`, so a built network
 passes every check that a hand-written file does.
@@ -119,12 +121,14 @@ def build_network(
     routes: tuple[RouteSpec, ...],
     options: BuildOptions = BuildOptions(),  # noqa: B008 - frozen, so sharing it is safe
     description: str = "",
+    source: str | None = None,
 ) -> BuildResult:
     """Build a network from vertiports and routes (see the module docstring for the steps).
 
     Raises:
-        InputError: two vertiports at one place, a route too short for its offset, or
-            nearly parallel corridors closer than ``options.separation_m``.
+        InputError: two vertiports at one place (naming ``source``, the vertiport file), a
+            route too short for its offset, or nearly parallel corridors closer than
+            ``options.separation_m``.
     """
     if not routes:
         raise InputError("no routes to build: give a route list or a rule")
@@ -139,7 +143,8 @@ def build_network(
         if twin is not None:
             raise InputError(
                 f"vertiports '{twin}' and '{v.name}' are less than {options.tolerance_m:g} m "
-                "apart: they are one place; drop one or move it"
+                "apart: they are one place; drop one or move it",
+                source,
             )
         points.add(v.name, float(x), float(y))
     paths = {r.id: _corridor(r, points, options.offset_m) for r in routes}
@@ -163,16 +168,18 @@ def _corridor(route: RouteSpec, points: _Points, offset_m: float) -> list[str]:
         return [route.origin, *route.via, route.destination]
     a, b = points.at(route.origin), points.at(route.destination)
     length = float(np.hypot(*(b - a)))
-    if length < 4 * offset_m:
+    if length < 5 * offset_m:
         raise InputError(
             f"route {route.origin} -> {route.destination} is {length:.0f} m long, too short for "
-            f"a corridor offset of {offset_m:g} m (it needs 4 x the offset): give it via points "
+            f"a corridor offset of {offset_m:g} m (it needs 5 x the offset): give it via points "
             "in a route list, or a smaller --offset"
         )
     along = (b - a) / length
     right = np.array([along[1], -along[0]])
-    p1 = a + offset_m * (along + right)
-    p2 = b + offset_m * (right - along)
+    # exit and entry legs 27 deg off the line (atan 1/2): gentle, yet short enough that
+    # departures from one vertiport spread apart quickly
+    p1 = a + offset_m * (2 * along + right)
+    p2 = b + offset_m * (right - 2 * along)
     names = [f"{route.id}.1", f"{route.id}.2"]
     for nm, p in zip(names, (p1, p2), strict=True):
         points.add(nm, float(p[0]), float(p[1]))
@@ -243,6 +250,18 @@ def _segment_distance(p: np.ndarray, p2: np.ndarray, q: np.ndarray, q2: np.ndarr
     )
 
 
+def _far_end_gap(p: np.ndarray, p2: np.ndarray, q: np.ndarray, q2: np.ndarray) -> float:
+    """Lateral gap of two anti-parallel legs meeting at one end: the distance of the shorter
+    leg's far end from the other leg [m]."""
+    short, other = (
+        ((p, p2), (q, q2)) if np.hypot(*(p2 - p)) <= np.hypot(*(q2 - q)) else ((q, q2), (p, p2))
+    )
+    far = short[0] if any(np.array_equal(short[1], o) for o in other) else short[1]
+    ab = other[1] - other[0]
+    t = float(np.clip(np.dot(far - other[0], ab) / np.dot(ab, ab), 0.0, 1.0))
+    return float(np.hypot(*(far - (other[0] + t * ab))))
+
+
 def _check_lateral(paths: dict[str, list[str]], points: _Points, options: BuildOptions) -> None:
     """Refuse nearly parallel legs of different routes closer than the separation."""
     legs = [
@@ -265,9 +284,14 @@ def _check_lateral(paths: dict[str, list[str]], points: _Points, options: BuildO
         (ra, a1, a2), (rb, b1, b2) = legs[i], legs[j]
         if ra == rb or (a1, a2) == (b1, b2):
             continue  # a shared corridor flown the same way is a merge, not a conflict
-        if len({a1, a2} & {b1, b2}) == 1:
-            continue  # legs meeting at a waypoint: a merge or diverge point
         gap = _segment_distance(start[i], end[i], start[j], end[j])
+        if len({a1, a2} & {b1, b2}) == 1:
+            # legs meeting at a waypoint: a merge or a diverge is fine, but one leg arriving
+            # where the other leaves, back along it, is a head-on corridor
+            chained = a2 == b1 or b2 == a1
+            if not chained or float(unit[i] @ unit[j]) > 0:
+                continue
+            gap = _far_end_gap(start[i], end[i], start[j], end[j])
         if gap < options.separation_m:
             angle = math.degrees(math.acos(min(float(cos[i, j]), 1.0)))
             close.append(

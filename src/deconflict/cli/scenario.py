@@ -209,7 +209,7 @@ def build(
     from deconflict.airspace.build import BuildOptions, build_network, network_toml
 
     options = BuildOptions(separation, parallel_deg, tolerance, offset, capacity)
-    result = build_network(name or out.stem, points, specs, options, description)
+    result = build_network(name or out.stem, points, specs, options, description, str(vertiports))
     out.write_text(network_toml(result.data), encoding="utf-8")
     net = result.network
     console.print(
