@@ -57,7 +57,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "The paper's studies: P(MAC|NMAC), capacity sweep, comparison, speed curves.",
     ),
     "plot": ("deconflict.cli.plot", "Figures rebuilt from saved runs."),
-    "scenario": ("deconflict.cli.scenario", "List, inspect and export route networks."),
+    "scenario": ("deconflict.cli.scenario", "List, inspect, export and build route networks."),
 }
 """Command name -> (module that registers it on :data:`app`, its one-line help)."""
 
