@@ -4,6 +4,7 @@ it is as large as issue 13 asks; its OD demand model gives the day it promises."
 from __future__ import annotations
 
 import csv
+import json
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -146,3 +147,34 @@ def test_a_scenario_without_a_demand_model_says_so(
     assert res.code == 2 and "has no demand model" in " ".join(res.err.split())
     with pytest.raises(InputError):
         load_od_demand(tmp_path / "missing.toml")
+
+
+def test_the_city_plans_and_flies_a_short_episode(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # one flight per route (58): the heuristic DCB over all 41 resources, then the rule policy
+    res = run_cli(
+        [
+            "simulate",
+            "--scenario",
+            CITY,
+            "--flights-per-route",
+            "1",
+            "--runs",
+            "1",
+            "--strategic",
+            "heuristic",
+            "--capacity",
+            "2",
+            "--tactical",
+            "rule",
+            "--json",
+            "--out",
+            str(tmp_path / "run"),
+        ],
+        capsys,
+    )
+    assert res.code == 0, res.err
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text(encoding="utf-8"))
+    assert summary["flights"] == 58, summary
+    assert summary["ground_delay_s"] > 0  # 58 flights from 15 vertiports wait for their slots
