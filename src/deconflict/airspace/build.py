@@ -13,10 +13,11 @@ mean of the vertiports). The steps, in order:
    metres). A point within ``tolerance_m`` of an existing waypoint *is* that waypoint; others
    become new waypoints ``X001``, ``X002`` ... in route order. Each is inserted on every leg
    it lies on, splitting the leg.
-3. **Resources.** A waypoint that is not a vertiport, on two or more routes that arrive there
-   from different waypoints, is a merge or a crossing: it becomes a resource (capacity
-   ``capacity``, or the planner's default). A diverge (same predecessor) needs none; arrivals
-   at and departures from a vertiport are the vertiport's business, not a corridor resource.
+3. **Resources.** A waypoint inside some route (not only its origin or destination) that
+   routes reach from two or more different waypoints is a merge or a crossing: it becomes a
+   resource (capacity ``capacity``, or the planner's default). A diverge (same predecessor)
+   needs none; arrivals at and departures from a vertiport are the vertiport's business, not
+   a corridor resource (a vertiport that a route flies over is a corridor point like any).
 4. **Lateral separation.** Two legs of different routes that are nearly parallel (within
    ``parallel_deg``) and come closer than ``separation_m`` without meeting at a waypoint are
    refused, listing the pairs: nothing on such corridors would keep their aircraft apart.
@@ -85,7 +86,8 @@ class BuildResult:
     crossings: tuple[str, ...]
     """Waypoints made at corridor crossings."""
     merges: tuple[str, ...]
-    """Resources at shared via points (routes joining)."""
+    """The other resources: shared via points where routes join, or a vertiport or corridor
+    point that a crossing snapped to."""
 
 
 class _Points:
