@@ -27,6 +27,7 @@ from pathlib import Path
 from deconflict.airspace.textfile import check_id, decimal, read_text, shown
 from deconflict.checks import Range
 from deconflict.errors import InputError
+from deconflict.units import EARTH_RADIUS_M
 
 SEPARATION_M = Range(0, 50_000, unit="m")
 """Lateral separation the builder requires between nearly parallel corridors [m]."""
@@ -191,7 +192,7 @@ def distance_km(a: Vertiport, b: Vertiport) -> float:
         math.sin((b.lat - a.lat) * k / 2) ** 2
         + math.cos(a.lat * k) * math.cos(b.lat * k) * math.sin((b.lon - a.lon) * k / 2) ** 2
     )
-    return 2 * 6371.0 * math.asin(math.sqrt(h))
+    return 2 * EARTH_RADIUS_M / 1000.0 * math.asin(math.sqrt(h))
 
 
 def routes_within(points: tuple[Vertiport, ...], within_km: float) -> tuple[RouteSpec, ...]:
