@@ -144,12 +144,12 @@ def test_cli_builds_a_network_the_loader_reads(
     args = ["scenario", "build", "--vertiports", str(tri), "--within-km", "16", "--out", str(out)]
     res = run_cli([*args, "--offset", "300"], capsys)
     assert res.code == 0, res.err
-    assert [(r.origin, r.destination) for r in load_network(out).routes] == [
+    assert {(r.origin, r.destination) for r in load_network(out).routes} == {
         ("A", "C"),
         ("C", "A"),
         ("B", "C"),
         ("C", "B"),
-    ]
+    }
     res = run_cli(args, capsys)  # no offset: A->C and C->A share one line
     assert res.code == 2 and "A-C leg A->C and C-A leg C->A (0 m apart" in _flat(res.err)
 
@@ -255,3 +255,20 @@ def test_a_corridor_leaving_back_along_an_arrival_is_head_on() -> None:
         build_network("x", (p, w, q), (RouteSpec("P", "W"), RouteSpec("W", "Q")))
     # a merge (both arriving at W) at the same small angle is fine
     build_network("x", (p, w, q), (RouteSpec("P", "W"), RouteSpec("Q", "W")))
+
+
+def test_skip_close_leaves_out_the_pair_that_runs_alongside_another(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # E-F runs 300 m north of A-B: nearest pairs first, A-B is kept and E-F is left out
+    v = _write(
+        tmp_path / "v.csv", "name,lat,lon\nA,0,-0.1\nB,0,0.1\nE,0.0027,-0.11\nF,0.0027,0.11\n"
+    )
+    r = _write(tmp_path / "r.csv", "origin,destination\nA,B\nE,F\n")
+    out = tmp_path / "n.toml"
+    args = ["scenario", "build", "--vertiports", str(v), "--routes", str(r), "--out", str(out)]
+    assert run_cli(args, capsys).code == 2
+    res = run_cli([*args, "--skip-close"], capsys)
+    assert res.code == 0, res.err
+    assert "left out 1 pair(s) too close to others: E - F" in _flat(res.out)
+    assert load_network(out).route_ids == ("A-B",)

@@ -52,6 +52,21 @@ def test_rebuilding_from_the_shipped_inputs_gives_the_shipped_network(
     assert out.read_text(encoding="utf-8") == shipped
 
 
+def test_the_rule_within_40_km_keeping_clear_gives_the_shipped_routes(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "rule.toml"
+    args = ["scenario", "build", "--vertiports", str(FOLDER / f"{CITY}.vertiports.csv")]
+    args += ["--within-km", "40", "--offset", "1000", "--skip-close", "--out", str(out)]
+    res = run_cli(args, capsys)
+    assert res.code == 0, res.err
+    assert "DAL - DFW" in " ".join(res.out.split())  # runs past Las Colinas: left out
+    built = tomllib.loads(out.read_text(encoding="utf-8"))
+    shipped = tomllib.loads((FOLDER / f"{CITY}.toml").read_text(encoding="utf-8"))
+    for key in ("routes", "waypoints", "resources"):
+        assert built[key] == shipped[key], key
+
+
 def test_the_city_is_as_large_as_asked_and_its_vertiports_are_where_the_list_says() -> None:
     assert CITY in builtin_scenarios() and f"{CITY}.demand" not in builtin_scenarios()
     net = load_scenario(CITY)

@@ -164,6 +164,34 @@ def build_network(
     )
 
 
+def keep_clear(
+    vertiports: tuple[Vertiport, ...],
+    routes: tuple[RouteSpec, ...],
+    options: BuildOptions = BuildOptions(),  # noqa: B008 - frozen, so sharing it is safe
+) -> tuple[tuple[RouteSpec, ...], tuple[RouteSpec, ...]]:
+    """(kept, left out): the routes taken in order, both directions of a vertiport pair
+    together, each pair kept unless it makes the network fail the lateral-separation check.
+
+    Greedy, so the order matters: :func:`~deconflict.airspace.vertiports.routes_within` gives
+    the nearest pairs first.
+    """
+    groups: dict[frozenset[str], list[RouteSpec]] = {}
+    for r in routes:
+        groups.setdefault(frozenset((r.origin, r.destination)), []).append(r)
+    kept: list[RouteSpec] = []
+    dropped: list[RouteSpec] = []
+    for group in groups.values():
+        try:
+            build_network("trial", vertiports, (*kept, *group), options)
+        except InputError as exc:
+            if "nearly parallel corridors" not in str(exc):
+                raise
+            dropped += group
+        else:
+            kept += group
+    return tuple(kept), tuple(dropped)
+
+
 def _corridor(route: RouteSpec, points: _Points, offset_m: float) -> list[str]:
     """The waypoint names of ``route`` before crossings are inserted (offset points added)."""
     if route.via or offset_m == 0:

@@ -196,16 +196,22 @@ def distance_km(a: Vertiport, b: Vertiport) -> float:
 
 
 def routes_within(points: tuple[Vertiport, ...], within_km: float) -> tuple[RouteSpec, ...]:
-    """Both directions between every pair of points closer than ``within_km`` [km]."""
-    out = []
-    for i, a in enumerate(points):
-        for b in points[i + 1 :]:
-            if distance_km(a, b) <= within_km:
-                out += [RouteSpec(a.name, b.name), RouteSpec(b.name, a.name)]
-    if not out:
+    """Both directions between every pair of points closer than ``within_km`` [km], nearest
+    pair first (ties in list order)."""
+    pairs = sorted(
+        (distance_km(a, b), i, j)
+        for i, a in enumerate(points)
+        for j, b in enumerate(points)
+        if i < j and distance_km(a, b) <= within_km
+    )
+    if not pairs:
         raise InputError(
             f"--within-km {within_km:g}: no two vertiports are that close; give a larger distance"
         )
+    out = []
+    for _, i, j in pairs:
+        a, b = points[i].name, points[j].name
+        out += [RouteSpec(a, b), RouteSpec(b, a)]
     return tuple(out)
 
 

@@ -170,6 +170,15 @@ def build(
     tolerance: Annotated[
         float, ranged(TOLERANCE_M, "Points closer than this are one waypoint (m).", "--tolerance")
     ] = 50.0,
+    skip_close: Annotated[
+        bool,
+        typer.Option(
+            "--skip-close",
+            help="Leave out vertiport pairs (in list order; --within-km: nearest first) whose "
+            "corridors would run closer than --separation alongside ones already kept, and "
+            "list them, instead of refusing the network.",
+        ),
+    ] = False,
     capacity: Annotated[
         int | None,
         ranged(
@@ -206,9 +215,16 @@ def build(
         assert hub is not None
         specs = routes_hub(points, hub)
 
-    from deconflict.airspace.build import BuildOptions, build_network, network_toml
+    from deconflict.airspace.build import BuildOptions, build_network, keep_clear, network_toml
 
     options = BuildOptions(separation, parallel_deg, tolerance, offset, capacity)
+    if skip_close:
+        specs, left_out = keep_clear(points, specs, options)
+        if left_out:
+            pairs = sorted({" - ".join(sorted((r.origin, r.destination))) for r in left_out})
+            console.print(f"left out {len(pairs)} pair(s) too close to others: {', '.join(pairs)}")
+        if not specs:
+            raise InputError("--skip-close left out every route: lower --separation or --offset")
     result = build_network(name or out.stem, points, specs, options, description, str(vertiports))
     out.write_text(network_toml(result.data), encoding="utf-8")
     net = result.network
