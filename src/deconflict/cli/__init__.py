@@ -61,7 +61,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "Learn an ETA-uncertainty model from simulated episodes; save it (JSON) and plot it.",
     ),
     "plot": ("deconflict.cli.plot", "Figures rebuilt from saved runs."),
-    "scenario": ("deconflict.cli.scenario", "List, inspect and export route networks."),
+    "scenario": ("deconflict.cli.scenario", "List, inspect, export and build route networks."),
 }
 """Command name -> (module that registers it on :data:`app`, its one-line help)."""
 
