@@ -25,11 +25,17 @@ SPEC = ReproduceSpec(
     capacities=(1, 4, 7),
     tacticals=("none", "rule", "marl"),
     sensitivity_capacities=(4,),
+    frontier_capacities=(4,),
+    frontier_spacings_s=(15.0,),
+    frontier_distances_m=(300.0,),
+    frontier_levels=("high",),
+    frontier_tacticals=("none",),
     quick=True,
 )
 
 HEADINGS = (
     "Findings at a glance",
+    "Strategic frontier",
     "shipped policies",
     "P(MAC | NMAC)",
     "Method comparison",
@@ -68,7 +74,8 @@ def test_reproduction_writes_every_result(reproduction):
     episodes = pd.read_csv(folder / "episodes.csv")
     assert not episodes.duplicated(["config", "run", "root_seed"]).any()
     spread = 2 * 2 * len(SPEC.levels) + 2 * (len(SHIPPED_MODELS) - 1)
-    assert meta["reused_runs"] == ((1 + 3 + 3 + 3) + (1 + 3) + 1 + spread) * SPEC.runs
+    # The frontier's DCB C = 4 without a tactical method or uncertainty is a sweep point.
+    assert meta["reused_runs"] == ((1 + 3 + 3 + 3) + (1 + 3) + 1 + spread + 1) * SPEC.runs
     assert meta["computed_runs"] == len(episodes)
     sweep = pd.read_csv(folder / "capacity_sweep.csv")
     assert len(sweep) == len(SPEC.capacities) * len(SPEC.tacticals)

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import re
+
 import pandas as pd
 import pytest
 
 from deconflict.demand.uncertainty import Uncertainty
 from deconflict.errors import InputError
 from deconflict.experiments.config import RunConfig
+from deconflict.experiments.frontier import FrontierStudy
 from deconflict.experiments.paper import LEVELS
 from deconflict.experiments.reproduce import ReproduceSpec, pmac_studies, reproduction_studies
 from deconflict.experiments.studies import (
@@ -111,12 +114,41 @@ def test_uncertainty_is_in_the_key_only_when_on():
     assert noisy.experiment(runs=1, seed=0).uncertainty == NOISE
 
 
+def test_strategic_options_are_in_the_key_only_when_given_and_reach_the_planner():
+    assert RunConfig(strategic="milp", capacity=4, strategic_options=()).key == OLD_KEY
+    both = (("time_limit_s", 5.0), ("min_spacing_s", 15.0))
+    a = RunConfig(strategic="milp", capacity=4, strategic_options=both)
+    b = RunConfig(strategic="milp", capacity=4, strategic_options=both[::-1])
+    assert a.key == b.key == OLD_KEY + ";strategic.min_spacing_s=15.0;strategic.time_limit_s=5.0"
+    assert a.columns().keys() == RunConfig().columns().keys()  # one shared episodes.csv
+    options = a.experiment(runs=1, seed=0).strategic
+    assert (options.capacity, options.min_spacing_s, options.time_limit_s) == (4, 15.0, 5.0)
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ((("quantile", 0.9),), "unknown strategic option 'quantile'"),
+        ((("capacity", 3),), "give it as RunConfig.capacity"),
+        ((("min_spacing_s", 1.0), ("min_spacing_s", 2.0)), "name a field twice"),
+        ((("min_distance_m", 150.0),), "--min-distance does nothing with --strategic milp"),
+        ((("min_spacing_s", -1.0),), "min_spacing_s (--min-spacing) must be"),
+    ],
+)
+def test_bad_strategic_options_are_refused_naming_them(options, message):
+    with pytest.raises(InputError, match=re.escape(message)):
+        RunConfig(strategic="milp", capacity=4, strategic_options=options)
+
+
 def test_every_study_of_a_reproduction_flies_its_uncertainty(tmp_path):
     spec = ReproduceSpec(uncertainty=NOISE)
     studies = [s for _, s, _ in [*pmac_studies(spec), *reproduction_studies(spec, tmp_path)]]
     configs = []
     for study in studies:
-        if hasattr(study, "configs"):
+        if isinstance(study, FrontierStudy):  # flies without uncertainty and with it, by design
+            assert study.uncertainties == (Uncertainty(), NOISE)
+            configs += [p.config for p in study.points() if p.config.uncertainty.active]
+        elif hasattr(study, "configs"):
             configs += study.configs if isinstance(study.configs, tuple) else study.configs()
         else:
             assert study.uncertainty == NOISE, study.name

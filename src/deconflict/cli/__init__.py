@@ -54,7 +54,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "experiment": (
         "deconflict.cli.experiment",
-        "The paper's studies: P(MAC|NMAC), capacity sweep, comparison, speed curves.",
+        "The paper's studies: P(MAC|NMAC), capacity sweep, comparison, speed curves, and the "
+        "strategic frontier.",
     ),
     "plot": ("deconflict.cli.plot", "Figures rebuilt from saved runs."),
     "scenario": ("deconflict.cli.scenario", "List, inspect and export route networks."),

@@ -21,6 +21,7 @@ from deconflict.cli.common import (
     ranged,
     uncertainty,
 )
+from deconflict.cli.frontier import frontier_cmd
 from deconflict.cli.grid import (
     AddressOpt,
     BackendOpt,
@@ -60,7 +61,8 @@ if TYPE_CHECKING:
 # so that --help and argument errors stay fast (see deconflict.cli).
 
 experiment_app = typer.Typer(
-    help="The paper's studies: P(MAC|NMAC), capacity sweep, comparison, speed curves.",
+    help="The paper's studies: P(MAC|NMAC), capacity sweep, comparison, speed curves, and "
+    "the strategic frontier.",
     no_args_is_help=True,
 )
 app.add_typer(experiment_app, name="experiment")
@@ -385,3 +387,7 @@ def speed_cmd(
         f"speed curves written to {path} ({time.perf_counter() - t0:.1f} s); "
         f"recordings in {folder}/rule, rule-paper, marl (replayable)"
     )
+
+
+# The frontier lives in its own module (cli/frontier.py): registered last, listed last.
+experiment_app.command("strategic-frontier")(frontier_cmd)

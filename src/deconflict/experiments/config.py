@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from deconflict.demand.uncertainty import Uncertainty
+from deconflict.errors import InputError
 from deconflict.experiments.experiment import (
     DemandConfig,
     ExperimentConfig,
@@ -26,6 +27,9 @@ from deconflict.experiments.experiment import (
 if TYPE_CHECKING:
     from deconflict.experiments.montecarlo import MonteCarloSpec
 
+_OWN_OPTIONS = ("capacity", "eta_mode")
+"""StrategicOptions fields that RunConfig carries as its own fields (one way to give each)."""
+
 
 @dataclass(frozen=True)
 class RunConfig:
@@ -34,9 +38,15 @@ class RunConfig:
     level: str = "high"
     """Demand level (``high``, ``medium``, ``low``)."""
     strategic: str = "separation"
-    """Strategic method: ``separation`` (Δ only), ``milp`` or ``heuristic``."""
+    """Strategic method, one of :data:`~deconflict.strategic.options.STRATEGIC_METHODS`."""
     capacity: int | None = None
     """DCB capacity C (flights per window per resource); None without DCB."""
+    strategic_options: tuple[tuple[str, Any], ...] = ()
+    """Further :class:`~deconflict.strategic.options.StrategicOptions` fields as (name, value)
+    pairs, e.g. ``(("min_spacing_s", 15.0),)``: spacing, a conflict-free distance, or the
+    options of a planner added later, so a study can name any planner and its options without
+    a field here. Sorted by name; part of the key only when given (keys made before it
+    existed stay valid)."""
     tactical: str = "none"
     """Tactical method: ``none``, ``rule`` or ``marl``."""
     detection: str = "forward"
@@ -63,8 +73,19 @@ class RunConfig:
     """Record positions and speeds (speed curves); not part of the key."""
 
     def __post_init__(self) -> None:
-        # Every check lives in the experiment configuration, so the error is the same as
-        # `simulate`'s for the same options.
+        options = tuple(sorted(dict(self.strategic_options).items()))
+        if len(options) != len(self.strategic_options):
+            raise InputError(f"strategic options {self.strategic_options!r} name a field twice")
+        object.__setattr__(self, "strategic_options", options)
+        known = {f.name for f in dataclasses.fields(StrategicOptions)} - set(_OWN_OPTIONS)
+        for name, _ in options:
+            if name not in known:
+                own = f" (give it as RunConfig.{name})" if name in _OWN_OPTIONS else ""
+                raise InputError(
+                    f"unknown strategic option '{name}'{own}: use one of {', '.join(sorted(known))}"
+                )
+        # Every other check lives in the experiment configuration, so the error is the same
+        # as `simulate`'s for the same options.
         self.experiment(runs=1, seed=0)
 
     @property
@@ -85,9 +106,11 @@ class RunConfig:
 
     @property
     def key(self) -> str:
-        """Stable text naming the configuration in tables: every field but trajectories, and
-        the uncertainty (each of its fields) only when it is on."""
+        """Stable text naming the configuration in tables: every field but trajectories, the
+        strategic options (``strategic.NAME=VALUE``) only when given, and the uncertainty (each
+        of its fields) only when it is on."""
         parts = [f"{name}={value}" for name, value in self._plain_fields().items()]
+        parts += [f"strategic.{name}={value}" for name, value in self.strategic_options]
         if self.uncertainty.active:
             parts += [
                 f"uncertainty.{f.name}={getattr(self.uncertainty, f.name)}"
@@ -97,7 +120,7 @@ class RunConfig:
 
     def _plain_fields(self) -> dict[str, Any]:
         """The scalar fields of the key and of the episode rows, by name."""
-        skip = ("record_trajectories", "uncertainty")
+        skip = ("record_trajectories", "uncertainty", "strategic_options")
         return {
             f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in skip
         }
@@ -105,8 +128,9 @@ class RunConfig:
     def columns(self) -> dict[str, Any]:
         """The fields that go into every episode row, plus ``config`` (the key) and ``method``.
 
-        The uncertainty is in the key only, so the columns of ``episodes.csv`` stay the same
-        whether or not a study uses it (rows are appended to one shared file)."""
+        The strategic options and the uncertainty are in the key only, so the columns of
+        ``episodes.csv`` stay the same whether or not a study uses them (rows are appended to
+        one shared file)."""
         return {"config": self.key, "method": self.label, **self._plain_fields()}
 
     def experiment(self, runs: int, seed: int, batch_size: int | None = None) -> ExperimentConfig:
@@ -117,7 +141,9 @@ class RunConfig:
                 level=self.level, generator=self.generator, flights_per_route=self.flights_per_route
             ),
             strategic_method=self.strategic,
-            strategic=StrategicOptions(capacity=self.capacity, eta_mode=self.eta_mode),
+            strategic=StrategicOptions(
+                capacity=self.capacity, eta_mode=self.eta_mode, **dict(self.strategic_options)
+            ),
             tactical_method=self.tactical,
             tactical=TacticalOptions(
                 detection=self.detection,

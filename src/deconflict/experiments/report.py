@@ -31,6 +31,7 @@ from deconflict.experiments.paper import (
 from deconflict.experiments.report_bases import bases, load_basis_results
 from deconflict.experiments.report_discussion import discussion
 from deconflict.experiments.report_format import FILTERS, fmt, md_table
+from deconflict.experiments.report_frontier import frontier
 from deconflict.folders import atomic_write_text
 from deconflict.strategic.problem import PAPER_ETA_S
 from deconflict.tactical.rule import AUTHORS_SLOW_RANGE_M
@@ -90,6 +91,11 @@ def load_results(folder: Path) -> dict[str, Any]:
         "sensitivity": pd.read_csv(folder / "sensitivity.csv"),
         "policies": pd.read_csv(folder / "policies.csv"),
         "episodes": pd.read_csv(episodes) if episodes.is_file() else None,
+        # the strategic frontier is optional: reproductions made before it have none
+        **{
+            key: pd.read_csv(folder / f"{key}.csv") if (folder / f"{key}.csv").is_file() else None
+            for key in ("frontier", "frontier_best")
+        },
         **load_basis_results(folder),
     }
 
@@ -136,6 +142,7 @@ def context(res: dict[str, Any], folder: Path) -> dict[str, Any]:
         "sensitivity": sections.sensitivity(res),
         "policies": sections.policies(res),
         "discussion": discussion(res),
+        "frontier": frontier(res),
     }
 
 

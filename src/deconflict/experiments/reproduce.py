@@ -16,6 +16,14 @@ import pandas as pd
 
 from deconflict.demand.uncertainty import Uncertainty
 from deconflict.experiments.config import RunConfig
+from deconflict.experiments.frontier import (
+    DEFAULT_CAPACITIES,
+    DEFAULT_DISTANCES_M,
+    DEFAULT_SPACINGS_S,
+    FRONTIER_UNCERTAINTY,
+    FrontierStudy,
+    default_planners,
+)
 from deconflict.experiments.paper import LEVELS
 from deconflict.experiments.rundir import file_sha256, save_figure, write_json
 from deconflict.experiments.speed import run_speed_curves
@@ -59,12 +67,48 @@ class ReproduceSpec:
     uncertainty: Uncertainty = field(default_factory=Uncertainty)
     """ETA uncertainty of every study's runs, P(MAC|NMAC) included (off: the paper's
     setting)."""
+    frontier_capacities: tuple[int, ...] = DEFAULT_CAPACITIES
+    """Window DCB capacities of the strategic frontier."""
+    frontier_spacings_s: tuple[float, ...] = DEFAULT_SPACINGS_S
+    """Time spacings of the strategic frontier [s]."""
+    frontier_distances_m: tuple[float, ...] = DEFAULT_DISTANCES_M
+    """Conflict-free separation distances of the strategic frontier [m]."""
+    frontier_levels: tuple[str, ...] = LEVELS
+    """Demand levels of the strategic frontier."""
+    frontier_tacticals: tuple[str, ...] = ("none", "rule", "marl")
+    """Tactical methods of the strategic frontier."""
     quick: bool = False
 
     @classmethod
     def quick_spec(cls, **kw: Any) -> ReproduceSpec:
-        """The same pipeline with 4 runs per configuration and 40 for P(MAC|NMAC)."""
-        return cls(runs=4, pmac_runs=40, quick=True, **kw)
+        """The same pipeline with 4 runs per configuration and 40 for P(MAC|NMAC), and a
+        strategic frontier of four planners, high demand, no tactical and rule-based."""
+        frontier: dict[str, Any] = {
+            "frontier_capacities": (4, 7),
+            "frontier_spacings_s": (15.0,),
+            "frontier_distances_m": (300.0,),
+            "frontier_levels": ("high",),
+            "frontier_tacticals": ("none", "rule"),
+        }
+        return cls(runs=4, pmac_runs=40, quick=True, **{**frontier, **kw})
+
+
+def frontier_study(spec: ReproduceSpec, figures: Path) -> FrontierStudy:
+    """The strategic frontier of the reproduction, without ETA uncertainty and with the
+    reproduction's (σ = 15 s and 3 % when the reproduction has none)."""
+    noise = spec.uncertainty if spec.uncertainty.active else FRONTIER_UNCERTAINTY
+    return FrontierStudy(
+        default_planners(
+            spec.frontier_capacities, spec.frontier_spacings_s, spec.frontier_distances_m
+        ),
+        spec.frontier_tacticals,
+        spec.frontier_levels,
+        (Uncertainty(), noise),
+        spec.runs,
+        spec.detection,
+        spec.model,
+        figures=figures,
+    )
 
 
 def sensitivity_configs(spec: ReproduceSpec) -> list[RunConfig]:
@@ -251,6 +295,7 @@ def reproduction_studies(spec: ReproduceSpec, figures: Path) -> list[tuple[str, 
             GridStudy(tuple(policy_configs(spec)), spec.runs, "policies.csv", "shipped policies"),
             "",
         ),
+        ("frontier", frontier_study(spec, figures), ""),
     ]
     return studies
 
