@@ -106,7 +106,8 @@ def test_tiny_frontier_tables_best_seed_and_resume(tmp_path, capsys):
     small = pd.read_csv(tmp_path / "other" / "frontier.csv")
     assert set(small["planner"]) == {"spacing 15 s"}
     same = frontier[frontier["planner"] == "spacing 15 s"].reset_index(drop=True)
-    pd.testing.assert_frame_equal(small, same)
+    # (a column with NaN in the larger table reads back as float: compare values, not dtypes)
+    pd.testing.assert_frame_equal(small, same, check_dtype=False)
 
 
 @pytest.mark.parametrize(

@@ -57,6 +57,8 @@ def probe(*args: str, cwd=None) -> dict:
         ["train", "--help"],
         ["experiment", "--help"],
         ["experiment", "capacity-sweep", "--help"],
+        ["experiment", "strategic-frontier", "--help"],
+        ["experiment", "strategic-frontier", "--spacings", "0"],  # ours, before numpy
         ["reproduce", "--help"],
         ["simulate", "--batch-size", "many"],  # typer's own argument error
         ["simulate", "--runs", "0"],  # ours, before the heavy imports

@@ -13,30 +13,13 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from deconflict.checks import POSITIVE_INT, Range
+from deconflict.cli import grid
 from deconflict.cli.common import (
     DepartureErrorOpt,
     OverwriteOpt,
     SpeedFactorSdOpt,
     console,
     uncertainty,
-)
-from deconflict.cli.grid import (
-    AddressOpt,
-    BackendOpt,
-    ChunkOpt,
-    DetectionOpt,
-    ModelOpt,
-    PMacOpt,
-    PMacRunsOpt,
-    RunsOpt,
-    SeedOpt,
-    WorkersOpt,
-    check_pmac_runs,
-    check_runs,
-    model_arg,
-    report_failures,
-    run_study,
-    uncertainty_meta,
 )
 from deconflict.errors import InputError
 from deconflict.experiments.experiment import TACTICAL_METHOD_NAMES
@@ -115,18 +98,18 @@ def frontier_cmd(
             "family, capacity, StrategicOptions fields), e.g. robust variants."
         ),
     ] = None,
-    runs: RunsOpt = 30,
-    seed: SeedOpt = 0,
-    workers: WorkersOpt = None,
-    backend: BackendOpt = "local",
-    address: AddressOpt = None,
-    chunk: ChunkOpt = 10,
-    p_mac: PMacOpt = None,
-    pmac_runs: PMacRunsOpt = 200,
-    detection: DetectionOpt = "forward",
-    model: ModelOpt = None,
     departure_error: DepartureErrorOpt = "normal:15",
     speed_factor_sd: SpeedFactorSdOpt = 0.03,
+    runs: grid.RunsOpt = 30,
+    seed: grid.SeedOpt = 0,
+    workers: grid.WorkersOpt = None,
+    backend: grid.BackendOpt = "local",
+    address: grid.AddressOpt = None,
+    chunk: grid.ChunkOpt = 10,
+    p_mac: grid.PMacOpt = None,
+    pmac_runs: grid.PMacRunsOpt = 200,
+    detection: grid.DetectionOpt = "forward",
+    model: grid.ModelOpt = None,
     out: Annotated[
         Path | None, typer.Option(help="Study folder (default runs/strategic-frontier).")
     ] = None,
@@ -140,10 +123,10 @@ def frontier_cmd(
     caps = [int(c) for c in parse_values(capacities, "--capacities", POSITIVE_INT, True)]
     spaced = parse_values(spacings, "--spacings", MIN_SPACING_S)
     dists = parse_values(distances, "--distances", MIN_DISTANCE_M)
-    check_runs(runs)
-    check_pmac_runs(p_mac, pmac_runs)
+    grid.check_runs(runs)
+    grid.check_pmac_runs(p_mac, pmac_runs)
     noise = uncertainty(departure_error, speed_factor_sd)
-    model_path = model_arg(model, detection) if "marl" in methods else None
+    model_path = grid.model_arg(model, detection) if "marl" in methods else None
     if model is not None and model_path is None:
         raise InputError("--model is for the MARL points: add marl to --tactical")
 
@@ -156,33 +139,34 @@ def frontier_cmd(
     )
     from deconflict.metrics.basis import BASES
 
-    grid = default_planners(caps, spaced, dists)
-    grid += load_planners(planners) if planners is not None else ()
-    check_planners(grid)
+    entries = default_planners(caps, spaced, dists)
+    entries += load_planners(planners) if planners is not None else ()
+    check_planners(entries)
     settings = (Uncertainty(), noise) if noise.active else (Uncertainty(),)
-    study = FrontierStudy(grid, tuple(methods), tuple(lv), settings, runs, detection, model_path)
+    study = FrontierStudy(entries, tuple(methods), tuple(lv), settings, runs, detection, model_path)
     params = {
         "levels": lv,
         "tactical": methods,
-        "planners": [[p.label, p.family, p.method, p.options_text] for p in grid],
-        "uncertainties": [uncertainty_meta(u) for u in settings],
+        "planners": [[p.label, p.family, p.method, p.options_text] for p in entries],
+        "uncertainties": [grid.uncertainty_meta(u) for u in settings],
     }
-    ctx, folder, result = run_study(
+    ctx, folder, result = grid.run_study(
         study,
         out,
         "strategic-frontier",
         params,
-        runs,
-        seed,
-        p_mac,
-        pmac_runs,
-        detection,
-        model_path,
-        BASES["default"],
-        None,
-        (workers, backend, address, chunk),
-        Uncertainty(),  # P(MAC|NMAC), if estimated, on nominal unmitigated traffic
-        overwrite,
+        runs=runs,
+        seed=seed,
+        p_mac=p_mac,
+        pmac_runs=pmac_runs,
+        detection=detection,
+        model_path=model_path,
+        basis=BASES["default"],
+        on_mac=None,
+        grid=(workers, backend, address, chunk),
+        # P(MAC|NMAC), if estimated, on nominal unmitigated traffic
+        uncertainty=Uncertainty(),
+        overwrite=overwrite,
     )
     if "best" in result:
         _print_best(result["best"])
@@ -190,7 +174,7 @@ def frontier_cmd(
             f"results: {folder.path}/frontier.csv, frontier_best.csv, "
             + ", ".join(f"frontier_{level}.png" for level in lv)
         )
-    report_failures(ctx, folder.path)
+    grid.report_failures(ctx, folder.path)
 
 
 def _print_best(best: pd.DataFrame) -> None:

@@ -49,9 +49,11 @@ class PlannerEntry:
     """One strategic configuration of the frontier: a planner and its options."""
 
     label: str
-    """How tables and figures name it, e.g. ``DCB C=7``, ``spacing 15 s``."""
+    """How tables and figures name it, e.g. ``DCB C=7``, ``spacing 15 s``; unique in a
+    grid (it names the point)."""
     family: str
-    """Planner family (the figure's marker), e.g. ``window DCB``, ``spacing``."""
+    """Planner family, e.g. ``window DCB``, ``spacing``: the figure gives each family its
+    marker."""
     method: str
     """Strategic method (:data:`~deconflict.strategic.options.STRATEGIC_METHODS`)."""
     capacity: int | None = None
