@@ -54,7 +54,9 @@ def plot_frontier(
             ax.scatter(rows[x], rows[y], marker=markers[str(family)], color=color, s=28, alpha=0.8)
         dx, dy = group[x].to_numpy(dtype=float), group[y].to_numpy(dtype=float)
         front = pareto_front(dx, dy)
-        ax.step(dx[front], dy[front], where="post", color=color, lw=1.2, label=label)
+        # carried on to the largest delay, so that a front of one point still shows
+        fx, fy = np.append(dx[front], dx.max()), np.append(dy[front], dy[front][-1])
+        ax.step(fx, fy, where="post", color=color, lw=1.2, label=label)
     ax.axhline(tls, color="k", ls="--", lw=1, label=f"TLS {tls:g}")
     ax.set_yscale("symlog", linthresh=LINEAR_BELOW)
     ax.set_xlabel("mean ground delay per flight (s)")
