@@ -121,6 +121,11 @@ def test_strategic_options_are_in_the_key_only_when_given_and_reach_the_planner(
     b = RunConfig(strategic="milp", capacity=4, strategic_options=both[::-1])
     assert a.key == b.key == OLD_KEY + ";strategic.min_spacing_s=15.0;strategic.time_limit_s=5.0"
     assert a.columns().keys() == RunConfig().columns().keys()  # one shared episodes.csv
+    assert a.label == "DCB C=4 min_spacing_s=15.0 time_limit_s=5.0"
+    free = (("min_distance_m", 150.0),)
+    rule = RunConfig(strategic="conflict-free-online", tactical="rule", strategic_options=free)
+    assert rule.label == "rule+conflict-free-online min_distance_m=150.0"
+    assert RunConfig(strategic="milp", capacity=4, tactical="rule").label == "rule+DCB C=4"
     options = a.experiment(runs=1, seed=0).strategic
     assert (options.capacity, options.min_spacing_s, options.time_limit_s) == (4, 15.0, 5.0)
 

@@ -95,14 +95,23 @@ class RunConfig:
 
     @property
     def label(self) -> str:
-        """Method name as the paper writes it, e.g. ``rule+DCB C=4``, ``DCB C=1``, ``MARL``."""
+        """Method name as the paper writes it, e.g. ``rule+DCB C=4``, ``DCB C=1``, ``MARL``;
+        other planners by name and options, e.g. ``rule+conflict-free-online
+        min_distance_m=150.0``."""
         tactical = {"none": "", "rule": "rule", "marl": "MARL"}.get(self.tactical, self.tactical)
         if self.rule_preset not in (None, "default") and self.tactical == "rule":
             tactical = f"rule ({self.rule_preset})"
-        if not self.dcb:
+        # a planner's own options follow its name (none for the paper's methods: labels
+        # made before the options existed stay the same)
+        extra = "".join(f" {name}={value}" for name, value in self.strategic_options)
+        if not self.dcb and self.strategic == "separation" and not extra:
             return tactical or "no intervention"
-        dcb = "DCB" if self.strategic == "milp" else f"DCB-{self.strategic}"
-        return f"{tactical}+{dcb} C={self.capacity}" if tactical else f"{dcb} C={self.capacity}"
+        if self.dcb:
+            dcb = "DCB" if self.strategic == "milp" else f"DCB-{self.strategic}"
+            plan = f"{dcb} C={self.capacity}{extra}"
+        else:
+            plan = f"{self.strategic}{extra}"
+        return f"{tactical}+{plan}" if tactical else plan
 
     @property
     def key(self) -> str:
