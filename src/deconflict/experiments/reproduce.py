@@ -17,9 +17,6 @@ import pandas as pd
 from deconflict.demand.uncertainty import Uncertainty
 from deconflict.experiments.config import RunConfig
 from deconflict.experiments.frontier import (
-    DEFAULT_CAPACITIES,
-    DEFAULT_DISTANCES_M,
-    DEFAULT_SPACINGS_S,
     FRONTIER_UNCERTAINTY,
     FrontierStudy,
     default_planners,
@@ -67,15 +64,17 @@ class ReproduceSpec:
     uncertainty: Uncertainty = field(default_factory=Uncertainty)
     """ETA uncertainty of every study's runs, P(MAC|NMAC) included (off: the paper's
     setting)."""
-    frontier_capacities: tuple[int, ...] = DEFAULT_CAPACITIES
-    """Window DCB capacities of the strategic frontier."""
-    frontier_spacings_s: tuple[float, ...] = DEFAULT_SPACINGS_S
+    frontier_capacities: tuple[int, ...] = (1, 4, 7)
+    """Window DCB capacities of the strategic frontier (the reproduction's frontier is a cut of
+    ``experiment strategic-frontier``'s default grid, to keep the main job a few minutes long;
+    the capacity sweep has every C)."""
+    frontier_spacings_s: tuple[float, ...] = (11.0, 15.0)
     """Time spacings of the strategic frontier [s]."""
-    frontier_distances_m: tuple[float, ...] = DEFAULT_DISTANCES_M
+    frontier_distances_m: tuple[float, ...] = (150.0, 500.0)
     """Conflict-free separation distances of the strategic frontier [m]."""
-    frontier_levels: tuple[str, ...] = LEVELS
+    frontier_levels: tuple[str, ...] = ("high",)
     """Demand levels of the strategic frontier."""
-    frontier_tacticals: tuple[str, ...] = ("none", "rule", "marl")
+    frontier_tacticals: tuple[str, ...] = ("none", "rule")
     """Tactical methods of the strategic frontier."""
     quick: bool = False
 
