@@ -163,3 +163,44 @@ def test_training_simulator_timing_comes_from_the_config_and_goes_into_the_model
     old = TrainConfig().to_json()
     del old["dt_s"], old["decision_interval_s"]  # a run saved before the options
     assert TrainConfig.from_json(old) == TrainConfig()
+
+
+def test_remedies_resume_exactly_and_log_their_diagnostics(tmp_path):
+    import pandas as pd
+    import torch
+
+    ppo = PPOConfig(norm_reward=True, clip_vloss=True, ent_coef=0.01, ent_coef_final=0.0)
+    cfg = TrainConfig(
+        capacity=None,
+        episodes=6,
+        episodes_per_update=2,
+        pool_size=3,
+        eval_every=10**9,
+        pipeline=False,
+        ppo=ppo,
+    )
+    straight = Trainer(cfg, tmp_path / "a")
+    (tmp_path / "a").mkdir()
+    straight.train()
+    (tmp_path / "b").mkdir()
+    first = Trainer(cfg, tmp_path / "b")
+
+    def stop(row: dict[str, float]) -> None:  # killed after the first update's checkpoint
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        first.train(stop)
+    rest = Trainer(cfg, tmp_path / "b")
+    rest.load_checkpoint()
+    assert rest.reward_rms == first.reward_rms and rest.reward_rms.count > 0
+    rest.train()
+    a, b = straight.net.state_dict(), rest.net.state_dict()
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    log = pd.read_csv(tmp_path / "a" / "log.csv")
+    assert (tmp_path / "a" / "log.csv").read_bytes() == (tmp_path / "b" / "log.csv").read_bytes()
+    assert log["ent_coef"].tolist() == pytest.approx([0.01, 0.005, 0.0])
+    assert (log["reward_scale"] != 1.0).all()
+    shares = log[["action_slow", "action_hold", "action_fast"]].sum(axis=1)
+    assert shares.to_numpy() == pytest.approx(1.0)
+    for col in ("explained_variance", "adv_mean", "adv_std", "epochs", "clip_frac"):
+        assert log[col].notna().all(), col

@@ -27,8 +27,13 @@ PPO_RANGES: dict[str, Range] = {
     "minibatch_size": Range(1, 10_000_000),
     "max_grad_norm": Range(0, 1e6, lo_open=True),
     "target_kl": Range(0, 10, lo_open=True),
+    "ent_coef_final": Range(0, 10),
 }
-"""Allowed value of each numeric :class:`PPOConfig` field (``target_kl`` may also be None)."""
+"""Allowed value of each numeric :class:`PPOConfig` field (``target_kl`` and
+``ent_coef_final`` may also be None)."""
+
+ACTION_NAMES = ("slow", "hold", "fast")
+"""Log names of the actions {−Δv, hold, +Δv}, in action-index order."""
 
 
 @dataclass(frozen=True)
@@ -65,10 +70,76 @@ class PPOConfig:
     """Normalise advantages per minibatch."""
     target_kl: float | None = 0.02
     """Stop an update's epochs early once the approximate KL passes this (None = never)."""
+    clip_vloss: bool = False
+    """Clip the value loss as the policy ratio is clipped: the new value may move at most
+    ``clip_coef`` from the value that flew the rollout (CleanRL's ``clip_vloss``)."""
+    norm_reward: bool = False
+    """Divide every reward by the running standard deviation of the discounted return
+    (gym's ``NormalizeReward``), so the value targets keep one scale as the policy changes."""
+    ent_coef_final: float | None = None
+    """Entropy weight of the last update: the weight falls linearly from ``ent_coef`` at
+    update 0 (None = constant ``ent_coef``)."""
 
     def __post_init__(self) -> None:
         for name, allowed in PPO_RANGES.items():
             allowed.check(f"--ppo {name}", getattr(self, name))
+
+
+def entropy_coef(cfg: PPOConfig, update: int, updates: int) -> float:
+    """Entropy weight of update ``update`` of ``updates``: ``ent_coef``, or the linear
+    schedule to ``ent_coef_final`` (a function of the update number only, so resume is exact)."""
+    if cfg.ent_coef_final is None:
+        return cfg.ent_coef
+    return cfg.ent_coef + (cfg.ent_coef_final - cfg.ent_coef) * update / max(updates - 1, 1)
+
+
+@dataclass
+class RunningMeanStd:
+    """Running mean and variance of a stream of numbers (Chan et al.'s parallel update)."""
+
+    count: float = 0.0
+    mean: float = 0.0
+    var: float = 1.0
+
+    def update(self, x: np.ndarray) -> None:
+        """Fold the values ``x`` (any shape) into the running moments."""
+        n = float(x.size)
+        if n == 0:
+            return
+        b_mean, b_var = float(x.mean()), float(x.var())
+        total = self.count + n
+        delta = b_mean - self.mean
+        m2 = self.var * self.count + b_var * n + delta**2 * self.count * n / total
+        self.mean, self.var, self.count = self.mean + delta * n / total, m2 / total, total
+
+
+def discounted_returns(rewards: np.ndarray, dones: np.ndarray, gamma: float) -> np.ndarray:
+    """Running discounted return of every slot, forward in time, restarting after a done:
+    G_t = r_t + γ · G_{t−1} · (1 − done_{t−1}); (T, m) like ``rewards``."""
+    out = np.zeros_like(rewards, dtype=np.float64)
+    acc = np.zeros(rewards.shape[1])
+    for t in range(rewards.shape[0]):
+        acc = rewards[t] + gamma * acc
+        out[t] = acc
+        acc = acc * (1.0 - dones[t])
+    return out
+
+
+def scale_rewards(
+    rewards: np.ndarray, dones: np.ndarray, valid: np.ndarray, gamma: float, rms: RunningMeanStd
+) -> tuple[np.ndarray, float]:
+    """(rewards ÷ σ, σ): σ the running standard deviation of the discounted return, after
+    folding in this rollout's returns (its valid samples) into ``rms``."""
+    rms.update(discounted_returns(rewards, dones, gamma)[valid])
+    sigma = float(np.sqrt(rms.var + 1e-8))
+    return rewards / sigma, sigma
+
+
+def normalize_advantages(adv: torch.Tensor) -> torch.Tensor:
+    """Advantages shifted and scaled to mean 0, standard deviation 1 (unchanged if one)."""
+    if adv.numel() <= 1:
+        return adv
+    return (adv - adv.mean()) / (adv.std() + 1e-8)
 
 
 def compute_gae(
@@ -117,14 +188,43 @@ class Batch:
     values: torch.Tensor
 
 
+def batch_diagnostics(batch: Batch, n_actions: int = len(ACTION_NAMES)) -> dict[str, float]:
+    """What the rollout looked like before the update: the explained variance of the returns
+    by the values that flew it (1 − Var[R − V] / Var[R]; NaN if the returns are constant),
+    the raw advantages' mean and standard deviation, and the share of each action taken."""
+    ret, val = batch.returns.double(), batch.values.double()
+    var_ret = float(ret.var()) if ret.numel() > 1 else 0.0
+    explained = 1.0 - float((ret - val).var()) / var_ret if var_ret > 0 else float("nan")
+    adv = batch.advantages.double()
+    counts = torch.bincount(batch.actions.long(), minlength=n_actions).double()
+    share = counts / max(batch.actions.numel(), 1)
+    return {
+        "explained_variance": explained,
+        "adv_mean": float(adv.mean()) if adv.numel() else float("nan"),
+        "adv_std": float(adv.std()) if adv.numel() > 1 else float("nan"),
+        **{f"action_{name}": float(share[k]) for k, name in enumerate(ACTION_NAMES)},
+    }
+
+
 def ppo_update(
     net: AttentionActorCritic,
     optimizer: torch.optim.Optimizer,
     batch: Batch,
     cfg: PPOConfig,
     generator: torch.Generator,
+    ent_coef: float | None = None,
 ) -> dict[str, float]:
-    """Clipped-surrogate PPO epochs over ``batch``; returns losses, KL, entropy, clip fraction."""
+    """Clipped-surrogate PPO epochs over ``batch``.
+
+    Args:
+        ent_coef: entropy weight of this update (None: ``cfg.ent_coef``).
+
+    Returns:
+        Means over the minibatch steps of the policy and value loss, entropy, approximate KL
+        ((r − 1) − log r) and clip fraction; ``epochs``, the epochs run (fewer than
+        ``update_epochs`` when ``target_kl`` stopped them).
+    """
+    ent_coef = cfg.ent_coef if ent_coef is None else ent_coef
     n = batch.actions.shape[0]
     stats = {
         "policy_loss": 0.0,
@@ -133,10 +233,11 @@ def ppo_update(
         "approx_kl": 0.0,
         "clip_frac": 0.0,
     }
-    count = 0
+    count = epochs = 0
     for _ in range(cfg.update_epochs):
         if cfg.target_kl is not None and count and stats["approx_kl"] / count > cfg.target_kl:
             break
+        epochs += 1
         order = torch.randperm(n, generator=generator)
         for start in range(0, n, cfg.minibatch_size):
             mb = order[start : start + cfg.minibatch_size]
@@ -152,13 +253,18 @@ def ppo_update(
                 approx_kl = ((ratio - 1) - log_ratio).mean()
                 clip_frac = ((ratio - 1.0).abs() > cfg.clip_coef).float().mean()
             adv = batch.advantages[mb]
-            if cfg.norm_adv and adv.numel() > 1:
-                adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+            if cfg.norm_adv:
+                adv = normalize_advantages(adv)
             pg_loss = torch.max(
                 -adv * ratio, -adv * torch.clamp(ratio, 1 - cfg.clip_coef, 1 + cfg.clip_coef)
             ).mean()
-            v_loss = 0.5 * ((value - batch.returns[mb]) ** 2).mean()
-            loss = pg_loss - cfg.ent_coef * entropy + cfg.vf_coef * v_loss
+            v_err = (value - batch.returns[mb]) ** 2
+            if cfg.clip_vloss:
+                old = batch.values[mb]
+                v_clipped = old + torch.clamp(value - old, -cfg.clip_coef, cfg.clip_coef)
+                v_err = torch.max(v_err, (v_clipped - batch.returns[mb]) ** 2)
+            v_loss = 0.5 * v_err.mean()
+            loss = pg_loss - ent_coef * entropy + cfg.vf_coef * v_loss
             optimizer.zero_grad()
             loss.backward()
             nn.utils.clip_grad_norm_(net.parameters(), cfg.max_grad_norm)
@@ -172,4 +278,4 @@ def ppo_update(
             ):
                 stats[key] += float(val.detach())
             count += 1
-    return {k: v / max(count, 1) for k, v in stats.items()}
+    return {**{k: v / max(count, 1) for k, v in stats.items()}, "epochs": float(epochs)}

@@ -42,7 +42,15 @@ from deconflict.rl.model import (
 )
 from deconflict.rl.network import AttentionActorCritic, NetworkConfig
 from deconflict.rl.observations import INTRUDER_FEATURES, OWN_FEATURES, Scales
-from deconflict.rl.ppo import Batch, compute_gae, ppo_update
+from deconflict.rl.ppo import (
+    Batch,
+    RunningMeanStd,
+    batch_diagnostics,
+    compute_gae,
+    entropy_coef,
+    ppo_update,
+    scale_rewards,
+)
 from deconflict.rl.rewards import REWARD_TERMS
 from deconflict.rl.rollout import TrainingHook
 from deconflict.rl.train_config import EVAL_COLUMNS, TrainConfig
@@ -187,6 +195,8 @@ class Trainer:
         self.eval_set = build_pool(self.network, cfg, cfg.seed + 10_000, cfg.eval_episodes)
         self.update = 0
         self.best_score = float("inf")
+        self.reward_rms = RunningMeanStd()
+        """Running moments of the discounted return (``--ppo norm_reward=true``)."""
         self.pending: dict[str, Any] | None = None
         """Pipelined runs: the rollout request of update ``self.update`` (picks, weights, seed),
         sent to the worker or to be sent; saved in the checkpoint so a resume re-flies it."""
@@ -208,6 +218,10 @@ class Trainer:
             "optimizer": self.optimizer.state_dict(),
             "rng": json.dumps(self.rng.bit_generator.state),
             "torch_gen": self.torch_gen.get_state(),
+            "reward_rms": torch.tensor(
+                [self.reward_rms.count, self.reward_rms.mean, self.reward_rms.var],
+                dtype=torch.float64,
+            ),
         }
         if self.pending is not None:
             data["pending_picks"] = torch.from_numpy(np.asarray(self.pending["picks"]))
@@ -242,6 +256,9 @@ class Trainer:
             self.optimizer.load_state_dict(data["optimizer"])
             self.rng.bit_generator.state = json.loads(data["rng"])
             self.torch_gen.set_state(data["torch_gen"])
+            if "reward_rms" in data:  # checkpoints before the option: never used
+                count, mean, var = (float(x) for x in data["reward_rms"])
+                self.reward_rms = RunningMeanStd(count, mean, var)
             if "pending_picks" in data:
                 self.pending = {
                     "picks": data["pending_picks"].numpy(),
@@ -344,8 +361,13 @@ class Trainer:
             t_roll = time.perf_counter() - t0
             n_ep = len(picks)
         ppo = self.cfg.ppo
+        rewards, reward_scale = roll.rewards, 1.0
+        if ppo.norm_reward:
+            rewards, reward_scale = scale_rewards(
+                roll.rewards, roll.dones, roll.valid, ppo.gamma, self.reward_rms
+            )
         adv, ret = compute_gae(
-            roll.rewards,
+            rewards,
             roll.values,
             roll.dones,
             np.zeros(roll.rewards.shape[1]),
@@ -367,7 +389,9 @@ class Trainer:
             lr = ppo.learning_rate * (1.0 - self.update / self.cfg.updates)
             for group in self.optimizer.param_groups:
                 group["lr"] = lr
-        stats = ppo_update(self.net, self.optimizer, batch, ppo, self.torch_gen)
+        ent_coef = entropy_coef(ppo, self.update, self.cfg.updates)
+        diagnostics = batch_diagnostics(batch)
+        stats = ppo_update(self.net, self.optimizer, batch, ppo, self.torch_gen, ent_coef)
         wall = time.perf_counter() - t0
         row = {
             "update": self.update,
@@ -381,6 +405,9 @@ class Trainer:
             "nmac_per_fh": counts["nmac_pair_steps"] / counts["flight_hours"],
             "lowc_per_fh": counts["lowc_pair_steps"] / counts["flight_hours"],
             **stats,
+            **diagnostics,
+            "ent_coef": ent_coef,
+            "reward_scale": reward_scale,
             "rollout_s": t_roll,
             "wall_s": wall,
             "episodes_per_s": n_ep / wall,

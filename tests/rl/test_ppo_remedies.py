@@ -1,0 +1,144 @@
+"""The PPO diagnostics on a hand-built batch, and each remedy's code path: KL early stop,
+advantage and reward normalisation, value-loss clipping, the entropy schedule."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+import torch
+
+from deconflict.errors import InputError
+from deconflict.rl.network import AttentionActorCritic, NetworkConfig
+from deconflict.rl.ppo import (
+    Batch,
+    PPOConfig,
+    RunningMeanStd,
+    batch_diagnostics,
+    discounted_returns,
+    entropy_coef,
+    normalize_advantages,
+    ppo_update,
+    scale_rewards,
+)
+
+torch.set_num_threads(1)
+
+
+def hand_batch(**fields: torch.Tensor) -> Batch:
+    n = 4
+    base = {
+        "own": torch.zeros(n, 3),
+        "intruders": torch.zeros(n, 2, 2),
+        "mask": torch.zeros(n, 2, dtype=torch.bool),
+        "actions": torch.tensor([0, 1, 1, 2]),
+        "logprobs": torch.zeros(n),
+        "advantages": torch.tensor([1.0, -1.0, 3.0, 1.0]),
+        "returns": torch.tensor([1.0, 2.0, 3.0, 4.0]),
+        "values": torch.tensor([1.0, 2.0, 3.0, 3.0]),
+    }
+    return Batch(**{**base, **fields})
+
+
+def test_batch_diagnostics_on_a_hand_built_batch():
+    got = batch_diagnostics(hand_batch())
+    # Var[R] = 5/3 and Var[R − V] = Var[0, 0, 0, 1] = 1/4 (unbiased): EV = 1 − 0.15 = 0.85
+    assert got["explained_variance"] == pytest.approx(0.85)
+    assert got["adv_mean"] == pytest.approx(1.0)
+    assert got["adv_std"] == pytest.approx(math.sqrt(8 / 3))
+    assert (got["action_slow"], got["action_hold"], got["action_fast"]) == (0.25, 0.5, 0.25)
+    flat = batch_diagnostics(hand_batch(returns=torch.ones(4)))
+    assert math.isnan(flat["explained_variance"])  # constant returns explain nothing
+
+
+def net_and_batch(offset: torch.Tensor, **fields: torch.Tensor) -> tuple[Any, Batch]:
+    """A network and a batch whose stored log-probabilities are the network's plus
+    ``offset``, so the first minibatch's log ratio is exactly −offset."""
+    torch.manual_seed(0)
+    net = AttentionActorCritic(NetworkConfig(own_features=3, intruder_features=2, width=8))
+    batch = hand_batch(own=torch.randn(4, 3), **fields)
+    with torch.no_grad():
+        logits, _ = net(batch.own, batch.intruders, batch.mask)
+        logp = torch.log_softmax(logits, -1).gather(1, batch.actions[:, None]).squeeze(1)
+    return net, hand_batch(own=batch.own, logprobs=logp + offset, **fields)
+
+
+def one_step(net: Any, batch: Batch, **cfg: Any) -> dict[str, float]:
+    opt = torch.optim.SGD(net.parameters(), lr=0.0)  # nothing moves: the stats are exact
+    options = {"minibatch_size": 4, "update_epochs": 1, "target_kl": None, **cfg}
+    return ppo_update(net, opt, batch, PPOConfig(**options), torch.Generator().manual_seed(0))
+
+
+def test_approx_kl_and_clip_fraction_are_computed_on_the_ratio():
+    offset = torch.tensor([0.0, 0.0, 0.5, 0.5])  # ratio 1, 1, e^-0.5, e^-0.5
+    net, batch = net_and_batch(offset)
+    stats = one_step(net, batch)
+    kl = 0.5 * ((math.exp(-0.5) - 1) + 0.5)  # mean of (r − 1) − log r
+    assert stats["approx_kl"] == pytest.approx(kl, rel=1e-5)
+    assert stats["clip_frac"] == pytest.approx(0.5)  # |e^-0.5 − 1| = 0.39 > 0.2
+    assert stats["epochs"] == 1
+
+
+def test_target_kl_stops_the_epochs_once_the_kl_passes_it():
+    net, batch = net_and_batch(torch.full((4,), 0.5))  # approximate KL 0.107 from the start
+    assert one_step(net, batch, update_epochs=4, target_kl=0.02)["epochs"] == 1
+    assert one_step(net, batch, update_epochs=4, target_kl=0.5)["epochs"] == 4
+    assert one_step(net, batch, update_epochs=4, target_kl=None)["epochs"] == 4
+
+
+def test_clipped_value_loss_is_the_larger_of_the_two_errors():
+    net, batch = net_and_batch(torch.zeros(4))
+    with torch.no_grad():
+        _, v = net(batch.own, batch.intruders, batch.mask)
+    # old values 1 below the new ones, returns 1 above: unclipped error 1, clipped 1.8
+    _, moved = net_and_batch(torch.zeros(4), values=v - 1, returns=v + 1)
+    assert one_step(net, moved)["value_loss"] == pytest.approx(0.5, rel=1e-5)
+    assert one_step(net, moved, clip_vloss=True)["value_loss"] == pytest.approx(
+        0.5 * 1.8**2, rel=1e-5
+    )
+
+
+def test_advantage_normalisation_gives_mean_0_and_std_1():
+    adv = normalize_advantages(torch.tensor([1.0, -1.0, 3.0, 1.0, 10.0]))
+    assert float(adv.mean()) == pytest.approx(0.0, abs=1e-6)
+    assert float(adv.std()) == pytest.approx(1.0, abs=1e-6)
+    one = torch.tensor([2.5])
+    assert torch.equal(normalize_advantages(one), one)
+
+
+def test_entropy_schedule_falls_linearly_to_its_final_value():
+    cfg = PPOConfig(ent_coef=0.01, ent_coef_final=0.0)
+    assert [entropy_coef(cfg, u, 5) for u in range(5)] == pytest.approx(
+        [0.01, 0.0075, 0.005, 0.0025, 0.0]
+    )
+    assert entropy_coef(PPOConfig(ent_coef=0.01), 3, 5) == 0.01
+    with pytest.raises(InputError, match="ent_coef_final"):
+        PPOConfig(ent_coef_final=-1.0)
+
+
+def test_running_moments_match_the_pooled_ones():
+    rng = np.random.default_rng(0)
+    chunks = [rng.normal(3, 2, size) for size in (5, 17, 1, 40)]
+    rms = RunningMeanStd()
+    for c in chunks:
+        rms.update(c)
+    pooled = np.concatenate(chunks)
+    assert rms.count == pooled.size
+    assert rms.mean == pytest.approx(pooled.mean())
+    assert rms.var == pytest.approx(pooled.var())
+
+
+def test_reward_scaling_divides_by_the_std_of_the_discounted_return():
+    rewards = np.array([[1.0, 2.0], [1.0, 0.0], [1.0, 0.0]])
+    dones = np.array([[0, 1], [1, 0], [0, 0]], dtype=float)
+    valid = np.ones_like(rewards, dtype=bool)
+    # column 0: 1, 1 + 0.5·1 = 1.5, then a new trajectory: 1; column 1: 2, then 0, 0
+    got = discounted_returns(rewards, dones, gamma=0.5)
+    np.testing.assert_allclose(got, [[1.0, 2.0], [1.5, 0.0], [1.0, 0.0]])
+    rms = RunningMeanStd()
+    scaled, sigma = scale_rewards(rewards, dones, valid, 0.5, rms)
+    assert sigma == pytest.approx(np.sqrt(got.var() + 1e-8))
+    np.testing.assert_allclose(scaled, rewards / sigma)
+    assert rms.count == 6
