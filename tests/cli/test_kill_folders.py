@@ -26,7 +26,8 @@ SWEEP = ["experiment", "capacity-sweep", "--capacities", "1", "--tactical", "non
 SWEEP += ["--runs", "1", "--chunk", "1", "--workers", "1"]
 SWEEP_TABLES = ("episodes.csv", "capacity_sweep.csv", "tls.csv")
 TRAIN = ["train", "--capacity", "none", "--episodes-per-update", "3", "--pool-size", "4"]
-TRAIN += ["--eval-every", "1", "--eval-episodes", "2", "--episodes", "6", "--no-pipeline"]
+TRAIN += ["--eval-every", "1", "--eval-episodes", "2", "--heldout-episodes", "2"]
+TRAIN += ["--heldout-capacity", "none", "--episodes", "6", "--no-pipeline"]
 REPRODUCE = ["reproduce", "--quick", "--basis", "default", "--workers", "1", "--chunk", "2"]
 REPRODUCE_TABLES = ("episodes.csv", "pmac.json", "capacity_sweep.csv", "comparison.csv")
 REPRODUCE_TABLES += ("sensitivity.csv",)
@@ -144,6 +145,7 @@ def test_train_killed_at_every_write_resumes_to_identical_log_and_models(
         assert (folder / "log.csv").read_bytes() == (ref / "log.csv").read_bytes(), n
         assert same_weights(folder / "last.pt", ref / "last.pt"), n
         assert same_weights(folder / "best.pt", ref / "best.pt"), n
+        assert (folder / "heldout.json").read_bytes() == (ref / "heldout.json").read_bytes(), n
 
     kills = kill_at_every_write(TRAIN, tmp_path, capsys, monkeypatch, check)
     print(f"train: {kills} kills")

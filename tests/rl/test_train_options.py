@@ -176,6 +176,7 @@ def test_remedies_resume_exactly_and_log_their_diagnostics(tmp_path):
         episodes_per_update=2,
         pool_size=3,
         eval_every=10**9,
+        heldout_episodes=0,
         pipeline=False,
         ppo=ppo,
     )

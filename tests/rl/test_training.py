@@ -24,6 +24,10 @@ TINY = [
     "2",
     "--eval-episodes",
     "3",
+    "--heldout-episodes",
+    "2",
+    "--heldout-capacity",
+    "none",
 ]
 
 

@@ -21,15 +21,15 @@ DEFAULT_EPISODES = 20000
 """Training episodes of a new run without ``--episodes``."""
 
 
-def _one_capacity(text: str) -> int | None:
+def _one_capacity(text: str, option: str = "--capacity") -> int | None:
     if text.lower() == "none":
         return None
     try:
         value = int(text)
     except ValueError:
-        raise InputError(f"--capacity must be an integer or 'none' (got '{text}')") from None
+        raise InputError(f"{option} must be an integer or 'none' (got '{text}')") from None
     if value < 1:
-        raise InputError(f"--capacity must be >= 1 (got {value})")
+        raise InputError(f"{option} must be >= 1 (got {value})")
     return value
 
 
@@ -40,6 +40,17 @@ def _capacity(text: str) -> int | None | tuple[int | None, ...]:
         raise InputError("--capacity is empty: give an integer, 'none', or a list like 5,7,none")
     values = tuple(_one_capacity(p) for p in parts)
     return values[0] if len(values) == 1 else values
+
+
+def _capacities(text: str, option: str) -> tuple[int | None, ...]:
+    """A list of capacities like ``7,none`` (at least one, no duplicates)."""
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    if not parts:
+        raise InputError(f"{option} is empty: give capacities like 7,none")
+    values = tuple(_one_capacity(p, option) for p in parts)
+    if len(set(values)) != len(values):
+        raise InputError(f"{option} names a capacity twice (got '{text}')")
+    return values
 
 
 def _overrides(cls: type, items: list[str], option: str) -> dict[str, Any]:
@@ -137,6 +148,22 @@ def train(
     eval_episodes: Annotated[
         int, ranged(Range(1, 100_000), "Tables in the fixed evaluation set.")
     ] = 32,
+    heldout_episodes: Annotated[
+        int,
+        ranged(
+            Range(0, 100_000),
+            "Held-out tables per held-out condition, flown by best.pt and by no intervention "
+            "at the end for heldout.json; disjoint from the training pool and the selection "
+            "tables (0: no held-out report).",
+        ),
+    ] = 30,
+    heldout_capacity: Annotated[
+        str,
+        typer.Option(
+            help="DCB capacities of the held-out conditions, each reported on its own "
+            "(e.g. 7,none: C = 7 and no DCB), planned by --dcb-method at --level."
+        ),
+    ] = "7,none",
     seed: Annotated[int, ranged(SEED, "Root seed.")] = 0,
     threads: Annotated[int, ranged(THREADS, "torch threads for the PPO update.")] = 1,
     anneal_lr: Annotated[
@@ -235,8 +262,9 @@ def train(
         folder = TrainFolder(resume, written)
         if episodes is not None:  # an explicit --episodes sets a new total for the run
             cfg = dataclasses.replace(cfg, episodes=episodes)
-        if config_text(cfg.to_json()) != written:  # a new total, or fields added since
-            folder.write_text("config.json", config_text(cfg.to_json()))
+        text = config_text(cfg.to_json(), cfg.table_sets())
+        if text != written:  # a new total, or fields added since
+            folder.write_text("config.json", text)
     else:
         assert out is not None  # checked above
         cfg = TrainConfig(
@@ -251,6 +279,8 @@ def train(
             pool_size=pool_size,
             eval_every=eval_every,
             eval_episodes=eval_episodes,
+            heldout_episodes=heldout_episodes,
+            heldout_capacity=_capacities(heldout_capacity, "--heldout-capacity"),
             pipeline=pipeline,
             retire_overtime=retire_overtime,
             dt_s=dt_s,
@@ -258,7 +288,7 @@ def train(
             ppo=PPOConfig(**{"anneal_lr": anneal_lr, **_overrides(PPOConfig, ppo or [], "--ppo")}),
             reward=RewardWeights(**_overrides(RewardWeights, reward or [], "--reward")),
         )
-        folder = TrainFolder(out, config_text(cfg.to_json()), overwrite)
+        folder = TrainFolder(out, config_text(cfg.to_json(), cfg.table_sets()), overwrite)
     trainer = Trainer(cfg, folder.path)
     if folder.state == "new":
         write_json(folder.path / "manifest.json", manifest(cfg.seed))

@@ -7,7 +7,9 @@ epochs, log every reward term, NMAC/LoWC counts, losses, KL and entropy, and
 checkpoint (model, optimiser, both random generators, log position).
 ``resume`` continues exactly where the last checkpoint stopped: an interrupted
 run loses at most the update in progress. Every ``eval_every`` updates the
-greedy policy flies a fixed evaluation set; the best one is kept as ``best.pt``.
+greedy policy flies the fixed selection tables; the best one is kept as ``best.pt``.
+At the end, ``best.pt`` flies the held-out tables (:mod:`deconflict.rl.heldout`),
+which took no part in that choice, for the numbers a run reports (``heldout.json``).
 """
 
 from __future__ import annotations
@@ -30,13 +32,16 @@ import torch
 from deconflict.airspace import Network, load_scenario
 from deconflict.demand import generate_schedule, resolve_interval_s
 from deconflict.errors import InputError
+from deconflict.folders import atomic_write_text
 from deconflict.metrics import episode_table, event_table, flight_table
+from deconflict.rl.heldout import heldout_report
 from deconflict.rl.mdp import DecisionProcess, nominal_time_s
 from deconflict.rl.model import (
     MarlPolicy,
     PolicySpec,
     atomic_torch_save,
     check_finite,
+    load_model,
     read_torch_file,
     save_model,
 )
@@ -192,7 +197,7 @@ class Trainer:
         self.rng = np.random.default_rng(np.random.SeedSequence(cfg.seed).spawn(3)[0])
         self.torch_gen = torch.Generator().manual_seed(cfg.seed + 1)
         self.pool = build_pool(self.network, cfg, cfg.seed, cfg.pool_size)
-        self.eval_set = build_pool(self.network, cfg, cfg.seed + 10_000, cfg.eval_episodes)
+        self.eval_set = build_pool(self.network, cfg, cfg.selection_seed, cfg.eval_episodes)
         self.update = 0
         self.best_score = float("inf")
         self.reward_rms = RunningMeanStd()
@@ -456,6 +461,22 @@ class Trainer:
             self.save_checkpoint()
             if on_update is not None:
                 on_update(row)
+        if self.cfg.heldout_episodes > 0:  # again on a resume: the same bytes, or a new best
+            self.write_heldout()
+
+    def write_heldout(self) -> dict[str, Any]:
+        """``heldout.json``: ``best.pt`` and no intervention on the held-out tables."""
+        net, spec, extra = load_model(self.out / "best.pt")
+        chosen = int(extra["update"])
+        report = {
+            "model": "best.pt",
+            "chosen_after_updates": chosen,
+            "chosen_after_episodes": chosen * self.cfg.episodes_per_update,
+            "selection_score": self.best_score,
+            **heldout_report(net, spec, self.cfg, self.network),
+        }
+        atomic_write_text(self.out / "heldout.json", json.dumps(report, indent=2) + "\n")
+        return report
 
 
 def _separation_counts(result: Any, network: Network, sim: SimConfig) -> dict[str, float]:

@@ -18,6 +18,7 @@ TRAIN_RANGES: dict[str, Range] = {
     "pool_size": Range(1, 1_000_000),
     "eval_every": POSITIVE_INT,
     "eval_episodes": Range(1, 100_000),
+    "heldout_episodes": Range(0, 100_000),
     "seed": SEED,
     "range_m": Range(0, 100_000, lo_open=True, unit="m"),
     "k_max": Range(1, 256),
@@ -28,6 +29,11 @@ TRAIN_RANGES: dict[str, Range] = {
 """Allowed value of each numeric :class:`TrainConfig` field (CLI option ``--<name>``)."""
 TRAIN_DCB_METHODS = ("heuristic", "milp")
 """Planners that may condition the training tables."""
+
+SELECTION_SEED_OFFSET = 10_000
+"""The selection tables' root seed is the run's seed plus this."""
+HELDOUT_SEED_OFFSET = 20_000
+"""The held-out tables' root seed is the run's seed plus this."""
 
 EVAL_COLUMNS = ("eval_nmac_per_fh", "eval_lowc_per_fh", "eval_airborne_delay_s", "eval_score")
 """Log columns filled at evaluation updates (NaN elsewhere)."""
@@ -65,7 +71,13 @@ class TrainConfig:
     eval_every: int = 10
     """Updates between greedy evaluations for best-model selection."""
     eval_episodes: int = 32
-    """Tables in the fixed evaluation set."""
+    """Tables in the fixed selection set (the evaluations that choose ``best.pt``)."""
+    heldout_episodes: int = 30
+    """Held-out tables per condition, flown by ``best.pt`` and by no intervention at the end
+    of the run for ``heldout.json`` (0 = none)."""
+    heldout_capacity: tuple[int | None, ...] = (7, None)
+    """DCB capacities of the held-out conditions, each its own row of ``heldout.json`` (None =
+    no DCB), planned by ``dcb_method`` at the run's demand level."""
     pipeline: bool = True
     """Fly the next update's episodes in a second process while this update learns (both
     cores busy). The episodes of update u are then flown with the weights before update
@@ -91,7 +103,9 @@ class TrainConfig:
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise InputError(f"{name} must be a number (got {value!r})")
             allowed.check(f"--{name.replace('_', '-')}", value)
-        for cap in self.capacities:
+        if not isinstance(self.heldout_capacity, tuple):
+            raise InputError("heldout_capacity must be a tuple of capacities")
+        for cap in (*self.capacities, *self.heldout_capacity):
             if cap is not None and (isinstance(cap, bool) or not isinstance(cap, int) or cap < 1):
                 raise InputError(f"--capacity must be an integer >= 1 or none (got {cap!r})")
         if self.dcb_method not in TRAIN_DCB_METHODS:
@@ -138,6 +152,8 @@ class TrainConfig:
             data.setdefault("decision_interval_s", 5.0)
             if isinstance(data.get("capacity"), list):
                 data["capacity"] = tuple(data["capacity"])
+            if isinstance(data.get("heldout_capacity"), list):
+                data["heldout_capacity"] = tuple(data["heldout_capacity"])
             return cls(**data)
         except InputError:
             raise
@@ -145,6 +161,33 @@ class TrainConfig:
             raise InputError(
                 f"not a valid training configuration ({type(exc).__name__}: {exc})"
             ) from None
+
+    @property
+    def selection_seed(self) -> int:
+        """Root seed of the selection tables (the set behind ``best.pt``)."""
+        return self.seed + SELECTION_SEED_OFFSET
+
+    @property
+    def heldout_seed(self) -> int:
+        """Root seed of the held-out tables (the set behind ``heldout.json``)."""
+        return self.seed + HELDOUT_SEED_OFFSET
+
+    def table_sets(self) -> dict[str, dict[str, Any]]:
+        """The run's three table sets: each drawn as ``SeedSequence(root_seed).spawn(tables)``,
+        from three different roots, so that no table is in two sets."""
+        return {
+            "pool": {"root_seed": self.seed, "tables": self.pool_size, "use": "training"},
+            "selection": {
+                "root_seed": self.selection_seed,
+                "tables": self.eval_episodes,
+                "use": "choosing best.pt (eval_* columns of log.csv)",
+            },
+            "heldout": {
+                "root_seed": self.heldout_seed,
+                "tables": self.heldout_episodes,
+                "use": "the numbers reported for best.pt (heldout.json)",
+            },
+        }
 
     @property
     def capacities(self) -> tuple[int | None, ...]:

@@ -15,17 +15,22 @@ TIMING_COLUMNS = ("rollout_s", "wall_s", "episodes_per_s", "decisions_per_s")
 ``timing.csv``), so that a resumed run's log is byte-identical to an uninterrupted one's."""
 
 
-def config_text(train: dict[str, Any]) -> str:
-    """``config.json`` of a run whose :meth:`TrainConfig.to_json` is ``train``."""
-    return json.dumps({"train": train}, indent=2) + "\n"
+def config_text(train: dict[str, Any], tables: dict[str, Any] | None = None) -> str:
+    """``config.json`` of a run whose :meth:`TrainConfig.to_json` is ``train`` and whose
+    :meth:`TrainConfig.table_sets` is ``tables`` (the seed sets, recorded for the reader)."""
+    data: dict[str, Any] = {"train": train}
+    if tables is not None:
+        data["tables"] = tables
+    return json.dumps(data, indent=2) + "\n"
 
 
 class TrainFolder(OwnedFolder):
-    """A training run folder: ``config.json`` (the :class:`~deconflict.rl.train.TrainConfig`),
-    ``manifest.json``, ``log.csv`` and ``timing.csv`` (one row per update), ``checkpoint.pt``,
-    ``last.pt`` and ``best.pt``. Every file is replaced atomically; the checkpoint is written
-    last in an update, so a kill leaves the checkpoint of a finished update and at most one
-    update's rows or models ahead of it, which a resume drops or writes again identically."""
+    """A training run folder: ``config.json`` (the :class:`~deconflict.rl.train.TrainConfig`
+    and its table seed sets), ``manifest.json``, ``log.csv`` and ``timing.csv`` (one row per
+    update), ``checkpoint.pt``, ``last.pt``, ``best.pt`` and ``heldout.json`` (``best.pt`` on
+    the held-out tables). Every file is replaced atomically; the checkpoint is written last in
+    an update, so a kill leaves the checkpoint of a finished update and at most one update's
+    rows or models ahead of it, which a resume drops or writes again identically."""
 
     kind = "training run"
     config_name = "config.json"
@@ -36,6 +41,7 @@ class TrainFolder(OwnedFolder):
         "checkpoint.pt",
         "last.pt",
         "best.pt",
+        "heldout.json",
     )
 
     def owns(self, old: str) -> bool:

@@ -1,0 +1,112 @@
+"""Honest evaluation of a training run: the chosen update flown on held-out tables.
+
+A run draws three disjoint sets of schedule tables, each from its own root seed
+(:meth:`~deconflict.rl.train_config.TrainConfig.table_sets`): the training *pool*, the
+*selection* tables on which every ``eval_every`` updates the greedy policy is scored and
+the best update kept, and the *held-out* tables, flown once at the end by that best
+update and by no intervention. Only the held-out numbers are reported (``heldout.json``):
+they took no part in choosing the update. They are measured as ``simulate`` measures,
+on the default basis (a collision ends both flights), with the scenario's P(MAC|NMAC).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+
+from deconflict.airspace import Network
+from deconflict.airspace.scenarios import safety_constants_path
+from deconflict.demand import generate_schedule, resolve_interval_s
+from deconflict.metrics import episode_table, event_table, flight_table, risk_ratio, summarize
+from deconflict.metrics.basis import get_basis, resolve_mac_model
+from deconflict.metrics.tables import result_samples
+from deconflict.rl.model import MarlPolicy, PolicySpec
+from deconflict.rl.network import AttentionActorCritic
+from deconflict.rl.train_config import TrainConfig
+from deconflict.sim import Episode, Simulator
+from deconflict.strategic import StrategicOptions, make_planner
+from deconflict.tactical.detection import IntruderDetector
+from deconflict.tactical.policy import PolicyHook
+
+REPORTED = (
+    "mac_est_per_100k_fh",
+    "mac_est_upper95_per_100k_fh",
+    "tls_verdict",
+    "nmac_per_fh",
+    "lowc_per_fh",
+    "airborne_delay_s",
+    "ground_delay_s",
+    "unfinished_flights",
+)
+"""Summary values kept per method and held-out condition."""
+
+
+def tables(
+    network: Network, cfg: TrainConfig, root_seed: int, size: int, capacity: int | None
+) -> list[Episode]:
+    """``size`` schedule tables of the run's demand level from ``root_seed`` (children
+    ``SeedSequence(root_seed).spawn(size)``), released by DCB at ``capacity`` with the run's
+    planner (None: departure separation Δ only)."""
+    lam = resolve_interval_s(cfg.level, None)
+    method = "separation" if capacity is None else cfg.dcb_method
+    planner = make_planner(method, StrategicOptions(capacity=capacity))
+    out = []
+    for seq in np.random.SeedSequence(root_seed).spawn(size):
+        sched = generate_schedule(network, np.random.default_rng(seq), interval_s=lam)
+        out.append(Episode(sched, planner(sched, network).release_s))
+    return out
+
+
+def _plain(value: Any) -> Any:
+    """JSON-ready: NaN and numpy scalars as None and Python numbers."""
+    if isinstance(value, str):
+        return value
+    value = float(value)
+    return None if math.isnan(value) else value
+
+
+def heldout_report(
+    net: AttentionActorCritic, spec: PolicySpec, cfg: TrainConfig, network: Network
+) -> dict[str, Any]:
+    """The held-out numbers of ``net`` (the chosen update) and of no intervention, for each
+    of ``cfg.heldout_capacity`` at the run's demand level, on ``cfg.heldout_episodes``
+    tables; the same tables for every condition and both methods (paired)."""
+    sim = dataclasses.replace(cfg.sim_config(), on_mac=get_basis("default").on_mac)
+    simulator = Simulator(network, sim)
+    basis = get_basis("default")
+    mac = resolve_mac_model(
+        None,
+        basis,
+        network.name,
+        safety_constants_path(cfg.scenario),
+        fallback=safety_constants_path("icm-paper-v1"),
+    )
+    detector = IntruderDetector(network, spec.detection, spec.range_m, spec.k_max)
+    net.eval()
+    conditions = []
+    for capacity in cfg.heldout_capacity:
+        episodes = tables(network, cfg, cfg.heldout_seed, cfg.heldout_episodes, capacity)
+        out: dict[str, Any] = {"capacity": capacity, "level": cfg.level}
+        out["dcb_method"] = "none" if capacity is None else cfg.dcb_method
+        mac_est = {}
+        for name, hooks in (
+            ("marl", [PolicyHook(MarlPolicy(net, spec), detector, network.aircraft, "max")]),
+            ("none", []),
+        ):
+            result = simulator.run(episodes, hooks)
+            table = episode_table(
+                flight_table(result, network),
+                event_table(result),
+                sim.steps_per_decision,
+                len(episodes),
+                samples=result_samples(result),
+            )
+            summary = summarize(table, mac, basis)
+            out[name] = {k: _plain(summary[k]) for k in REPORTED}
+            mac_est[name] = float(summary["mac_est_per_100k_fh"])
+        out["risk_ratio"] = _plain(risk_ratio(mac_est["marl"], mac_est["none"]))
+        conditions.append(out)
+    return {"tables": cfg.table_sets(), "conditions": conditions}
