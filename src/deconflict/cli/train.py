@@ -53,6 +53,36 @@ def _capacities(text: str, option: str) -> tuple[int | None, ...]:
     return values
 
 
+SEED_COUNT = Range(1, 1000)
+"""Allowed ``--seeds N``."""
+
+
+def _seed_list(text: str, first: int) -> list[int]:
+    """``--seeds``: ``N`` (N seeds from ``first`` on) or a list like ``0,3,7``.
+
+    Raises:
+        InputError: not a count or a list of seeds, or a seed given twice.
+    """
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    try:
+        values = [int(p) for p in parts]
+    except ValueError:
+        raise InputError(
+            f"--seeds takes a count N or a list of seeds like 0,1,2 (got '{text}')"
+        ) from None
+    if not values:
+        raise InputError("--seeds is empty: give a count N or a list of seeds like 0,1,2")
+    if len(values) == 1 and "," not in text:
+        SEED_COUNT.check("--seeds N", values[0])
+        return list(range(first, first + values[0]))
+    twice = sorted({v for v in values if values.count(v) > 1})
+    if twice:
+        raise InputError(f"--seeds lists seed {twice[0]} twice: give each seed once")
+    for v in values:
+        SEED.check("--seeds", v)
+    return values
+
+
 def _overrides(cls: type, items: list[str], option: str) -> dict[str, Any]:
     """``NAME=VALUE`` pairs for fields of the dataclass ``cls``, converted to each field's type."""
     fields = {f.name: f for f in dataclasses.fields(cls)}
@@ -165,6 +195,15 @@ def train(
         ),
     ] = "7,none",
     seed: Annotated[int, ranged(SEED, "Root seed.")] = 0,
+    seeds: Annotated[
+        str | None,
+        typer.Option(
+            help="Train this run once per seed, one after the other, into --out/seed-<k>/, "
+            "then write the spread of the held-out numbers (min/median/max over seeds) to "
+            "--out/spread.csv: a count N (seeds --seed .. --seed + N - 1, N in [1, 1000]) or "
+            "a list like 0,3,7 (each seed once; '5,' is the one seed 5)."
+        ),
+    ] = None,
     threads: Annotated[int, ranged(THREADS, "torch threads for the PPO update.")] = 1,
     anneal_lr: Annotated[
         bool, typer.Option(help="Decay the learning rate linearly to 0 over the run.")
@@ -237,6 +276,12 @@ def train(
 ) -> None:
     """Train the attention policy with PPO on DCB-conditioned schedule tables."""
     limit_threads()
+    seed_values = None if seeds is None else _seed_list(seeds, seed)
+    if seed_values is not None and (resume is not None or heldout_episodes == 0):
+        raise InputError(
+            "--seeds trains new runs into --out and compares their held-out numbers: give "
+            "--out (not --resume) and --heldout-episodes >= 1"
+        )
     if resume is not None and out is not None:
         raise InputError("give --out DIR for a new run or --resume DIR to continue one, not both")
     if resume is not None:
@@ -249,10 +294,9 @@ def train(
         output_dir(out, "the training run")
     import torch
 
-    from deconflict.experiments.rundir import manifest, write_json
     from deconflict.rl.ppo import PPOConfig
     from deconflict.rl.rewards import RewardWeights
-    from deconflict.rl.train import TrainConfig, Trainer
+    from deconflict.rl.train import TrainConfig
     from deconflict.rl.train_folder import TrainFolder, config_text
 
     torch.set_num_threads(max(1, threads))
@@ -288,7 +332,18 @@ def train(
             ppo=PPOConfig(**{"anneal_lr": anneal_lr, **_overrides(PPOConfig, ppo or [], "--ppo")}),
             reward=RewardWeights(**_overrides(RewardWeights, reward or [], "--reward")),
         )
+        if seed_values is not None:
+            _train_seeds(cfg, out, seed_values, overwrite)
+            return
         folder = TrainFolder(out, config_text(cfg.to_json(), cfg.table_sets()), overwrite)
+    _open_and_run(cfg, folder)
+
+
+def _open_and_run(cfg: Any, folder: Any) -> None:
+    """Start the run of ``folder`` (or resume it) and train it to its end."""
+    from deconflict.experiments.rundir import manifest, write_json
+    from deconflict.rl.train import Trainer
+
     trainer = Trainer(cfg, folder.path)
     if folder.state == "new":
         write_json(folder.path / "manifest.json", manifest(cfg.seed))
@@ -296,6 +351,35 @@ def train(
         trainer.restore()
         console.print(f"resuming {folder.path} at update {trainer.update} of {cfg.updates}")
     _run(trainer, folder)
+
+
+def _train_seeds(cfg: Any, out: Path, seeds: list[int], overwrite: bool) -> None:
+    """``--seeds``: the run once per seed into ``out/seed-<k>/``, then ``out/spread.csv``."""
+    from deconflict.folders import atomic_write_text
+    from deconflict.rl.seeds import spread_table
+    from deconflict.rl.train_folder import TrainFolder, config_text
+
+    reports = {}
+    for k in seeds:
+        one = dataclasses.replace(cfg, seed=k)
+        path = out / f"seed-{k}"
+        console.print(f"seed {k} ({seeds.index(k) + 1} of {len(seeds)}): {path}")
+        _open_and_run(
+            one, TrainFolder(path, config_text(one.to_json(), one.table_sets()), overwrite)
+        )
+        reports[k] = json.loads((path / "heldout.json").read_text(encoding="utf-8"))
+    table = spread_table(reports)
+    atomic_write_text(out / "spread.csv", table.to_csv(index=False))
+    from rich.table import Table
+
+    shown = Table(title=f"held-out spread over {len(seeds)} seeds ({out / 'spread.csv'})")
+    for name in ("condition", "metric", "min", "median", "max"):
+        shown.add_column(name, justify="left" if name in ("condition", "metric") else "right")
+    for row in table.itertuples(index=False):
+        shown.add_row(
+            row.condition, row.metric, *(f"{v:.4g}" for v in (row.min, row.median, row.max))
+        )
+    console.print(shown)
 
 
 def _run(trainer: Any, folder: Any) -> None:
