@@ -1,8 +1,11 @@
 """Proximal policy optimisation for a shared multi-agent policy, CleanRL-style but importable.
 
 Phases, as in CleanRL's ``ppo.py``: *rollout* (in :mod:`deconflict.rl.train`), *GAE*
-(:func:`compute_gae`), *update* (:func:`ppo_update`), *log* (the returned stats). Every
-agent-decision is one sample; agents of all episodes share the network.
+(:func:`compute_gae`), *update* (:func:`ppo_update`), *log* (the returned stats and
+:func:`batch_diagnostics`: what a collapse looks like). Every agent-decision is one sample;
+agents of all episodes share the network. The standard remedies are options of
+:class:`PPOConfig`: a KL target, advantage normalisation, value-loss clipping, reward
+scaling (:func:`scale_rewards`) and an entropy schedule (:func:`entropy_coef`).
 """
 
 from __future__ import annotations
