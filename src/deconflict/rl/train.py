@@ -7,7 +7,9 @@ epochs, log every reward term, NMAC/LoWC counts, losses, KL and entropy, and
 checkpoint (model, optimiser, both random generators, log position).
 ``resume`` continues exactly where the last checkpoint stopped: an interrupted
 run loses at most the update in progress. Every ``eval_every`` updates the
-greedy policy flies a fixed evaluation set; the best one is kept as ``best.pt``.
+greedy policy flies the fixed selection tables; the best one is kept as ``best.pt``.
+At the end, ``best.pt`` flies the held-out tables (:mod:`deconflict.rl.heldout`),
+which took no part in that choice, for the numbers a run reports (``heldout.json``).
 """
 
 from __future__ import annotations
@@ -30,19 +32,30 @@ import torch
 from deconflict.airspace import Network, load_scenario
 from deconflict.demand import generate_schedule, resolve_interval_s
 from deconflict.errors import InputError
+from deconflict.folders import atomic_write_text
 from deconflict.metrics import episode_table, event_table, flight_table
+from deconflict.rl.heldout import heldout_report
 from deconflict.rl.mdp import DecisionProcess, nominal_time_s
 from deconflict.rl.model import (
     MarlPolicy,
     PolicySpec,
     atomic_torch_save,
     check_finite,
+    load_model,
     read_torch_file,
     save_model,
 )
 from deconflict.rl.network import AttentionActorCritic, NetworkConfig
 from deconflict.rl.observations import INTRUDER_FEATURES, OWN_FEATURES, Scales
-from deconflict.rl.ppo import Batch, compute_gae, ppo_update
+from deconflict.rl.ppo import (
+    Batch,
+    RunningMeanStd,
+    batch_diagnostics,
+    compute_gae,
+    entropy_coef,
+    ppo_update,
+    scale_rewards,
+)
 from deconflict.rl.rewards import REWARD_TERMS
 from deconflict.rl.rollout import TrainingHook
 from deconflict.rl.train_config import EVAL_COLUMNS, TrainConfig
@@ -184,9 +197,11 @@ class Trainer:
         self.rng = np.random.default_rng(np.random.SeedSequence(cfg.seed).spawn(3)[0])
         self.torch_gen = torch.Generator().manual_seed(cfg.seed + 1)
         self.pool = build_pool(self.network, cfg, cfg.seed, cfg.pool_size)
-        self.eval_set = build_pool(self.network, cfg, cfg.seed + 10_000, cfg.eval_episodes)
+        self.eval_set = build_pool(self.network, cfg, cfg.selection_seed, cfg.eval_episodes)
         self.update = 0
         self.best_score = float("inf")
+        self.reward_rms = RunningMeanStd()
+        """Running moments of the discounted return (``--ppo norm_reward=true``)."""
         self.pending: dict[str, Any] | None = None
         """Pipelined runs: the rollout request of update ``self.update`` (picks, weights, seed),
         sent to the worker or to be sent; saved in the checkpoint so a resume re-flies it."""
@@ -208,6 +223,10 @@ class Trainer:
             "optimizer": self.optimizer.state_dict(),
             "rng": json.dumps(self.rng.bit_generator.state),
             "torch_gen": self.torch_gen.get_state(),
+            "reward_rms": torch.tensor(
+                [self.reward_rms.count, self.reward_rms.mean, self.reward_rms.var],
+                dtype=torch.float64,
+            ),
         }
         if self.pending is not None:
             data["pending_picks"] = torch.from_numpy(np.asarray(self.pending["picks"]))
@@ -242,6 +261,9 @@ class Trainer:
             self.optimizer.load_state_dict(data["optimizer"])
             self.rng.bit_generator.state = json.loads(data["rng"])
             self.torch_gen.set_state(data["torch_gen"])
+            if "reward_rms" in data:  # checkpoints before the option: never used
+                count, mean, var = (float(x) for x in data["reward_rms"])
+                self.reward_rms = RunningMeanStd(count, mean, var)
             if "pending_picks" in data:
                 self.pending = {
                     "picks": data["pending_picks"].numpy(),
@@ -344,8 +366,13 @@ class Trainer:
             t_roll = time.perf_counter() - t0
             n_ep = len(picks)
         ppo = self.cfg.ppo
+        rewards, reward_scale = roll.rewards, 1.0
+        if ppo.norm_reward:
+            rewards, reward_scale = scale_rewards(
+                roll.rewards, roll.dones, roll.valid, ppo.gamma, self.reward_rms
+            )
         adv, ret = compute_gae(
-            roll.rewards,
+            rewards,
             roll.values,
             roll.dones,
             np.zeros(roll.rewards.shape[1]),
@@ -367,7 +394,9 @@ class Trainer:
             lr = ppo.learning_rate * (1.0 - self.update / self.cfg.updates)
             for group in self.optimizer.param_groups:
                 group["lr"] = lr
-        stats = ppo_update(self.net, self.optimizer, batch, ppo, self.torch_gen)
+        ent_coef = entropy_coef(ppo, self.update, self.cfg.updates)
+        diagnostics = batch_diagnostics(batch)
+        stats = ppo_update(self.net, self.optimizer, batch, ppo, self.torch_gen, ent_coef)
         wall = time.perf_counter() - t0
         row = {
             "update": self.update,
@@ -381,6 +410,9 @@ class Trainer:
             "nmac_per_fh": counts["nmac_pair_steps"] / counts["flight_hours"],
             "lowc_per_fh": counts["lowc_pair_steps"] / counts["flight_hours"],
             **stats,
+            **diagnostics,
+            "ent_coef": ent_coef,
+            "reward_scale": reward_scale,
             "rollout_s": t_roll,
             "wall_s": wall,
             "episodes_per_s": n_ep / wall,
@@ -429,6 +461,22 @@ class Trainer:
             self.save_checkpoint()
             if on_update is not None:
                 on_update(row)
+        if self.cfg.heldout_episodes > 0:  # again on a resume: the same bytes, or a new best
+            self.write_heldout()
+
+    def write_heldout(self) -> dict[str, Any]:
+        """``heldout.json``: ``best.pt`` and no intervention on the held-out tables."""
+        net, spec, extra = load_model(self.out / "best.pt")
+        chosen = int(extra["update"])
+        report = {
+            "model": "best.pt",
+            "chosen_after_updates": chosen,
+            "chosen_after_episodes": chosen * self.cfg.episodes_per_update,
+            "selection_score": self.best_score,
+            **heldout_report(net, spec, self.cfg, self.network),
+        }
+        atomic_write_text(self.out / "heldout.json", json.dumps(report, indent=2) + "\n")
+        return report
 
 
 def _separation_counts(result: Any, network: Network, sim: SimConfig) -> dict[str, float]:
