@@ -8,16 +8,16 @@ import math
 import pandas as pd
 import pytest
 
-from deconflict.cli.train import _seed_list
+from deconflict.cli.train_parse import parse_seed_list
 from deconflict.errors import InputError
 from deconflict.rl.seeds import spread_table
 from tests.cli_helpers import run_cli
 
 
 def test_seed_list_is_a_count_or_a_list_of_distinct_seeds():
-    assert _seed_list("3", 5) == [5, 6, 7]
-    assert _seed_list("0, 3,7", 5) == [0, 3, 7]
-    assert _seed_list("5,", 0) == [5]
+    assert parse_seed_list("3", 5) == [5, 6, 7]
+    assert parse_seed_list("0, 3,7", 5) == [0, 3, 7]
+    assert parse_seed_list("5,", 0) == [5]
     for bad, match in (
         ("0,3,0", "seed 0 twice"),
         ("0", r"\[1, 1000\]"),
@@ -26,7 +26,7 @@ def test_seed_list_is_a_count_or_a_list_of_distinct_seeds():
         ("1,-2", "--seeds"),
     ):
         with pytest.raises(InputError, match=match):
-            _seed_list(bad, 0)
+            parse_seed_list(bad, 0)
 
 
 def report(mac: float, none: float, verdict: str, chosen: int) -> dict:

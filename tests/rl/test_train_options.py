@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from deconflict.airspace import load_scenario
-from deconflict.cli.train import _capacity, _overrides
+from deconflict.cli.train_parse import parse_capacity, parse_overrides
 from deconflict.errors import InputError
 from deconflict.rl.ppo import PPOConfig
 from deconflict.rl.rewards import RewardWeights
@@ -14,32 +14,36 @@ from deconflict.rl.train import TrainConfig, Trainer, build_pool, rollout_seed
 
 
 def test_capacity_option_parses_one_value_or_a_mix():
-    assert _capacity("10") == 10
-    assert _capacity("none") is None
-    assert _capacity("5,7,none") == (5, 7, None)
+    assert parse_capacity("10") == 10
+    assert parse_capacity("none") is None
+    assert parse_capacity("5,7,none") == (5, 7, None)
     for bad in ("0", "x", "5,,x", " , "):
         with pytest.raises(InputError, match="--capacity"):
-            _capacity(bad)
+            parse_capacity(bad)
 
 
 def test_reward_and_ppo_overrides_convert_to_each_field_type():
-    assert _overrides(RewardWeights, ["nmac_penalty=2", "step-penalty = 0.02"], "--reward") == {
+    assert parse_overrides(
+        RewardWeights, ["nmac_penalty=2", "step-penalty = 0.02"], "--reward"
+    ) == {
         "nmac_penalty": 2.0,
         "step_penalty": 0.02,
     }
-    got = _overrides(PPOConfig, ["update_epochs=8", "norm_adv=false", "target_kl=none"], "--ppo")
+    got = parse_overrides(
+        PPOConfig, ["update_epochs=8", "norm_adv=false", "target_kl=none"], "--ppo"
+    )
     assert got == {"update_epochs": 8, "norm_adv": False, "target_kl": None}
     assert isinstance(got["update_epochs"], int)
-    assert _overrides(PPOConfig, ["target_kl=0.05"], "--ppo") == {"target_kl": 0.05}
+    assert parse_overrides(PPOConfig, ["target_kl=0.05"], "--ppo") == {"target_kl": 0.05}
     for bad, match in (
         (["nmac=2"], "NAME one of nmac_penalty"),
         (["nmac_penalty"], "NAME=VALUE"),
         (["alpha=high"], "alpha must be a number"),
     ):
         with pytest.raises(InputError, match=match):
-            _overrides(RewardWeights, bad, "--reward")
+            parse_overrides(RewardWeights, bad, "--reward")
     with pytest.raises(InputError, match="update_epochs must be an integer"):
-        _overrides(PPOConfig, ["update_epochs=2.5"], "--ppo")
+        parse_overrides(PPOConfig, ["update_epochs=2.5"], "--ppo")
 
 
 def test_mixed_pool_splits_tables_among_capacities():

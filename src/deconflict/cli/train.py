@@ -12,6 +12,14 @@ import typer
 from deconflict.checks import POSITIVE_INT, SEED, Range
 from deconflict.cli import app
 from deconflict.cli.common import console, limit_threads, output_dir, ranged
+from deconflict.cli.train_parse import (
+    check_resume,
+    parse_capacities,
+    parse_capacity,
+    parse_overrides,
+    parse_seed_list,
+    resumed_config,
+)
 from deconflict.errors import InputError
 from deconflict.sim.config import DECISION_INTERVAL_S, DT_S
 
@@ -19,129 +27,6 @@ THREADS = Range(1, 1024)
 """Allowed ``--threads``."""
 DEFAULT_EPISODES = 20000
 """Training episodes of a new run without ``--episodes``."""
-
-
-def _one_capacity(text: str, option: str = "--capacity") -> int | None:
-    if text.lower() == "none":
-        return None
-    try:
-        value = int(text)
-    except ValueError:
-        raise InputError(f"{option} must be an integer or 'none' (got '{text}')") from None
-    if value < 1:
-        raise InputError(f"{option} must be >= 1 (got {value})")
-    return value
-
-
-def _capacity(text: str) -> int | None | tuple[int | None, ...]:
-    """``10``, ``none``, or a mix like ``5,7,9,none`` (the pool is split evenly among them)."""
-    parts = [p.strip() for p in text.split(",") if p.strip()]
-    if not parts:
-        raise InputError("--capacity is empty: give an integer, 'none', or a list like 5,7,none")
-    values = tuple(_one_capacity(p) for p in parts)
-    return values[0] if len(values) == 1 else values
-
-
-def _capacities(text: str, option: str) -> tuple[int | None, ...]:
-    """A list of capacities like ``7,none`` (at least one, no duplicates)."""
-    parts = [p.strip() for p in text.split(",") if p.strip()]
-    if not parts:
-        raise InputError(f"{option} is empty: give capacities like 7,none")
-    values = tuple(_one_capacity(p, option) for p in parts)
-    if len(set(values)) != len(values):
-        raise InputError(f"{option} names a capacity twice (got '{text}')")
-    return values
-
-
-SEED_COUNT = Range(1, 1000)
-"""Allowed ``--seeds N``."""
-
-
-def _seed_list(text: str, first: int) -> list[int]:
-    """``--seeds``: ``N`` (N seeds from ``first`` on) or a list like ``0,3,7``.
-
-    Raises:
-        InputError: not a count or a list of seeds, or a seed given twice.
-    """
-    parts = [p.strip() for p in text.split(",") if p.strip()]
-    try:
-        values = [int(p) for p in parts]
-    except ValueError:
-        raise InputError(
-            f"--seeds takes a count N or a list of seeds like 0,1,2 (got '{text}')"
-        ) from None
-    if not values:
-        raise InputError("--seeds is empty: give a count N or a list of seeds like 0,1,2")
-    if len(values) == 1 and "," not in text:
-        SEED_COUNT.check("--seeds N", values[0])
-        return list(range(first, first + values[0]))
-    twice = sorted({v for v in values if values.count(v) > 1})
-    if twice:
-        raise InputError(f"--seeds lists seed {twice[0]} twice: give each seed once")
-    for v in values:
-        SEED.check("--seeds", v)
-    return values
-
-
-def _overrides(cls: type, items: list[str], option: str) -> dict[str, Any]:
-    """``NAME=VALUE`` pairs for fields of the dataclass ``cls``, converted to each field's type."""
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    defaults = cls()
-    out: dict[str, Any] = {}
-    for item in items:
-        name, sep, text = item.partition("=")
-        name = name.strip().replace("-", "_")
-        if not sep or name not in fields:
-            raise InputError(
-                f"{option} takes NAME=VALUE with NAME one of {', '.join(fields)} (got '{item}')"
-            )
-        default = getattr(defaults, name)
-        text = text.strip()
-        try:
-            if isinstance(default, bool):
-                if text.lower() not in ("true", "false", "1", "0"):
-                    raise ValueError
-                value: Any = text.lower() in ("true", "1")
-            elif default is None or text.lower() == "none":
-                value = None if text.lower() == "none" else float(text)
-            else:
-                value = type(default)(text)
-        except ValueError:
-            kind = {bool: "true or false", int: "an integer", float: "a number"}.get(
-                type(default), "a number or none"
-            )
-            raise InputError(f"{option} {name} must be {kind} (got '{text}')") from None
-        out[name] = value
-    return out
-
-
-def _check_resume(resume: Path, reward: list[str] | None, ppo: list[str] | None) -> None:
-    """``--resume DIR`` names a training run folder and sets up nothing new."""
-    if reward or ppo:
-        raise InputError("--reward and --ppo set up a new run; a resumed run keeps its own")
-    if not (resume / "config.json").is_file():
-        raise InputError("not a training run directory (no config.json)", source=str(resume))
-
-
-def _resumed_config(resume: Path, config_cls: Any) -> Any:
-    """The :class:`~deconflict.rl.train.TrainConfig` saved in ``resume/config.json``."""
-    path = resume / "config.json"
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(
-            f"cannot read the run's configuration ({exc}): the folder is damaged; start a new "
-            "run with --out",
-            source=str(path),
-        ) from None
-    if not isinstance(data, dict) or not isinstance(data.get("train"), dict):
-        raise InputError("not a training run configuration (no 'train' table)", source=str(path))
-    try:
-        return config_cls.from_json(data["train"])
-    except InputError as exc:
-        raise InputError(
-            f"{exc}; the folder is damaged or from another version", source=str(path)
-        ) from None
 
 
 @app.command("train")
@@ -276,7 +161,7 @@ def train(
 ) -> None:
     """Train the attention policy with PPO on DCB-conditioned schedule tables."""
     limit_threads()
-    seed_values = None if seeds is None else _seed_list(seeds, seed)
+    seed_values = None if seeds is None else parse_seed_list(seeds, seed)
     if seed_values is not None and (resume is not None or heldout_episodes == 0):
         raise InputError(
             "--seeds trains new runs into --out and compares their held-out numbers: give "
@@ -285,7 +170,7 @@ def train(
     if resume is not None and out is not None:
         raise InputError("give --out DIR for a new run or --resume DIR to continue one, not both")
     if resume is not None:
-        _check_resume(resume, reward, ppo)
+        check_resume(resume, reward, ppo)
         if overwrite:
             raise InputError("--overwrite replaces the run of --out; --resume continues one")
     elif out is None:
@@ -301,7 +186,7 @@ def train(
 
     torch.set_num_threads(max(1, threads))
     if resume is not None:
-        cfg = _resumed_config(resume, TrainConfig)
+        cfg = resumed_config(resume, TrainConfig)
         written = (resume / "config.json").read_text(encoding="utf-8")
         folder = TrainFolder(resume, written)
         if episodes is not None:  # an explicit --episodes sets a new total for the run
@@ -313,7 +198,7 @@ def train(
         assert out is not None  # checked above
         cfg = TrainConfig(
             scenario=scenario,
-            capacity=_capacity(capacity),
+            capacity=parse_capacity(capacity),
             dcb_method=dcb_method,
             level=level,
             detection=detection,
@@ -324,13 +209,15 @@ def train(
             eval_every=eval_every,
             eval_episodes=eval_episodes,
             heldout_episodes=heldout_episodes,
-            heldout_capacity=_capacities(heldout_capacity, "--heldout-capacity"),
+            heldout_capacity=parse_capacities(heldout_capacity, "--heldout-capacity"),
             pipeline=pipeline,
             retire_overtime=retire_overtime,
             dt_s=dt_s,
             decision_interval_s=decision_interval_s,
-            ppo=PPOConfig(**{"anneal_lr": anneal_lr, **_overrides(PPOConfig, ppo or [], "--ppo")}),
-            reward=RewardWeights(**_overrides(RewardWeights, reward or [], "--reward")),
+            ppo=PPOConfig(
+                **{"anneal_lr": anneal_lr, **parse_overrides(PPOConfig, ppo or [], "--ppo")}
+            ),
+            reward=RewardWeights(**parse_overrides(RewardWeights, reward or [], "--reward")),
         )
         if seed_values is not None:
             _train_seeds(cfg, out, seed_values, overwrite)
