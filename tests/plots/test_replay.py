@@ -113,3 +113,32 @@ def test_html_player_escapes_the_file_name_in_its_title(
     page = out.read_text(encoding="utf-8")
     assert "<title>&lt;script&gt;alert(1)&lt;&amp;</title>" in page
     assert "<script>alert(1)" not in page
+
+
+def _dense_frames(record, every_s):
+    """The all-pairs-of-all-frames computation that ``separation_frames`` replaced."""
+    stride = max(1, round(every_s / record.dt_s))
+    index = np.arange(0, len(record.t_s), stride)
+    xy = record.xy_m[index]
+    n = xy.shape[1]
+    dist = np.hypot(*(xy[:, None, :, :] - xy[:, :, None, :]).transpose(3, 0, 1, 2))
+    dist[:, np.arange(n), np.arange(n)] = np.inf
+    inside = np.stack([dist < th for th in record.thresholds_m], axis=1)
+    ev = record.events
+    level = ev["level"].map({"lowc": 0, "nmac": 1, "mac": 2}).to_numpy()
+    lo = np.searchsorted(index - 1, ev["first_step"].to_numpy(), side="left")
+    hi = np.searchsorted(index - stride, ev["last_step"].to_numpy(), side="right")
+    for a, b, lev, k0, k1 in zip(ev["index_a"], ev["index_b"], level, lo, hi, strict=True):
+        inside[k0:k1, : lev + 1, a, b] = True
+        inside[k0:k1, : lev + 1, b, a] = True
+    return inside.any(axis=3).sum(axis=1), np.triu(inside, 1).sum(axis=(2, 3))
+
+
+@pytest.mark.parametrize("run, every_s", [("paper", 1.0), ("paper", 5.0), ("default", 7.0)])
+def test_frames_per_airborne_traffic_equal_the_all_pairs_computation(recorded, run, every_s):
+    for episode in (0, 1):
+        record = load_recorded_episode(recorded[run], episode)
+        frames = separation_frames(record, every_s=every_s)
+        state, pairs = _dense_frames(record, every_s)
+        np.testing.assert_array_equal(frames.state, state)
+        np.testing.assert_array_equal(frames.pairs, pairs)

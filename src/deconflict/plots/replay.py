@@ -51,35 +51,56 @@ class ReplayFrames:
 
 
 def separation_frames(record: RecordedEpisode, every_s: float = 5.0) -> ReplayFrames:
-    """Frames every ``every_s`` seconds and each flight's worst separation state in them."""
+    """Frames every ``every_s`` seconds and each flight's worst separation state in them.
+
+    Distances are taken frame by frame among the aircraft airborne in it, so memory follows
+    the traffic in the air, not the square of the day's flights (a city day of 2,400 flights
+    would need 35 GiB for all pairs of all frames at once).
+    """
     stride = max(1, round(every_s / record.dt_s))
     index = np.arange(0, len(record.t_s), stride)
-    xy = record.xy_m[index]  # (n_frames, n, 2) [m]
-    n = xy.shape[1]
-    dist = np.hypot(*(xy[:, None, :, :] - xy[:, :, None, :]).transpose(3, 0, 1, 2))
-    dist[:, np.arange(n), np.arange(n)] = np.inf
-    inside = np.stack([dist < th for th in record.thresholds_m], axis=1)  # NaN -> False
-    if not record.events.empty:
-        _mark_events(record, index, stride, inside)
-    state = inside.any(axis=3).sum(axis=1)  # nested thresholds: count = worst level
-    pairs = np.triu(inside, 1).sum(axis=(2, 3))
+    n = record.xy_m.shape[1]
+    levels = len(record.thresholds_m)
+    events = _event_frames(record, index, stride)
+    state = np.zeros((len(index), n), dtype=np.int64)
+    pairs = np.zeros((len(index), levels), dtype=np.int64)
+    for k, sample in enumerate(index):
+        xy = record.xy_m[sample]  # (n, 2) [m]; NaN = not airborne
+        live = np.flatnonzero(~np.isnan(xy[:, 0]))
+        a, b = np.triu_indices(live.size, 1)
+        dist = np.hypot(*(xy[live[a]] - xy[live[b]]).T)
+        for lev, th in enumerate(record.thresholds_m):
+            near = dist < th
+            codes = live[a[near]] * n + live[b[near]]
+            ev_a, ev_b, ev_level, k0, k1 = events
+            logged = (k0 <= k) & (k < k1) & (ev_level >= lev)
+            codes = np.union1d(
+                codes, np.minimum(ev_a, ev_b)[logged] * n + np.maximum(ev_a, ev_b)[logged]
+            )
+            pairs[k, lev] = codes.size
+            state[k, np.unique(np.concatenate([codes // n, codes % n]))] += 1
     return ReplayFrames(index, state, pairs)
 
 
-def _mark_events(
-    record: RecordedEpisode, index: np.ndarray, stride: int, inside: np.ndarray
-) -> None:
-    """Add the logged events to ``inside`` (n_frames, 3, n, n) for the steps each frame covers.
-
-    Frame k (sample ``index[k]``) covers steps ``index[k] - stride`` to ``index[k] - 1``.
-    """
+def _event_frames(
+    record: RecordedEpisode, index: np.ndarray, stride: int
+) -> tuple[np.ndarray, ...]:
+    """The logged events as (flight a, flight b, level, first frame, end frame): frame k
+    (sample ``index[k]``) covers steps ``index[k] - stride`` to ``index[k] - 1``."""
     ev = record.events
+    if ev.empty:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty, empty, empty, empty
     level = ev["level"].map({"lowc": 0, "nmac": 1, "mac": 2}).to_numpy()
     lo = np.searchsorted(index - 1, ev["first_step"].to_numpy(), side="left")
     hi = np.searchsorted(index - stride, ev["last_step"].to_numpy(), side="right")
-    for a, b, lev, k0, k1 in zip(ev["index_a"], ev["index_b"], level, lo, hi, strict=True):
-        inside[k0:k1, : lev + 1, a, b] = True
-        inside[k0:k1, : lev + 1, b, a] = True
+    return (
+        ev["index_a"].to_numpy(dtype=np.int64),
+        ev["index_b"].to_numpy(dtype=np.int64),
+        level,
+        lo,
+        hi,
+    )
 
 
 class ReplayArtists:
