@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from deconflict.strategic import (
+    DCBProblem,
     StrategicOptions,
     heuristic_releases,
     make_planner,
@@ -16,6 +19,9 @@ from deconflict.strategic import (
 )
 from deconflict.strategic.bounds import single_resource_lower_bound
 from deconflict.strategic.milp import solve_milp
+from deconflict.strategic.problem import window_index
+from deconflict.strategic.ranges import consistent_ranges
+from deconflict.strategic.timeindexed import candidate_releases
 from tests.strategic.helpers import NET, brute_force_optimum, problem, schedule
 
 SPEEDS = [64.0, 66.0, 68.0, 70.0]
@@ -123,3 +129,70 @@ def test_no_flight_at_a_constrained_resource_means_separation_only():
     release, info = solve_milp(p, StrategicOptions(resource_capacity={"N_1": 1}))
     np.testing.assert_allclose(release, p.earliest_s)
     assert info["status"] == "optimal"
+
+
+def _boundary_chain_instance() -> tuple[DCBProblem, float]:
+    """62 flights, one resource X (capacity 1, W = 200 s, Δ = 700 s), where a flight A the
+    heuristic holds to the start of window 18 at X is followed at its origin by B, Δ later
+    and past 4096 s: there R_A + Δ rounds down, so R_B − Δ lies an ulp below R_A (the
+    window-18 start). Release order: 58 unconstrained flights, Y, A | Z, B; so the first
+    stretch of 60 free flights ends at A and holds Z (window 17 at X) and B at their
+    releases. Returns the instance and A's release in the heuristic plan [s]."""
+    w, delta, eta_a = 200.0, 700.0, 117.0 + 32 / 997
+    # name, origin, scheduled [s], earliest [s], time to X [s] (NaN: not on X)
+    flights = [(f"U{i}", 2 + i, 100.0 + i, 100.0 + i, math.nan) for i in range(58)]
+    flights += [
+        ("Y", 1, 2790.0, 2790.0, math.nan),
+        ("Z", 1, 2791.0, 2790.0 + delta, 10.0),  # behind Y, passes X at 3500 s
+        ("A", 0, 3300.0, 3300.0, eta_a),  # window 17 full with Z: held to 3600 − T_A
+        ("B", 0, 3301.0, 3300.0 + delta, math.nan),
+    ]
+    origin = np.array([f[1] for f in flights])
+    scheduled = np.array([f[2] for f in flights])
+    p = DCBProblem(
+        flight_id=np.array([f[0] for f in flights], dtype=object),
+        scheduled_s=scheduled,
+        earliest_s=np.array([f[3] for f in flights]),
+        origin=origin,
+        sequences=tuple(
+            np.flatnonzero(origin == o)[np.argsort(scheduled[origin == o], kind="stable")]
+            for o in np.unique(origin)
+        ),
+        eta_s=np.array([[f[4]] for f in flights]),
+        resource_ids=("X",),
+        capacity=np.array([1]),
+        window_s=w,
+        separation_s=delta,
+    )
+    return p, 18 * w - eta_a
+
+
+def test_a_release_on_a_window_start_an_ulp_past_its_successors_range_is_kept():
+    # The optimal solve used to fail with "a constant row of the DCB model is violated" (the
+    # DFW city day at C = 4): the chain R_A ≤ R_B − Δ cut A's range an ulp below its window
+    # start, where window_index still counts window 18 but the candidates stopped at 17.
+    p, r_a = _boundary_chain_instance()
+    a = int(np.flatnonzero(p.flight_id == "A")[0])
+    heuristic = heuristic_releases(p)
+    assert heuristic[a] == r_a and (r_a + p.separation_s) - p.separation_s < r_a
+    release, info = solve_milp(p, StrategicOptions(capacity=1))
+    verify_plan(p, release, "milp")
+    # Z waits a window (100 s more) and A, B go at their earliest: 1498 s less 0 s for A
+    assert info["status"] == "optimal" and info["gap"] == 0.0
+    assert p.total_delay_s(release) == pytest.approx(1498.0, abs=1e-6)
+    assert p.total_delay_s(release) < p.total_delay_s(heuristic)
+
+
+def test_every_window_a_range_reaches_has_a_candidate():
+    # A range that ends an ulp before a window start at X still reaches that window by
+    # window_index's tolerance, so the candidates must too (they stopped a window short).
+    p, r_a = _boundary_chain_instance()
+    a = int(np.flatnonzero(p.flight_id == "A")[0])
+    lo, hi = p.earliest_s, p.earliest_s + 2000.0
+    hi[a] = np.nextafter(r_a, -math.inf)
+    ranges = consistent_ranges(p, lo, hi, proven=False)
+    cands = candidate_releases(p, ranges)[a]
+    assert cands.min() >= lo[a] and cands.max() <= hi[a]
+    reached = np.arange(ranges.lo[a, 0], ranges.hi[a, 0] + 1)
+    windows = window_index(cands + p.eta_s[a, 0], p.window_s)
+    np.testing.assert_array_equal(np.unique(windows), reached)

@@ -40,11 +40,14 @@ def consistent_ranges(
     release_lo_s: np.ndarray,
     release_hi_s: np.ndarray,
     proven: bool,
+    keep_s: np.ndarray | None = None,
 ) -> WindowRanges:
     """Ranges from a release interval per flight, tightened along each origin's chain.
 
     R_next ≥ R + Δ lifts each successor's earliest release and lowers each predecessor's
-    latest; the windows are those of the interval ends.
+    latest; the windows are those of the interval ends. The plan ``keep_s`` (shape (n,) [s]),
+    if given, stays inside: the chain's sums and differences of Δ round differently from the
+    plan's own, and may otherwise cut it by an ulp, off the window start it sits on.
     """
     r_lo = np.array(release_lo_s, dtype=float)
     r_hi = np.array(release_hi_s, dtype=float)
@@ -56,6 +59,8 @@ def consistent_ranges(
             r_hi[a] = min(r_hi[a], r_hi[c] - delta)
     if np.any(r_lo > r_hi + 1e-6):
         raise AssertionError("empty release interval: the ranges exclude every plan")
+    if keep_s is not None:
+        r_lo, r_hi = np.minimum(r_lo, keep_s), np.maximum(r_hi, keep_s)
     r_hi = np.maximum(r_hi, r_lo)  # float noise of a plan held exactly Δ behind another
     return WindowRanges(problem.windows(r_lo), problem.windows(r_hi), r_lo, r_hi, proven)
 
@@ -63,7 +68,7 @@ def consistent_ranges(
 def proven_ranges(problem: DCBProblem, incumbent_s: np.ndarray) -> WindowRanges:
     """Ranges that hold every optimal plan (and ``incumbent_s``), from :mod:`.bounds`."""
     upper = release_upper_bounds(problem, incumbent_s)
-    return consistent_ranges(problem, problem.earliest_s, upper, proven=True)
+    return consistent_ranges(problem, problem.earliest_s, upper, proven=True, keep_s=incumbent_s)
 
 
 def narrowed_ranges(
@@ -88,7 +93,7 @@ def narrowed_ranges(
     r_hi = np.maximum(np.minimum(r_hi, around.release_hi_s), center_s)
     if free is not None:
         r_lo, r_hi = np.where(free, r_lo, center_s), np.where(free, r_hi, center_s)
-    return consistent_ranges(problem, r_lo, r_hi, proven=False)
+    return consistent_ranges(problem, r_lo, r_hi, proven=False, keep_s=center_s)
 
 
 def narrowed_by_time(
@@ -105,4 +110,4 @@ def narrowed_by_time(
     r_hi = np.maximum(np.minimum(around.release_hi_s, center_s + half_width_s), center_s)
     if free is not None:
         r_lo, r_hi = np.where(free, r_lo, center_s), np.where(free, r_hi, center_s)
-    return consistent_ranges(problem, r_lo, r_hi, proven=False)
+    return consistent_ranges(problem, r_lo, r_hi, proven=False, keep_s=center_s)

@@ -122,9 +122,14 @@ def candidate_releases(
                 )
                 parts += [np.asarray(a, dtype=float)[[f]] for a in anchors]
             for j in np.flatnonzero(problem.passes[f]):
+                # The windows after lo's that :func:`window_index` (tolerance included) puts
+                # in [lo, hi], each from its start; a start just past hi by float noise is hi,
+                # which already counts in that window, so the model and the verifier agree.
                 eta = float(problem.eta_s[f, j])
-                k = np.arange(math.ceil((lo + eta) / w), math.floor((hi + eta) / w) + 1)
-                parts.append(k * w - eta)
+                k = np.arange(
+                    int(window_index(lo + eta, w)) + 1, int(window_index(hi + eta, w)) + 1
+                )
+                parts.append(np.clip(k * w - eta, lo, hi))
             if prev is not None:
                 shifted = prev + delta
                 parts.append(shifted[(shifted >= lo) & (shifted <= hi)])
