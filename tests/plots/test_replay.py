@@ -142,3 +142,18 @@ def test_frames_per_airborne_traffic_equal_the_all_pairs_computation(recorded, r
         state, pairs = _dense_frames(record, every_s)
         np.testing.assert_array_equal(frames.state, state)
         np.testing.assert_array_equal(frames.pairs, pairs)
+
+
+def test_a_city_map_keeps_one_legend_entry_for_its_routes_and_names_only_vertiports():
+    from matplotlib.figure import Figure
+
+    from deconflict.airspace import load_scenario
+    from deconflict.plots.network import MAX_NAMED_ROUTES, plot_network
+
+    city = load_scenario("dfw-city-v1")
+    assert len(city.routes) > MAX_NAMED_ROUTES
+    ax = plot_network(city, Figure().add_subplot())
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels == [f"routes ({len(city.routes)})", "resource", "origin", "destination"]
+    ends = {r.origin for r in city.routes} | {r.destination for r in city.routes}
+    assert {t.get_text() for t in ax.texts} == ends

@@ -36,7 +36,13 @@ def replay(
     every_s: EveryOpt = 5.0,
     fps: Annotated[int, ranged(FPS, "Frames per second of the animation.")] = 10,
     trail_s: TrailOpt = 60.0,
-    labels: Annotated[bool, typer.Option(help="Write flight ids beside the aircraft.")] = True,
+    labels: Annotated[
+        bool,
+        typer.Option(
+            help="Write flight ids beside the aircraft (episodes of more than 100 flights are "
+            "drawn without them)."
+        ),
+    ] = True,
 ) -> None:
     """Animated map of one episode: routes, resources, aircraft coloured by separation state."""
     from deconflict.plots.recorded import load_recorded_episode

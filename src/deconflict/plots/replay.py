@@ -34,6 +34,8 @@ STATE_NAMES = ("clear", "LoWC", "NMAC", "MAC")
 """Separation states, from none to the worst."""
 STATE_COLORS = ("tab:green", "orange", "red", "black")
 """Marker colour of each separation state."""
+MAX_LABELLED_FLIGHTS = 100
+"""Episodes with more flights are drawn without flight ids (at city scale they hide the map)."""
 REPLAY_FORMATS = (".gif", ".html")
 """Replay files: animated GIF, or a self-contained HTML page with a player (pause, scrub)."""
 
@@ -133,7 +135,7 @@ class ReplayArtists:
         )
         self.labels = (
             [ax.text(0, 0, fid, fontsize=6, zorder=6) for fid in record.flight_ids]
-            if labels
+            if labels and n <= MAX_LABELLED_FLIGHTS
             else []
         )
         # Outside the map, below the legend, where it hides nothing.
