@@ -264,6 +264,16 @@ def test_bad_conflict_free_options_are_refused(extra, message, capsys):
     assert message in res.err and "Traceback" not in res.err
 
 
+def test_plan_prints_the_distance_kept_and_the_optimal_plans_gap(capsys):
+    res = run_cli(
+        ["plan", "--method", "conflict-free", "--min-distance", "300", "--time-limit", "1"],
+        capsys,
+    )
+    assert res.code == 0, res.err
+    assert "nominal trajectories apart by" in res.out and "≥ 300 m" in res.out
+    assert "optimality gap" in res.out
+
+
 def test_plan_and_simulate_offer_the_conflict_free_methods(tmp_path, capsys):
     res = run_cli(["plan", "--method", "conflict-free-online", "--json"], capsys)
     assert res.code == 0, res.err

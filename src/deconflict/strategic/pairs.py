@@ -208,9 +208,11 @@ def min_distances(
     return np.where(overlap, dist, np.inf).min(axis=(1, 2))
 
 
-def overlapping_pairs(
-    traj: Trajectories, release_s: np.ndarray, chunk: int = 1_000_000
-) -> tuple[np.ndarray, np.ndarray]:
+MAX_CHECKED_PAIRS = 64_000_000
+"""Most flight pairs airborne together that one plan check lists (two int64 arrays: 1 GiB)."""
+
+
+def overlapping_pairs(traj: Trajectories, release_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Every pair (i, j), i < j in release order, that is airborne at a common instant.
 
     Sort and sweep in time: after sorting by release, the partners of flight k are the flights
@@ -222,10 +224,10 @@ def overlapping_pairs(
     end = rel + traj.duration_s[order]
     last = np.searchsorted(rel, end, side="right")
     counts = np.maximum(last - np.arange(len(rel)) - 1, 0)
-    if counts.sum() > chunk * 64:
+    if counts.sum() > MAX_CHECKED_PAIRS:
         raise InputError(
-            f"{int(counts.sum())} overlapping flight pairs is more than a conflict-free plan "
-            "can check at once; split the schedule"
+            f"{int(counts.sum())} pairs of flights airborne together are more than a "
+            f"conflict-free plan can check at once ({MAX_CHECKED_PAIRS}): split the schedule"
         )
     first = np.repeat(np.arange(len(rel)), counts)
     offset = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
