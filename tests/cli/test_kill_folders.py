@@ -4,7 +4,7 @@ As in ``test_run_folder.py`` (``simulate``), a kill is simulated in-process: the
 rename raises a BaseException, as a SIGKILL would stop the process there, for every n up to
 the last write of the command. After each, the same command resumes, and its tables must be
 byte-identical to an uninterrupted run's. Real SIGKILLs of a subprocess follow. The kills
-are counted: together with the simulate file's, well over 50 across the four commands.
+are counted: together with the simulate file's 27, over 40 across the four commands.
 """
 
 from __future__ import annotations

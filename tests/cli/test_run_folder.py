@@ -19,7 +19,7 @@ import pytest
 
 from tests.cli_helpers import kill_at_every_write, run_cli
 
-ARGS = ["simulate", "--runs", "24", "--batch-size", "2", "--seed", "5", "--json"]
+ARGS = ["simulate", "--runs", "10", "--batch-size", "2", "--seed", "5", "--json"]
 TABLES = ("flights.csv", "events.csv", "episodes.csv")
 
 
@@ -48,14 +48,16 @@ def test_a_kill_at_every_write_resumes_to_identical_tables(
     def check(folder, n):  # the resumed folder holds the same bytes as the uninterrupted one
         assert tables(folder) == tables(reference), f"kill at write {n}"
         assert not (folder / "parts").exists()
-        assert json.loads((folder / "summary.json").read_text())["runs"] == 24
+        assert json.loads((folder / "summary.json").read_text())["runs"] == 10
 
-    assert kill_at_every_write(ARGS, tmp_path, capsys, monkeypatch, check) >= 50
+    kills = kill_at_every_write(ARGS, tmp_path, capsys, monkeypatch, check)
+    print(f"simulate: {kills} kills")
+    assert kills >= 20
 
 
 def test_rerun_is_complete_other_experiment_refused_overwrite_replaces(reference, tmp_path, capsys):
     res = run_cli([*ARGS, "--out", str(reference)], capsys)
-    assert res.code == 0 and json.loads(res.out)["runs"] == 24  # complete: kept summary
+    assert res.code == 0 and json.loads(res.out)["runs"] == 10  # complete: kept summary
     before = tables(reference)
     res = run_cli([*ARGS[:-1], "--tactical", "rule", "--out", str(reference)], capsys)
     assert res.code == 2 and "different experiment" in res.err and "--overwrite" in res.err

@@ -257,7 +257,10 @@ def save_replay(
         )
     else:
         times = [float(record.t_s[i]) for i in frames.index]
-        out.write_text(_html_player(images, times, fps, out.stem), encoding="utf-8")
+        # (n_frames,) aircraft airborne in each frame: the player prints it beside the time
+        airborne = (~np.isnan(record.xy_m[frames.index, :, 0])).sum(axis=1).tolist()
+        page = _html_player(images, times, airborne, fps, out.stem)
+        out.write_text(page, encoding="utf-8")
     return len(frames.index)
 
 
@@ -274,8 +277,11 @@ def _palette_images(rgb: Iterator[np.ndarray]) -> Iterator[Image.Image]:
         yield image.quantize(palette=palette, dither=Image.Dither.NONE)
 
 
-def _html_player(images: Iterator[Image.Image], times: list[float], fps: int, title: str) -> str:
-    """A self-contained page: the frames as PNG data, play/pause and a time slider."""
+def _html_player(
+    images: Iterator[Image.Image], times: list[float], airborne: list[int], fps: int, title: str
+) -> str:
+    """A self-contained page: the frames as PNG data, play/pause, a time slider, and each
+    frame's time and number of aircraft airborne."""
     data = []
     for image in images:
         buf = io.BytesIO()
@@ -287,6 +293,7 @@ def _html_player(images: Iterator[Image.Image], times: list[float], fps: int, ti
         n=len(data) - 1,
         frames=json.dumps(data),
         times=json.dumps(times),
+        airborne=json.dumps(airborne),
         interval=round(1000 / fps),
     )
 
@@ -297,16 +304,19 @@ _PLAYER = """<!doctype html>
 <img id="frame" alt="replay frame"><br>
 <button id="play">pause</button>
 <input id="slider" type="range" min="0" max="{n}" value="0" style="width: 480px">
-<span id="time"></span>
+<span id="time"></span> · <span id="count"></span>
 <script>
 const frames = {frames};
 const times = {times};
+const airborne = {airborne};
 const img = document.getElementById("frame"), slider = document.getElementById("slider");
 const button = document.getElementById("play"), label = document.getElementById("time");
+const count = document.getElementById("count");
 let k = 0, playing = true;
 function show(i) {{
   k = i; img.src = "data:image/png;base64," + frames[i]; slider.value = i;
   label.textContent = "t = " + times[i].toFixed(0) + " s";
+  count.textContent = airborne[i] + " aircraft airborne";
 }}
 slider.oninput = () => {{ playing = false; button.textContent = "play"; show(+slider.value); }};
 button.onclick = () => {{ playing = !playing; button.textContent = playing ? "pause" : "play"; }};
