@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -69,6 +70,8 @@ def test_toml_round_trip_gives_an_equal_configuration(cfg, tmp_path):
         ({"runs": 0}, "--runs must be >= 1"),
         ({"metrics": {"basis": "mine"}}, "unknown basis 'mine'"),
         ({"tactical": {"method": "ppo"}}, "unknown tactical method 'ppo'"),
+        ({"demand": {"generator": "gravity"}}, "unknown demand generator 'gravity'"),
+        ({"demand": {"generator": "od", "files": ["a.csv"]}}, "give one or the other"),
     ],
 )
 def test_bad_configuration_is_an_error_naming_the_key(data, message):
@@ -171,3 +174,25 @@ def test_model_without_marl_is_an_error(capsys, tmp_path):
 def test_run_is_in_the_help(capsys):
     res = run_cli(["--help"], capsys)
     assert res.code == 0 and " run " in res.out
+
+
+def test_od_generator_draws_each_run_a_day_of_the_scenario_demand_model():
+    from deconflict.airspace.scenarios import demand_model_path
+    from deconflict.demand.od import load_od_demand
+
+    cfg = ExperimentConfig(scenario="dfw-city-v1", demand=DemandConfig(generator="od"), runs=2)
+    spec = cfg.build()
+    model = load_od_demand(demand_model_path("dfw-city-v1"))
+    days = [spec.demand.draw(spec.network, np.random.default_rng(k)) for k in (0, 1)]
+    for day in days:  # the matrix's exact count, on the scenario's routes, inside its period
+        assert len(day) == model.total > 2000
+        assert (
+            day.scheduled_departure_s.min() >= 0
+            and day.scheduled_departure_s.max() < model.duration_s
+        )
+        assert set(day.route) <= set(range(len(spec.network.routes)))
+    assert not np.array_equal(
+        days[0].scheduled_departure_s, days[1].scheduled_departure_s
+    )  # each run its own day
+    with pytest.raises(InputError, match="has no <name>.demand.toml"):
+        ExperimentConfig(demand=DemandConfig(generator="od")).build()  # icm-paper-v1 has none

@@ -119,7 +119,11 @@ IntervalOpt = Annotated[
     ),
 ]
 GeneratorOpt = Annotated[
-    str, typer.Option(help="Departure-time generator: beta (SPEC default), poisson, uniform.")
+    str,
+    typer.Option(
+        help="Departure-time generator: beta (SPEC default), poisson, uniform; or od: each run "
+        "draws a day of the scenario's origin-destination demand model (dfw-city-v1)."
+    ),
 ]
 FlightsOpt = Annotated[int, ranged(FLIGHTS_PER_ROUTE, "Flights per route and episode.")]
 SeedOpt = Annotated[int, ranged(SEED, "Root random seed.")]

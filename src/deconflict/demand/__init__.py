@@ -13,6 +13,8 @@ __getattr__, __dir__, __all__ = attach(
         "load_od_demand": "od",
         "peak_airborne": "od",
         "GENERATORS": "schedule",
+        "GENERATOR_NAMES": "schedule",
+        "OD_GENERATOR": "schedule",
         "Schedule": "schedule",
         "generate_schedule": "schedule",
         "resolve_interval_s": "levels",

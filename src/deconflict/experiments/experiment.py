@@ -44,6 +44,7 @@ from typing import TYPE_CHECKING, Any
 
 from deconflict.checks import BETA, FLIGHTS_PER_ROUTE, INTERVAL_S, POSITIVE_INT, SEED
 from deconflict.demand.levels import DEMAND_LEVELS_S
+from deconflict.demand.schedule import GENERATOR_NAMES, OD_GENERATOR
 from deconflict.demand.uncertainty import Uncertainty
 from deconflict.errors import InputError
 from deconflict.experiments.tomlfile import check_type, drop_none, relative_to, section
@@ -58,6 +59,7 @@ from deconflict.tactical.options import TacticalOptions
 
 if TYPE_CHECKING:
     from deconflict.airspace.network import Network
+    from deconflict.demand.od import ODDemand
     from deconflict.experiments.montecarlo import MonteCarloSpec
     from deconflict.metrics.basis import MacModel
 
@@ -74,7 +76,9 @@ class DemandConfig:
     interval_s: float | None = None
     """Custom mean inter-departure time λ per route [s]."""
     generator: str = "beta"
-    """Departure-time generator (``beta``, ``poisson``, ``uniform``)."""
+    """Departure-time generator (``beta``, ``poisson``, ``uniform``), or ``od``: each run draws a
+    day of the scenario's origin-destination demand model (``<scenario>.demand.toml``), and
+    ``level``, ``interval_s`` and ``flights_per_route`` are unused."""
     flights_per_route: int = 10
     """Flights per route and run."""
     files: tuple[str, ...] = ()
@@ -89,6 +93,16 @@ class DemandConfig:
             )
         INTERVAL_S.check("interval_s (--interval)", self.interval_s)
         FLIGHTS_PER_ROUTE.check("flights_per_route (--flights-per-route)", self.flights_per_route)
+        if self.generator not in GENERATOR_NAMES:
+            raise InputError(
+                f"unknown demand generator '{self.generator}' (--generator): use one of "
+                f"{', '.join(GENERATOR_NAMES)}"
+            )
+        if self.files and self.generator == OD_GENERATOR:
+            raise InputError(
+                "--generator od draws each run's day from the scenario's demand model; with "
+                "--demand files there is nothing to draw: give one or the other"
+            )
 
 
 @dataclass(frozen=True)
@@ -225,6 +239,20 @@ class ExperimentConfig:
 
         return load_scenario(self.scenario)
 
+    def _od_model(self) -> ODDemand:
+        """The scenario's origin-destination demand model, for ``generator = "od"``."""
+        from deconflict.airspace.scenarios import demand_model_path
+        from deconflict.demand.od import load_od_demand
+
+        path = demand_model_path(self.scenario)
+        if path is None or not path.is_file():
+            raise InputError(
+                f"--generator od needs an origin-destination demand model beside the scenario "
+                f"('{self.scenario}' has no <name>.demand.toml; dfw-city-v1 ships one, and "
+                "`deconflict scenario demand --help` describes the format)"
+            )
+        return load_od_demand(path)
+
     def build(self, network: Network | None = None, first_run: int = 0) -> MonteCarloSpec:
         """The Monte Carlo spec of the first pass (demand read, planner and policy built)."""
         from deconflict.demand import load_schedule
@@ -243,6 +271,7 @@ class ExperimentConfig:
             schedule=tables[0] if len(tables) == 1 else None,
             schedules=tables if len(tables) > 1 else (),
             sources=d.files if len(tables) > 1 else (),
+            od=self._od_model() if d.generator == OD_GENERATOR else None,
         )
         if self.strategic.eta_model is not None:  # refused before any episode flies
             from deconflict.strategic.eta_model import EtaModel

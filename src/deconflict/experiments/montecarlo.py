@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from deconflict.airspace.network import Network
+from deconflict.demand.od import ODDemand, generate_od_schedule
 from deconflict.demand.schedule import DEMAND_LEVELS_S, Schedule, generate_schedule
 from deconflict.demand.uncertainty import Uncertainty
 from deconflict.errors import InputError
@@ -40,6 +41,9 @@ class DemandSpec:
     """One schedule per episode: run k flies ``schedules[k]`` (exactly as many runs)."""
     sources: tuple[str, ...] = ()
     """Where each of ``schedules`` came from (a file name), for the episode table."""
+    od: ODDemand | None = None
+    """An origin-destination demand model: each episode draws its own day of it (``generator``,
+    ``interval_s`` and ``flights_per_route`` are then unused)."""
 
     def draw(self, network: Network, rng: np.random.Generator, run: int = 0) -> Schedule:
         """Run ``run``'s schedule, with cruise speeds."""
@@ -49,6 +53,8 @@ class DemandSpec:
             return self.schedules[run].with_cruise_speeds(network, rng)
         if self.schedule is not None:
             return self.schedule.with_cruise_speeds(network, rng)
+        if self.od is not None:
+            return generate_od_schedule(self.od, network, rng)
         return generate_schedule(
             network,
             rng,
