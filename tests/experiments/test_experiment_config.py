@@ -196,3 +196,10 @@ def test_od_generator_draws_each_run_a_day_of_the_scenario_demand_model():
     )  # each run its own day
     with pytest.raises(InputError, match="has no <name>.demand.toml"):
         ExperimentConfig(demand=DemandConfig(generator="od")).build()  # icm-paper-v1 has none
+
+
+def test_generator_names_are_the_schedule_generators_and_od():
+    from deconflict.demand.levels import GENERATOR_NAMES
+    from deconflict.demand.schedule import GENERATORS
+
+    assert GENERATOR_NAMES == (*GENERATORS, "od")

@@ -76,12 +76,6 @@ GENERATORS: dict[str, Callable[[np.random.Generator, int, float], np.ndarray]] =
 }
 """Departure-time generators: (rng, flights per route, λ [s]) -> sorted times [s]."""
 
-OD_GENERATOR = "od"
-"""Generator name for a scenario's origin-destination demand model (``<name>.demand.toml``,
-:mod:`deconflict.demand.od`): each run draws its own day of the matrix."""
-GENERATOR_NAMES = (*GENERATORS, OD_GENERATOR)
-"""Every generator a run may name."""
-
 
 def generate_schedule(
     network: Network,

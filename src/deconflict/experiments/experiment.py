@@ -43,8 +43,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from deconflict.checks import BETA, FLIGHTS_PER_ROUTE, INTERVAL_S, POSITIVE_INT, SEED
-from deconflict.demand.levels import DEMAND_LEVELS_S
-from deconflict.demand.schedule import GENERATOR_NAMES, OD_GENERATOR
+from deconflict.demand.levels import DEMAND_LEVELS_S, GENERATOR_NAMES, OD_GENERATOR
 from deconflict.demand.uncertainty import Uncertainty
 from deconflict.errors import InputError
 from deconflict.experiments.tomlfile import check_type, drop_none, relative_to, section

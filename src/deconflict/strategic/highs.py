@@ -19,6 +19,7 @@ _STATUS = {
     highspy.HighsModelStatus.kInfeasible: "infeasible",
     highspy.HighsModelStatus.kInterrupt: "interrupted",
     highspy.HighsModelStatus.kObjectiveTarget: "target_reached",
+    highspy.HighsModelStatus.kSolutionLimit: "node_limit",
 }
 
 
@@ -88,6 +89,8 @@ class HighsResult:
     """HiGHS run time [s]."""
     row_dual: np.ndarray | None = None
     """Row duals of an LP solve (``relax=True``), else None."""
+    nodes: int = 0
+    """Branch-and-bound nodes of a MIP solve."""
 
 
 @contextmanager
@@ -123,11 +126,14 @@ def solve_model(
     relax: bool = False,
     target: float = -math.inf,
     presolve: bool = False,
+    node_limit: int | None = None,
 ) -> HighsResult:
     """Minimise ``model`` with HiGHS on one thread, from an optional feasible ``start``.
 
     With ``relax``, solve the LP relaxation and also return its row duals. The search stops
     as soon as a solution reaches ``target`` (a known lower bound: nothing can beat it).
+    ``node_limit`` caps the branch-and-bound nodes: unlike a time limit, where it stops does not
+    depend on how fast or how busy the machine is.
     """
     with _quiet_stdout():
         h = highspy.Highs()
@@ -141,6 +147,8 @@ def solve_model(
         h.setOptionValue("time_limit", float(time_limit_s))
     if math.isfinite(target):
         h.setOptionValue("objective_target", float(target))
+    if node_limit is not None:
+        h.setOptionValue("mip_max_nodes", int(node_limit))
     lp = highspy.HighsLp()
     lp.num_col_, lp.num_row_ = model.matrix.shape[1], model.matrix.shape[0]
     lp.col_cost_, lp.offset_ = model.cost, model.offset
@@ -189,6 +197,7 @@ def solve_model(
                 mip_gap=mip_gap,
                 target=target,
                 presolve=presolve,
+                node_limit=node_limit,
             )
     bound = float(info.mip_dual_bound) if math.isfinite(info.mip_dual_bound) else -math.inf
     return HighsResult(
@@ -197,4 +206,5 @@ def solve_model(
         objective=float(info.objective_function_value) if has_x else math.inf,
         bound=bound,
         time_s=float(h.getRunTime()),
+        nodes=int(info.mip_node_count),
     )

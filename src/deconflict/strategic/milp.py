@@ -70,10 +70,20 @@ FIXING_MAX = 2_000_000
 """Most candidate releases over the proven ranges that Lagrangian fixing will scan."""
 
 LAGRANGIAN_MAX_S = 10.0
-"""Time the subgradient steps may take at most [s]."""
+"""Time the subgradient steps may take at most [s], under a time limit only. Without one they
+always take their :data:`LAGRANGIAN_STEPS`: a wall-clock cut would make the bound, the fixing
+and so the optimum found among equal-delay plans depend on how busy the machine is (two
+backends gave different tables on a loaded machine)."""
 
 LOCAL_STEP_S = 2.0
-"""Time one local model may take at most [s] (it only has to improve the incumbent)."""
+"""Time one local model may take at most [s] (it only has to improve the incumbent), under a
+time limit."""
+
+LOCAL_STEP_NODES = 5_000
+"""Branch-and-bound nodes one local model may take without a time limit. A node cap, not a
+clock, so that the plan does not depend on how busy the machine is (the same seed gives the
+same plan on any number of workers); on the paper's scenario local models close in far
+fewer."""
 
 SLICE_FLIGHTS = 60
 """Flights free in one local model of a large problem (stretches overlap by half)."""
@@ -144,8 +154,11 @@ class _Search:
             self.incumbent = release_s
         return better
 
-    def solve(self, cm: CandidateModel, step_limit_s: float) -> tuple[str, float]:
-        """Solve ``cm`` from the incumbent within the time left; returns (status, bound)."""
+    def solve(
+        self, cm: CandidateModel, step_limit_s: float, node_limit: int | None = None
+    ) -> tuple[str, float]:
+        """Solve ``cm`` from the incumbent within the time left (and ``node_limit`` nodes);
+        returns (status, bound)."""
         limit = min(self.left_s(), step_limit_s)
         self.binaries = max(self.binaries, cm.columns)
         if limit <= 0:
@@ -157,7 +170,9 @@ class _Search:
             time_limit_s=None if math.isinf(limit) else limit,
             mip_gap=self.options.mip_gap,
             target=self.lower + self.tolerance(),
+            node_limit=node_limit,
         )
+        log.debug("HiGHS %s after %d nodes, %.2f s", res.status, res.nodes, res.time_s)
         if res.x is not None:
             self.offer(cm.decode(res.x))
         if res.status == "time_limit" and self.left_s() <= 0:
@@ -192,7 +207,10 @@ def _local_step(
         return False
     cm = build_candidate_model(s.problem, ranges, anchors=s.anchors)
     before = s.upper
-    s.solve(cm, limit_s)
+    if s.options.time_limit_s is None:  # no deadline: stop by work done, not by the clock
+        s.solve(cm, math.inf, LOCAL_STEP_NODES)
+    else:
+        s.solve(cm, limit_s)
     log.debug(
         "local model ±%d windows, %d binaries: %.1f -> %.1f s", margin, cm.columns, before, s.upper
     )
@@ -239,7 +257,10 @@ def _lagrangian_lower(s: _Search, proven: WindowRanges) -> Prices | None:
     values = np.zeros((len(s.problem.resource_ids), int(proven.hi[passes].max()) - first + 1))
     for row, j, k in cm.capacity_rows:
         values[j, k - first] = max(0.0, -float(lp.row_dual[row]))
-    deadline = time.perf_counter() + min(max(s.left_s(), 0.0), LAGRANGIAN_MAX_S)
+    left = s.left_s()
+    deadline = (
+        math.inf if math.isinf(left) else time.perf_counter() + min(max(left, 0), LAGRANGIAN_MAX_S)
+    )
     bound, prices = improve_bound(
         s.problem, Prices(first, values), proven, s.upper, LAGRANGIAN_STEPS, deadline
     )
