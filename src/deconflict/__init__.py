@@ -4,12 +4,14 @@ Layers, lowest first; a module imports only from its own package or from the lay
 it, never from a later one nor from a sibling in braces:
 
     airspace → demand → sim → {strategic, tactical, metrics} → rl → {methods, plots}
-    → experiments → cli
+    → experiments → bluesky → cli
 
 Beneath them all are the top-level modules the chain does not name (``units``, ``errors``,
 ``checks``, ``folders`` (the owner of every run folder),
 ``threads``, ``_lazy``) and this file. :mod:`deconflict.methods` (the tactical methods by
 name) sits above ``rl`` because it names the learned policy next to the rule-based one.
+:mod:`deconflict.bluesky` (export to, and flights inside, the BlueSky simulator) sits above
+``experiments`` because it flies the episodes an experiment configuration builds.
 Imports inside functions and under ``TYPE_CHECKING`` count too, and no imports go round in
 a cycle: ``tests/test_layers.py`` checks both, reading the chain from this docstring.
 """

@@ -63,6 +63,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "plot": ("deconflict.cli.plot", "Figures rebuilt from saved runs."),
     "scenario": ("deconflict.cli.scenario", "List, inspect, export and build route networks."),
+    "bluesky": (
+        "deconflict.cli.bluesky",
+        "Export to, fly inside and cross-validate against the BlueSky simulator.",
+    ),
 }
 """Command name -> (module that registers it on :data:`app`, its one-line help)."""
 

@@ -255,60 +255,8 @@ class RunningBatch:
         self.steps += 1
 
     def _collide(self, t: float) -> None:
-        """End the flights that collide in the step at the collision instant (``on_mac``).
-
-        Collisions are taken in time order; one involving a flight already removed
-        earlier in the step never happens. Removed flights take the ARRIVED status
-        (they have left the simulation) with ``collide_s`` set and no arrival time.
-        """
-        cfg, paths, st = self.simulator.config, self._paths, self.state
-        hits = collision_kernel(
-            cfg.mac_m,
-            _BROAD_PHASE_SLACK_M,
-            paths.active,
-            paths.t_start,
-            paths.t_kink,
-            paths.t_end,
-            paths.p_start,
-            paths.p_kink,
-            paths.p_end,
-            paths.flown_m,
-        )
-        if not len(hits):
-            return
-        removed: dict[tuple[int, int], float] = {}
-        for b, i, j, tc in hits[np.lexsort((hits[:, 3], hits[:, 0]))]:
-            pair = ((int(b), int(i)), (int(b), int(j)))
-            if any(removed.get(f, np.inf) < tc for f in pair):
-                continue  # one of the two had already collided with another aircraft
-            victims: tuple[tuple[int, int], ...]
-            if cfg.on_mac == "remove-both":
-                victims = pair
-            else:
-                later = (st.depart_s[pair[1]], pair[1][1]) > (st.depart_s[pair[0]], pair[0][1])
-                victims = (pair[1],) if later else (pair[0],)
-            for v in victims:
-                removed[v] = min(removed.get(v, np.inf), float(tc))
-        rows = np.array(list(removed), dtype=np.int64)
-        t_cut = np.array(list(removed.values()))
-        b, n = rows[:, 0], rows[:, 1]
-        self._remaining -= int(np.count_nonzero(paths.stays[b, n]))
-        truncate_paths(
-            rows,
-            t_cut,
-            paths.t_start,
-            paths.t_kink,
-            paths.t_end,
-            paths.p_start,
-            paths.p_kink,
-            paths.p_end,
-            paths.stays,
-        )
-        st.status[b, n] = ARRIVED
-        st.arrive_s[b, n] = np.nan
-        st.collide_s[b, n] = t + paths.t_end[b, n]
-        late_mark = st.mark_s[b, n] > st.collide_s[b, n]
-        st.mark_s[b[late_mark], n[late_mark]] = np.nan
+        """End the flights that collide in the step (see :func:`remove_collisions`)."""
+        self._remaining -= remove_collisions(self.simulator.config, self._paths, self.state, t)
 
     def step_to_next_decision(self) -> None:
         """Advance until the next decision instant (or the end)."""
@@ -342,6 +290,68 @@ class RunningBatch:
             samples_1s=self.monitor.samples_1s,
             samples_decision=self.monitor.samples_decision,
         )
+
+
+def remove_collisions(cfg: SimConfig, paths: StepPaths, st: TrafficState, t: float) -> int:
+    """End the flights that collide in the step starting at ``t`` [s], as ``cfg.on_mac`` says.
+
+    Collisions are taken in time order; one involving a flight already removed
+    earlier in the step never happens. Removed flights take the ARRIVED status
+    (they have left the simulation) with ``collide_s`` set and no arrival time, and their
+    paths in ``paths`` end at the collision instant. Shared by the simulator and the BlueSky
+    driver (:mod:`deconflict.bluesky.driver`), which fills ``paths`` from BlueSky's samples.
+
+    Returns:
+        How many of the removed flights would still have been airborne after the step.
+    """
+    hits = collision_kernel(
+        cfg.mac_m,
+        _BROAD_PHASE_SLACK_M,
+        paths.active,
+        paths.t_start,
+        paths.t_kink,
+        paths.t_end,
+        paths.p_start,
+        paths.p_kink,
+        paths.p_end,
+        paths.flown_m,
+    )
+    if not len(hits):
+        return 0
+    removed: dict[tuple[int, int], float] = {}
+    for b, i, j, tc in hits[np.lexsort((hits[:, 3], hits[:, 0]))]:
+        pair = ((int(b), int(i)), (int(b), int(j)))
+        if any(removed.get(f, np.inf) < tc for f in pair):
+            continue  # one of the two had already collided with another aircraft
+        victims: tuple[tuple[int, int], ...]
+        if cfg.on_mac == "remove-both":
+            victims = pair
+        else:
+            later = (st.depart_s[pair[1]], pair[1][1]) > (st.depart_s[pair[0]], pair[0][1])
+            victims = (pair[1],) if later else (pair[0],)
+        for v in victims:
+            removed[v] = min(removed.get(v, np.inf), float(tc))
+    rows = np.array(list(removed), dtype=np.int64)
+    t_cut = np.array(list(removed.values()))
+    b, n = rows[:, 0], rows[:, 1]
+    stayed = int(np.count_nonzero(paths.stays[b, n]))
+    truncate_paths(
+        rows,
+        t_cut,
+        paths.t_start,
+        paths.t_kink,
+        paths.t_end,
+        paths.p_start,
+        paths.p_kink,
+        paths.p_end,
+        paths.stays,
+    )
+    st.status[b, n] = ARRIVED
+    st.arrive_s[b, n] = np.nan
+    st.collide_s[b, n] = t + paths.t_end[b, n]
+    late_mark = st.mark_s[b, n] > st.collide_s[b, n]
+    st.mark_s[b[late_mark], n[late_mark]] = np.nan
+    return stayed
 
 
 def speed_changed(new_mps: np.ndarray, target_mps: np.ndarray) -> np.ndarray:
