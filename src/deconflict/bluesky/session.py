@@ -11,8 +11,11 @@ BlueSky pitfalls handled here:
   ``send`` of the detached node with one that keeps the messages, and every command is
   processed at once and checked: an error raises :class:`BlueSkyCommandError` with the
   command and BlueSky's message, before any step flies wrong traffic.
-* An unknown stacked command is silently passed on to a GUI that does not exist (sent as a
-  ``STACK`` message); that is caught the same way.
+* An unknown command stacked without a sender (as a scenario file's are) is silently passed
+  on to a GUI that does not exist (sent as a ``STACK`` message). The session stacks its own
+  commands with a sender, so BlueSky answers an unknown one with an error; a scenario file's
+  unknown command is caught as the ``STACK`` message it becomes (only the view commands
+  BlueSky itself sends to its GUI on a reset, :data:`GUI_COMMANDS`, are let through).
 * An empty simulation does not advance time (it waits in INIT until there is traffic):
   :meth:`Session.reset` sets it to OP, so the clock runs before the first release.
 * BlueSky writes a settings file, a navigation cache and output folders in its working
@@ -32,6 +35,10 @@ BLUESKY_VERSION = "1.1.1"
 """The BlueSky release this package is tested with."""
 INSTALL_COMMAND = "pip install 'deconflict[bluesky]'"
 """How a user installs BlueSky next to deconflict."""
+GUI_COMMANDS = ("PAN", "ZOOM")
+"""Commands BlueSky passes to its (absent) GUI by itself: not errors."""
+SENDER = b"deconflict"
+"""Sender id of the session's own commands."""
 
 
 class BlueSkyCommandError(InputError):
@@ -98,7 +105,7 @@ class Session:
         """Stack ``lines`` and process them now; raise on the first error."""
         if not lines:
             return
-        self.bs.stack.stack(*lines)
+        self.bs.stack.stack(*lines, sender_id=SENDER)
         self.bs.stack.process()
         self.check("; ".join(lines))
 
@@ -115,7 +122,7 @@ class Session:
             if name == "ECHO" and isinstance(data, dict) and data.get("flags", 0):
                 text = str(data.get("text", "")).strip().replace("\n", " | ")
                 raise BlueSkyCommandError(f"BlueSky refused {what}: {text}")
-            if name == "STACK":
+            if name == "STACK" and str(data).split(" ")[0].upper() not in GUI_COMMANDS:
                 raise BlueSkyCommandError(
                     f"BlueSky does not know the command '{data}' (sent with {what}): "
                     "it would have ignored it silently"
