@@ -70,6 +70,7 @@ nav:
       - experiment: commands/experiment.md
       - reproduce: commands/reproduce.md
       - replay and plot: commands/replay-plot.md
+      - bluesky: commands/bluesky.md
   - File formats: formats.md
   - Tutorial: tutorial.md
   - Experiments and results: experiments.md
@@ -85,4 +86,5 @@ nav:
       - rl: api/rl.md
       - experiments: api/experiments.md
       - plots: api/plots.md
+      - bluesky: api/bluesky.md
       - units, errors, methods: api/base.md
