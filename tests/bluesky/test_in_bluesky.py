@@ -147,3 +147,23 @@ def test_the_driver_sends_the_commands_the_policy_chose(session: Session) -> Non
     # BlueSky flew them: the follower took longer than at its cruise speed
     flown = result.state.arrive_s - result.state.depart_s
     assert flown[0, 1] > flown[0, 0] + 5.0
+
+
+def test_cli_run_and_validate(session: Session, tmp_path, capsys) -> None:
+    import json
+
+    from tests.cli_helpers import run_cli
+
+    small = ["--runs", "1", "--flights-per-route", "1", "--dt", "1", "--json"]
+    res = run_cli(["bluesky", "run", "--tactical", "rule", *small], capsys)
+    assert res.code == 0, res.err
+    summary = json.loads(res.out)
+    assert summary["flights"] == 3 and summary["airborne_aircraft_steps"] > 0
+    res = run_cli(["bluesky", "validate", *small, "--out", str(tmp_path / "v")], capsys)
+    assert res.code == 0, res.err
+    assert json.loads(res.out)["max_relative_arrival_difference"] < 0.02
+    assert {p.name for p in (tmp_path / "v").iterdir()} == {
+        "flights.csv",
+        "pairs.csv",
+        "metrics.csv",
+    }

@@ -99,7 +99,6 @@ class BlueSkyEpisode:
         routes = simulator.routes
         self._ends = simulator.paper_hours_end_m[self.state.route[0]]  # (n,) [m]
         self._length = routes.length_m[self.state.route[0]]  # (n,) [m]
-        self._legs = routes.n_legs[self.state.route[0]]  # (n,)
         setup = [ln.command for ln in setup_lines(options.scn) if not ln.command.startswith("DT ")]
         session.reset(options.dt_s, setup)  # the reset sets the step itself
         self._create(0.0, (self.state.status[0] == WAITING) & (self.state.release_s[0] <= _EPS_S))

@@ -18,6 +18,8 @@ BlueSky pitfalls handled here:
   BlueSky itself sends to its GUI on a reset, :data:`GUI_COMMANDS`, are let through).
 * An empty simulation does not advance time (it waits in INIT until there is traffic):
   :meth:`Session.reset` sets it to OP, so the clock runs before the first release.
+* BlueSky prints progress and messages on stdout: the session sends them to stderr, so a
+  command's ``--json`` output stays parseable.
 * BlueSky writes a settings file, a navigation cache and output folders in its working
   directory (``~/bluesky`` by default): ours is :func:`workdir`, under the user's cache.
 """
@@ -25,6 +27,8 @@ BlueSky pitfalls handled here:
 from __future__ import annotations
 
 import os
+import sys
+from contextlib import redirect_stdout
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -84,7 +88,8 @@ class Session:
         if getattr(bs, "traf", None) is None:  # bluesky.init has not run in this process
             folder = workdir()
             folder.mkdir(parents=True, exist_ok=True)
-            bs.init(mode="sim", detached=True, workdir=str(folder))
+            with redirect_stdout(sys.stderr):
+                bs.init(mode="sim", detached=True, workdir=str(folder))
         self.bs = bs
         self.messages: list[tuple[Any, Any]] = []
         """What BlueSky sent since the last check: (topic, data)."""
@@ -96,7 +101,8 @@ class Session:
     def reset(self, dt_s: float, setup: list[str]) -> None:
         """Empty the simulation, set the step ``dt_s`` [s], run ``setup`` commands, start the
         clock."""
-        self.bs.sim.reset()
+        with redirect_stdout(sys.stderr):
+            self.bs.sim.reset()
         self.command(f"DT {dt_s:g}", *setup)
         self.bs.sim.op()
         self.check("OP")
@@ -106,12 +112,14 @@ class Session:
         if not lines:
             return
         self.bs.stack.stack(*lines, sender_id=SENDER)
-        self.bs.stack.process()
+        with redirect_stdout(sys.stderr):
+            self.bs.stack.process()
         self.check("; ".join(lines))
 
     def step(self) -> None:
         """One BlueSky step (commands stacked by waypoints are processed in it)."""
-        self.bs.sim.step()
+        with redirect_stdout(sys.stderr):
+            self.bs.sim.step()
         self.check("a simulation step")
 
     def check(self, what: str) -> None:
