@@ -102,8 +102,13 @@ def build_features(obs: Observation, scales: Scales) -> Features:
     mask = intr.mask
     idx = np.where(mask, intr.index, 0)
 
+    rows = np.arange(idx.shape[0])[:, None, None]
+
     def gather(a: np.ndarray) -> np.ndarray:
-        return np.take_along_axis(a[:, None, :].repeat(a.shape[1], 1), idx, axis=-1)
+        """(batch, n_max) -> each aircraft's intruders' values, (batch, n_max, k_max). Indexed
+        directly: repeating ``a`` per aircraft first was (batch, n_max, n_max), quadratic in
+        the flights of the day (a 2,400-flight city day spent most of its time there)."""
+        return a[rows, idx]
 
     rel_heading = gather(heading) - heading[..., None]
     # Rotate relative vectors into the ownship frame: x along track, y to the left.
