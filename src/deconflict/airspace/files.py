@@ -33,7 +33,6 @@ rejected).
 
 from __future__ import annotations
 
-import math
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
@@ -50,7 +49,14 @@ from deconflict.airspace.network import (
     Waypoint,
     project_latlon,
 )
-from deconflict.airspace.textfile import bad_character, check_id, read_text, shown
+from deconflict.airspace.textfile import (
+    bad_character,
+    check_id,
+    number_in,
+    read_text,
+    reject_unknown,
+    shown,
+)
 from deconflict.errors import InputError
 from deconflict.units import KT_TO_MPS
 
@@ -111,7 +117,7 @@ def load_network(path: str | Path) -> Network:
 
 def parse_network(data: Mapping[str, Any], source: str = "<network>") -> Network:
     """Build a :class:`Network` from parsed TOML data, validating every key."""
-    _reject_unknown(data, _TOP_KEYS, "", source)
+    reject_unknown(data, _TOP_KEYS, "", source)
     for key in ("name", "aircraft", "waypoints", "routes"):
         if key not in data:
             raise InputError(f"missing required key '{key}' (see the format in the README)", source)
@@ -174,17 +180,6 @@ def _kt(mps: float) -> float:
     return round(mps / KT_TO_MPS, 9)
 
 
-def _reject_unknown(data: Mapping[str, Any], allowed: set[str], where: str, source: str) -> None:
-    unknown = sorted(set(data) - allowed)
-    if unknown:
-        place = f"in [{where}] " if where else ""
-        raise InputError(
-            f"unknown key {shown(unknown[0])} {place}— allowed keys are "
-            f"{', '.join(sorted(allowed))}",
-            source,
-        )
-
-
 def _parse_name(name: Any, source: str) -> str:
     if not isinstance(name, str) or not name.strip():
         raise InputError("'name' must be a non-empty string", source)
@@ -203,29 +198,8 @@ def _table(data: Mapping[str, Any], key: str, source: str) -> Mapping[str, Any]:
     return value
 
 
-def _number(
-    value: Any, key: str, source: str, limits: tuple[float, float] | None = None, unit: str = ""
-) -> float:
-    """``value`` as a float; finite and, given ``limits``, within them (inclusive)."""
-    number = None
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        try:
-            number = float(value)
-        except OverflowError:  # an integer beyond float range
-            number = None
-    if number is None or not math.isfinite(number):
-        raise InputError(f"'{key}' must be a finite number (got {shown(value)})", source)
-    if limits is not None and not limits[0] <= number <= limits[1]:
-        raise InputError(
-            f"'{key}' must be between {limits[0]:.10g} and {limits[1]:.10g} {unit} "
-            f"(got {number:g})",
-            source,
-        )
-    return number
-
-
 def _parse_aircraft(raw: Mapping[str, Any], source: str) -> AircraftPerformance:
-    _reject_unknown(raw, _AIRCRAFT_KEYS, "aircraft", source)
+    reject_unknown(raw, _AIRCRAFT_KEYS, "aircraft", source)
     missing = sorted(_AIRCRAFT_KEYS - set(raw))
     if missing:
         raise InputError(f"missing key 'aircraft.{missing[0]}'", source)
@@ -234,7 +208,7 @@ def _parse_aircraft(raw: Mapping[str, Any], source: str) -> AircraftPerformance:
         raise InputError("'aircraft.cruise_speeds_kt' must be a non-empty list of numbers", source)
 
     def kt(key: str, value: Any, limits: tuple[float, float] = SPEED_RANGE_KT) -> float:
-        return _number(value, f"aircraft.{key}", source, limits, "kt") * KT_TO_MPS
+        return number_in(value, f"aircraft.{key}", source, limits, "kt") * KT_TO_MPS
 
     try:
         return AircraftPerformance(
@@ -242,7 +216,7 @@ def _parse_aircraft(raw: Mapping[str, Any], source: str) -> AircraftPerformance:
             min_speed_mps=kt("min_speed_kt", raw["min_speed_kt"]),
             max_speed_mps=kt("max_speed_kt", raw["max_speed_kt"]),
             speed_step_mps=kt("speed_step_kt", raw["speed_step_kt"], SPEED_STEP_RANGE_KT),
-            acceleration_mps2=_number(
+            acceleration_mps2=number_in(
                 raw["acceleration_mps2"],
                 "aircraft.acceleration_mps2",
                 source,
@@ -261,7 +235,7 @@ def _parse_origin(raw: Any, source: str) -> tuple[float, float] | None:
         return None
     if not isinstance(raw, Mapping):
         raise InputError("'origin' must be a table {lat = ..., lon = ...}", source)
-    _reject_unknown(raw, _LATLON_KEYS, "origin", source)
+    reject_unknown(raw, _LATLON_KEYS, "origin", source)
     if set(raw) != _LATLON_KEYS:
         raise InputError("'origin' needs both 'lat' and 'lon'", source)
     return _latlon(raw, "origin", source)
@@ -269,8 +243,8 @@ def _parse_origin(raw: Any, source: str) -> tuple[float, float] | None:
 
 def _latlon(spec: Mapping[str, Any], where: str, source: str) -> tuple[float, float]:
     return (
-        _number(spec["lat"], f"{where}.lat", source, (-90.0, 90.0), "deg"),
-        _number(spec["lon"], f"{where}.lon", source, (-180.0, 180.0), "deg"),
+        number_in(spec["lat"], f"{where}.lat", source, (-90.0, 90.0), "deg"),
+        number_in(spec["lon"], f"{where}.lon", source, (-180.0, 180.0), "deg"),
     )
 
 
@@ -296,8 +270,8 @@ def _parse_waypoints(
             kinds[wp_id] = "xy"
             limits = (-MAX_EXTENT_M, MAX_EXTENT_M)
             coords[wp_id] = (
-                _number(spec["x_m"], f"{where}.x_m", source, limits, "m"),
-                _number(spec["y_m"], f"{where}.y_m", source, limits, "m"),
+                number_in(spec["x_m"], f"{where}.x_m", source, limits, "m"),
+                number_in(spec["y_m"], f"{where}.y_m", source, limits, "m"),
             )
         else:
             extra = sorted(keys - _LATLON_KEYS - _XY_KEYS)
@@ -396,7 +370,7 @@ def _parse_resources(
         where = f"resources.{res_id}"
         if not isinstance(spec, Mapping):
             raise InputError(f"'{where}' must be a table, e.g. {{}} or {{ capacity = 4 }}", source)
-        _reject_unknown(spec, _RESOURCE_KEYS, where, source)
+        reject_unknown(spec, _RESOURCE_KEYS, where, source)
         if res_id not in waypoints:
             raise InputError(
                 f"resource '{res_id}' is not a waypoint; define it under [waypoints]", source

@@ -10,7 +10,9 @@ from __future__ import annotations
 import math
 import re
 import unicodedata
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 from deconflict.errors import InputError
 
@@ -151,3 +153,37 @@ def shown(value: object, limit: int = 40) -> str:
     if len(text) > limit:
         text = text[:limit] + "..."
     return f"'{text}'"
+
+
+def reject_unknown(data: Mapping[str, Any], allowed: set[str], where: str, source: str) -> None:
+    """An :class:`InputError` naming the first key of ``data`` not in ``allowed`` (the
+    table ``where``) and listing the allowed ones."""
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        place = f"in [{where}] " if where else ""
+        raise InputError(
+            f"unknown key {shown(unknown[0])} {place}— allowed keys are "
+            f"{', '.join(sorted(allowed))}",
+            source,
+        )
+
+
+def number_in(
+    value: Any, key: str, source: str, limits: tuple[float, float] | None = None, unit: str = ""
+) -> float:
+    """``value`` as a float; finite and, given ``limits``, within them (inclusive)."""
+    number = None
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        try:
+            number = float(value)
+        except OverflowError:  # an integer beyond float range
+            number = None
+    if number is None or not math.isfinite(number):
+        raise InputError(f"'{key}' must be a finite number (got {shown(value)})", source)
+    if limits is not None and not limits[0] <= number <= limits[1]:
+        raise InputError(
+            f"'{key}' must be between {limits[0]:.10g} and {limits[1]:.10g} {unit} "
+            f"(got {number:g})",
+            source,
+        )
+    return number

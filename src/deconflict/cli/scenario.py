@@ -215,7 +215,8 @@ def build(
         assert hub is not None
         specs = routes_hub(points, hub)
 
-    from deconflict.airspace.build import BuildOptions, build_network, keep_clear, network_toml
+    from deconflict.airspace.build import BuildOptions, build_network, keep_clear
+    from deconflict.airspace.network_toml import network_toml
 
     options = BuildOptions(separation, parallel_deg, tolerance, offset, capacity)
     if skip_close:

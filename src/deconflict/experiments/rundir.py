@@ -266,7 +266,7 @@ class StudyFolder(OwnedFolder):
     (the options that change results: never ``--workers``, ``--backend`` or ``--chunk``).
 
     The episodes go to ``episodes.csv``, an append journal
-    (:class:`~deconflict.experiments.runner.EpisodeStore`), one record per finished task; the
+    (:class:`~deconflict.experiments.store.EpisodeStore`), one record per finished task; the
     results tables and figures are rewritten (atomically) from it on every run, so a resumed
     or repeated run gives the same bytes as an uninterrupted one.
     """

@@ -16,8 +16,6 @@ study resumes where it stopped and loses at most the tasks that were in flight.
 
 from __future__ import annotations
 
-import io
-import json
 import socket
 import time
 import traceback
@@ -25,7 +23,6 @@ from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from multiprocessing import get_context
-from pathlib import Path
 from typing import Any, Protocol
 
 import pandas as pd
@@ -33,7 +30,7 @@ import pandas as pd
 from deconflict.errors import InputError
 from deconflict.experiments.config import RunConfig
 from deconflict.experiments.montecarlo import run_monte_carlo
-from deconflict.folders import AppendJournal, atomic_write_text
+from deconflict.experiments.store import EpisodeStore
 from deconflict.threads import THREAD_VARS, limit_threads
 
 
@@ -242,88 +239,6 @@ def make_backend(name: str, workers: int, address: str | None = None) -> Backend
     raise InputError(f"unknown backend '{name}': use one of {', '.join(BACKENDS)}")
 
 
-# --------------------------------------------------------------------------- result store
-
-
-class EpisodeStore:
-    """``episodes.csv`` of a study: one row per (configuration, run), appended as tasks finish."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = Path(path)
-        # Rows go through a journal: a task's rows count once all of them, and the recorded
-        # length, are on disk; a kill before that leaves them (whole or torn) to be cut off
-        # here and computed again, never read as data nor appended twice.
-        self.journal = AppendJournal(self.path)
-
-    def load(self) -> pd.DataFrame:
-        """All rows written so far (empty frame before the first)."""
-        if not self.path.exists() or self.path.stat().st_size == 0:
-            return pd.DataFrame()
-        try:
-            return pd.read_csv(self.path, keep_default_na=True)
-        except (pd.errors.ParserError, UnicodeDecodeError) as exc:
-            raise InputError(f"cannot read results: {exc}", source=str(self.path)) from exc
-
-    def done(self, seed: int) -> set[tuple[str, int]]:
-        """(configuration key, run) of every row written with root seed ``seed``."""
-        table = self.load()
-        if table.empty:
-            return set()
-        for col in ("config", "run", "root_seed"):
-            if col not in table.columns:
-                raise InputError(
-                    f"not a results table of `deconflict experiment`: no column '{col}'",
-                    source=str(self.path),
-                )
-        table = table[table["root_seed"] == seed]
-        return set(zip(table["config"].astype(str), table["run"].astype(int), strict=True))
-
-    @property
-    def models_path(self) -> Path:
-        """Side file: SHA-256 of the policy file behind each ``model`` value of the MARL rows."""
-        return self.path.with_name(f"{self.path.stem}.models.json")
-
-    def check_models(self, current: dict[str, str]) -> None:
-        """Refuse to mix MARL rows flown by different policy files, then record ``current``.
-
-        ``current`` maps each ``model`` value (``default`` for the shipped default) to the
-        SHA-256 of the file it names now. Rows are matched by configuration key, which names
-        the model but not its contents: a retrained or updated policy under the same name or
-        path would otherwise be resumed into the old policy's rows without a word.
-        """
-        if not current:
-            return
-        known: dict[str, str] = {}
-        if self.models_path.exists():
-            try:
-                known = dict(json.loads(self.models_path.read_text()))
-            except (ValueError, TypeError) as exc:
-                raise InputError(f"cannot read: {exc}", source=str(self.models_path)) from exc
-        table = self.load()
-        flown: set[str] = set()
-        if not table.empty and {"tactical", "model"} <= set(table.columns):
-            marl = table.loc[table["tactical"] == "marl", "model"]
-            flown = {"default" if pd.isna(m) else str(m) for m in marl}
-        for ref, sha in current.items():
-            if ref in flown and known.get(ref) != sha:
-                then = f"sha256 {known[ref][:12]}…" if ref in known else "an unrecorded file"
-                raise InputError(
-                    f"its MARL rows for model '{ref}' were flown by another policy file "
-                    f"({then}; now sha256 {sha[:12]}…), so they cannot be resumed: write to a "
-                    "new --out folder, or delete the file to recompute everything",
-                    source=str(self.path),
-                )
-        known.update(current)
-        self.models_path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(self.models_path, json.dumps(known, indent=2, sort_keys=True) + "\n")
-
-    def append(self, rows: pd.DataFrame) -> None:
-        """Append a task's rows as one record of the journal (fsynced, then committed)."""
-        buffer = io.StringIO()
-        rows.to_csv(buffer, header=self.journal.committed() == 0, index=False)
-        self.journal.append(buffer.getvalue().encode("utf-8"))
-
-
 # --------------------------------------------------------------------------- grid
 
 
@@ -416,3 +331,23 @@ def run_grid(
         reused_runs=wanted - todo,
         wall_s=time.perf_counter() - t0,
     )
+
+
+__all__ = [
+    "BACKENDS",
+    "Backend",
+    "EpisodeStore",
+    "GridResult",
+    "ProcessBackend",
+    "RayBackend",
+    "SerialBackend",
+    "Task",
+    "TaskResult",
+    "check_ray_address",
+    "make_backend",
+    "plan_tasks",
+    "run_grid",
+    "run_task_safely",
+    "select",
+    "simulate_task",
+]
