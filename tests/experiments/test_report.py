@@ -198,6 +198,15 @@ def test_report_needs_a_finished_reproduction(tmp_path):
         build_report(tmp_path)
 
 
+def test_report_names_a_missing_policy_table(tmp_path):
+    # Every other file the report reads is there: the one missing is named, not read.
+    for name in REQUIRED:
+        if name != "policies.csv":
+            (tmp_path / name).write_text("", encoding="utf-8")
+    with pytest.raises(InputError, match=r"not a finished reproduction: missing policies\.csv —"):
+        build_report(tmp_path)
+
+
 def test_report_of_a_reproduction_with_failed_tasks_has_no_nan(reproduction, tmp_path):
     # A failed task leaves its configuration out of the summaries (here: MARL+DCB C=7, as a
     # corrupt --model or a dead worker does); the report must still say '–', not 'nan'.

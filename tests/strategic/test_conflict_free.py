@@ -123,9 +123,9 @@ def test_the_verifier_refuses_a_plan_that_loses_separation():
     traj = _traj(CROSS, ["WE", "SN"], [33.0, 33.0])
     lo, hi = leg_pair_offsets(traj, np.array([0]), np.array([1]), 500.0)
     a, b = merged_intervals(lo[0].ravel(), hi[0].ravel())[0]
-    with pytest.raises(PlanError, match="closer than 500 m"):
+    with pytest.raises(PlanError, match=r"closer than 500 m \(flights (F0 and F1|F1 and F0): "):
         verify_conflict_free(traj, np.array([100.0, 100.0 + (a + b) / 2]), 500.0)
-    with pytest.raises(PlanError, match="before schedule"):
+    with pytest.raises(PlanError, match=r"before schedule \(first: F0\)"):
         verify_conflict_free(traj, np.array([-1.0, 1000.0]), 500.0)
 
 

@@ -45,8 +45,10 @@ REQUIRED = (
     "tls.csv",
     "comparison_summary.csv",
     "sensitivity.csv",
+    "policies.csv",
 )
-"""Files a reproduction folder must hold for the report."""
+"""Files a reproduction folder must hold for the report (every one that it reads without
+asking whether it is there)."""
 
 TEMPLATE = "report.md.j2"
 """The report's template in ``deconflict/experiments/templates/``."""

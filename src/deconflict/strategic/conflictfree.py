@@ -179,7 +179,10 @@ def verify_conflict_free(traj: Trajectories, release_s: np.ndarray, distance_m: 
         raise PlanError("conflict-free plan: release times missing or not finite")
     early = np.flatnonzero(release < traj.scheduled_s - RELEASE_TOLERANCE_S)
     if early.size:
-        raise PlanError(f"conflict-free plan releases {early.size} flights before schedule")
+        raise PlanError(
+            f"conflict-free plan releases {early.size} flights before schedule (first: "
+            f"{traj.name(early[0])})"
+        )
     i, j = overlapping_pairs(traj, release)
     dist = np.concatenate(
         [
@@ -193,7 +196,7 @@ def verify_conflict_free(traj: Trajectories, release_s: np.ndarray, distance_m: 
         k = bad[np.argmin(dist[bad])]
         raise PlanError(
             f"conflict-free plan: {bad.size} pairs come closer than {distance_m:g} m "
-            f"(flights {i[k]} and {j[k]}: {dist[k]:.3f} m)"
+            f"(flights {traj.name(i[k])} and {traj.name(j[k])}: {dist[k]:.3f} m)"
         )
     return int(i.size)
 
@@ -218,7 +221,8 @@ def verify_buffered(
         if np.any(inside):
             k = int(np.flatnonzero(inside.any(axis=(1, 2)))[0])
             raise PlanError(
-                f"robust conflict-free plan: flights {order[a]} and {partners[k]} are "
+                f"robust conflict-free plan: flights {traj.name(order[a])} and "
+                f"{traj.name(partners[k])} are "
                 "released inside a buffered forbidden offset"
             )
 

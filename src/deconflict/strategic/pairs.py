@@ -62,6 +62,8 @@ class Trajectories:
     """Cruise speed per flight, shape (n,) [m/s]."""
     scheduled_s: np.ndarray
     """Scheduled departure S_f, shape (n,) [s]."""
+    flight_id: np.ndarray | None = None
+    """Flight id per flight, shape (n,), for messages (None: flights named by index)."""
 
     @classmethod
     def of(cls, schedule: Schedule, network: Network) -> Trajectories:
@@ -76,10 +78,15 @@ class Trajectories:
             np.asarray(schedule.route, dtype=np.int64),
             np.asarray(schedule.cruise_speed_mps, dtype=float),
             np.asarray(schedule.scheduled_departure_s, dtype=float),
+            np.asarray(schedule.flight_id),
         )
 
     def __len__(self) -> int:
         return len(self.route)
+
+    def name(self, flight: int) -> str:
+        """What messages call flight number ``flight``: its id (its index if ids are unknown)."""
+        return str(flight if self.flight_id is None else self.flight_id[flight])
 
     @property
     def duration_s(self) -> np.ndarray:
