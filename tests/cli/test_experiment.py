@@ -64,6 +64,11 @@ def test_capacity_sweep_end_to_end_and_rerun_computes_nothing(tmp_path, capsys):
     assert again.code == 0, again.err + again.out
     assert (out / "episodes.csv").read_bytes() == before
     assert (out / "capacity_sweep.csv").read_bytes() == sweep
+    # The folder's study.toml replays the same command: everything is reused, nothing changes.
+    replayed = run_cli(["run", str(out / "study.toml")], capsys)
+    assert replayed.code == 0, replayed.err + replayed.out
+    assert (out / "episodes.csv").read_bytes() == before
+    assert (out / "capacity_sweep.csv").read_bytes() == sweep
 
     # Other options are another study: refused, naming the difference, and nothing touched;
     # --overwrite replaces it. --workers and --chunk are not options of the study.

@@ -7,6 +7,7 @@ import re
 import pandas as pd
 import pytest
 
+from deconflict.cli.grid import parse_capacities, parse_names
 from deconflict.demand.uncertainty import Uncertainty
 from deconflict.errors import InputError
 from deconflict.experiments.config import RunConfig
@@ -16,8 +17,6 @@ from deconflict.experiments.reproduce import ReproduceSpec, pmac_studies, reprod
 from deconflict.experiments.studies import (
     COMPARISON_ROWS,
     comparison_configs,
-    parse_capacities,
-    parse_names,
     pmac_estimate,
     sweep_configs,
     tls_capacities,

@@ -46,7 +46,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "run": (
         "deconflict.cli.run",
-        "Run the experiment an experiment.toml describes, exactly as simulate ran it.",
+        "Run a run folder's file again: an experiment.toml as simulate ran it, a study.toml or "
+        "train.toml as the command that wrote it.",
     ),
     "train": (
         "deconflict.cli.train",

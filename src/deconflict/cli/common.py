@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import functools
+import inspect
 import json
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -19,6 +22,7 @@ from deconflict.strategic.options import MIN_DISTANCE_M, ROBUST_QUANTILE
 if TYPE_CHECKING:
     from deconflict.airspace import Network
     from deconflict.demand.uncertainty import Uncertainty
+    from deconflict.experiments.experiment import DemandConfig
 
 console = Console()
 
@@ -123,6 +127,95 @@ GeneratorOpt = Annotated[
 ]
 FlightsOpt = Annotated[int, ranged(FLIGHTS_PER_ROUTE, "Flights per route and episode.")]
 SeedOpt = Annotated[int, ranged(SEED, "Root random seed.")]
+MinSpacingOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--min-spacing",
+        help="Minimum time between consecutive planned passages at every resource (s), "
+        "alongside --capacity or alone (heuristic or milp planners). Range: (0, 3600] s.",
+    ),
+]
+
+
+@dataclass(frozen=True)
+class GeneratedDemand:
+    """The five options that ``simulate`` and ``eta-model`` open with: the scenario and how
+    its flights are drawn (:func:`demand_options`)."""
+
+    scenario: str
+    """Built-in scenario name or network file (``--scenario``)."""
+    level: str | None
+    """Demand level (``--level``; None: high, or ``--interval``)."""
+    interval_s: float | None
+    """Custom mean inter-departure time per route [s] (``--interval``)."""
+    generator: str
+    """Departure-time generator (``--generator``)."""
+    flights_per_route: int
+    """Flights per route and episode (``--flights-per-route``)."""
+
+    def config(self, files: tuple[str, ...] = ()) -> DemandConfig:
+        """The experiment's demand section (``files``: demand CSVs instead of the generator)."""
+        from deconflict.experiments.experiment import DemandConfig
+
+        return DemandConfig(
+            level=self.level or "high",
+            interval_s=self.interval_s,
+            generator=self.generator,
+            flights_per_route=self.flights_per_route,
+            files=files,
+        )
+
+
+def option(name: str, annotation: Any, default: Any) -> inspect.Parameter:
+    """One option of an :func:`option_block`: parameter ``name``, its typer annotation and
+    default."""
+    return inspect.Parameter(
+        name, inspect.Parameter.KEYWORD_ONLY, default=default, annotation=annotation
+    )
+
+
+def option_block(
+    options: Sequence[inspect.Parameter], into: str, build: Callable[..., Any]
+) -> Callable[[Callable[..., None]], Callable[..., None]]:
+    """A decorator that declares ``options`` once for every command that shares them.
+
+    The command has a parameter ``into`` where the options belong; its ``--help`` lists
+    ``options`` in that place, and it is called with ``into=build(**their values)``. typer
+    reads a command's options from its signature, so the wrapper's signature is the
+    command's with ``into`` replaced by ``options``.
+    """
+    names = [p.name for p in options]
+
+    def decorate(command: Callable[..., None]) -> Callable[..., None]:
+        own = list(inspect.signature(command, eval_str=True).parameters.values())
+        at = [p.name for p in own].index(into)  # a ValueError names a command without it
+
+        @functools.wraps(command)
+        def wrapper(**values: Any) -> None:
+            command(**{into: build(**{n: values.pop(n) for n in names})}, **values)
+
+        keyword = [p.replace(kind=inspect.Parameter.KEYWORD_ONLY) for p in own]
+        signature = inspect.Signature([*keyword[:at], *options, *keyword[at + 1 :]])
+        wrapper.__signature__ = signature  # type: ignore[attr-defined]
+        wrapper.__annotations__ = {k: v for k, v in command.__annotations__.items() if k != into}
+        return wrapper
+
+    return decorate
+
+
+demand_options = option_block(
+    (
+        option("scenario_name", ScenarioOpt, "icm-paper-v1"),
+        option("level", LevelOpt, None),
+        option("interval_s", IntervalOpt, None),
+        option("generator", GeneratorOpt, "beta"),
+        option("flights_per_route", FlightsOpt, 10),
+    ),
+    "generated",
+    lambda scenario_name, **rest: GeneratedDemand(scenario=scenario_name, **rest),
+)
+"""The options of :class:`GeneratedDemand` (``simulate``, ``eta-model``), handed to the
+command as its parameter ``generated``."""
 
 
 def scenario(name: str) -> Network:

@@ -13,14 +13,11 @@ from deconflict.cli import app
 from deconflict.cli.common import (
     IMAGE_FORMATS,
     DepartureErrorOpt,
-    FlightsOpt,
-    GeneratorOpt,
-    IntervalOpt,
-    LevelOpt,
+    GeneratedDemand,
     MinDistanceOpt,
-    ScenarioOpt,
     SpeedFactorSdOpt,
     console,
+    demand_options,
     limit_threads,
     output_path,
     ranged,
@@ -39,12 +36,9 @@ with (0 by default), so that a model is never scored on the episodes it was lear
 
 
 @app.command("eta-model")
+@demand_options
 def eta_model(
-    scenario_name: ScenarioOpt = "icm-paper-v1",
-    level: LevelOpt = None,
-    interval_s: IntervalOpt = None,
-    generator: GeneratorOpt = "beta",
-    flights_per_route: FlightsOpt = 10,
+    generated: GeneratedDemand,
     strategic: Annotated[
         str,
         typer.Option(help="Strategic method of the learning episodes' plans (as in simulate)."),
@@ -86,20 +80,15 @@ def eta_model(
 ) -> None:
     """Learn an ETA-uncertainty model from simulated episodes; save it (JSON) and plot it."""
     limit_threads()
-    from deconflict.experiments.experiment import DemandConfig, ExperimentConfig
+    from deconflict.experiments.experiment import ExperimentConfig
     from deconflict.strategic.options import StrategicOptions
 
     output_path(out, "the ETA model", (".json",))
     figure = plot if plot is not None else out.with_suffix(".png")
     output_path(figure, "the figure", IMAGE_FORMATS, "--plot")
     cfg = ExperimentConfig(
-        scenario=scenario_name,
-        demand=DemandConfig(
-            level=level or "high",
-            interval_s=interval_s,
-            generator=generator,
-            flights_per_route=flights_per_route,
-        ),
+        scenario=generated.scenario,
+        demand=generated.config(),
         strategic_method=strategic,
         strategic=StrategicOptions(
             min_distance_m=min_distance_m,

@@ -11,10 +11,9 @@ import typer
 from deconflict.checks import Range
 from deconflict.cli import app
 from deconflict.cli.common import (
-    BasisOpt,
     DepartureErrorOpt,
-    OnMacOpt,
     OverwriteOpt,
+    ScenarioOpt,
     SpeedFactorSdOpt,
     console,
     limit_threads,
@@ -28,27 +27,24 @@ from deconflict.cli.grid import (
     ChunkOpt,
     DetectionOpt,
     ModelOpt,
-    PMacOpt,
-    PMacRunsOpt,
     RunsOpt,
     SeedOpt,
     WorkersOpt,
-    check_pmac_runs,
     check_runs,
     model_arg,
     open_study,
-    out_dir,
+    parse_capacities,
+    parse_names,
     report_failures,
-    run_study,
     study_context,
     uncertainty_meta,
 )
+from deconflict.cli.grid_options import GridOptions, grid_options, run_study
 from deconflict.errors import InputError
-from deconflict.experiments.paper import LEVELS
+from deconflict.experiments.paper import LEVELS, PAPER_SCENARIO
 from deconflict.metrics.basis import (
     PAPER_P_MAC_GIVEN_NMAC,
     MacModel,
-    get_basis,
 )
 
 if TYPE_CHECKING:
@@ -72,6 +68,7 @@ app.add_typer(experiment_app, name="experiment")
 
 @experiment_app.command("pmac")
 def pmac_cmd(
+    ctx: typer.Context,
     runs: RunsOpt = 200,
     level: Annotated[str, typer.Option(help="Demand level of the unmitigated runs.")] = "high",
     seed: SeedOpt = 0,
@@ -79,9 +76,7 @@ def pmac_cmd(
     backend: BackendOpt = "local",
     address: AddressOpt = None,
     chunk: ChunkOpt = 50,
-    scenario_name: Annotated[
-        str, typer.Option("--scenario", help="Built-in scenario name or network .toml.")
-    ] = "icm-paper-v1",
+    scenario_name: ScenarioOpt = PAPER_SCENARIO,
     on_mac: Annotated[
         str, typer.Option("--on-mac", help="At a MAC: remove-both, remove-follower, continue.")
     ] = "remove-both",
@@ -105,13 +100,13 @@ def pmac_cmd(
         "on_mac": on_mac,
         "uncertainty": uncertainty_meta(noise),
     }
-    folder = open_study(out, "pmac", params, overwrite)
+    folder = open_study(out, "pmac", params, overwrite, ctx)
     study = PmacStudy(runs, level, on_mac, scenario_name, uncertainty=noise)
-    with study_context(folder, seed, workers, backend, address, chunk) as ctx:
-        est = study.run(ctx, MacModel(), folder.path)["pmac"]
+    with study_context(folder, seed, workers, backend, address, chunk) as grid:
+        est = study.run(grid, MacModel(), folder.path)["pmac"]
     _print_pmac(est)
     console.print(f"results: {folder.path / 'pmac.json'}")
-    report_failures(ctx, folder.path)
+    report_failures(grid, folder.path)
 
 
 def _print_pmac(est: dict[str, Any]) -> None:
@@ -140,28 +135,18 @@ def _print_pmac(est: dict[str, Any]) -> None:
 
 
 @experiment_app.command("capacity-sweep")
+@grid_options
 def sweep_cmd(
+    ctx: typer.Context,
+    *,
     capacities: Annotated[str, typer.Option(help="Capacities: a range 1-11, a list, or both.")] = (
         "1-11"
     ),
     tactical: Annotated[str, typer.Option(help="Tactical methods, comma-separated.")] = (
         "none,rule,marl"
     ),
-    runs: RunsOpt = 30,
     level: Annotated[str, typer.Option(help="Demand level.")] = "high",
-    seed: SeedOpt = 0,
-    workers: WorkersOpt = None,
-    backend: BackendOpt = "local",
-    address: AddressOpt = None,
-    chunk: ChunkOpt = 10,
-    p_mac: PMacOpt = None,
-    pmac_runs: PMacRunsOpt = 200,
-    detection: DetectionOpt = "forward",
-    model: ModelOpt = None,
-    basis: BasisOpt = "default",
-    on_mac: OnMacOpt = None,
-    departure_error: DepartureErrorOpt = None,
-    speed_factor_sd: SpeedFactorSdOpt = 0.0,
+    shared: GridOptions,
     out: Annotated[
         Path | None, typer.Option(help="Study folder (default runs/capacity-sweep).")
     ] = None,
@@ -169,54 +154,20 @@ def sweep_cmd(
 ) -> None:
     """Estimated MACs against DCB capacity per tactical method, TLS verdicts with confidence,
     the largest capacity that meets the TLS."""
-    from deconflict.experiments.studies import parse_capacities, parse_names
     from deconflict.experiments.study import SweepStudy
     from deconflict.methods import TACTICAL_METHODS
 
-    chosen = get_basis(basis)
     caps = parse_capacities(capacities)
     methods = parse_names(tactical, sorted(TACTICAL_METHODS), "tactical method")
-    check_runs(runs)
-    check_pmac_runs(p_mac, pmac_runs)
-    noise = uncertainty(departure_error, speed_factor_sd)
-    model_path = model_arg(model, detection)
+    opts = shared
+    study = SweepStudy(tuple(caps), tuple(methods), level=level, **opts.study_fields())
     params = {"capacities": caps, "tactical": methods, "level": level}
-    study = SweepStudy(
-        tuple(caps),
-        tuple(methods),
-        runs,
-        level,
-        detection,
-        model_path,
-        chosen,
-        on_mac,
-        uncertainty=noise,
-    )
-    ctx, folder, result = run_study(
-        study,
-        out,
-        "capacity-sweep",
-        params,
-        runs,
-        seed,
-        p_mac,
-        pmac_runs,
-        detection,
-        model_path,
-        chosen,
-        on_mac,
-        (workers, backend, address, chunk),
-        noise,
-        overwrite,
-    )
-    if "table" not in result:
-        report_failures(ctx, folder.path)
-        return
-    table, tls = result["table"], result["tls"]
-    _print_sweep(table, tls)
-    _print_uncertainty(noise)
-    console.print(f"results: {folder.path}/capacity_sweep.csv, tls.csv, capacity_sweep.png")
-    report_failures(ctx, folder.path)
+    grid, folder, result = run_study(study, "capacity-sweep", params, opts, ctx)
+    if "table" in result:
+        _print_sweep(result["table"], result["tls"], opts.scenario == PAPER_SCENARIO)
+        _print_uncertainty(opts.uncertainty)
+        console.print(f"results: {folder.path}/capacity_sweep.csv, tls.csv, capacity_sweep.png")
+    report_failures(grid, folder.path)
 
 
 def _print_uncertainty(noise: Uncertainty) -> None:
@@ -224,13 +175,18 @@ def _print_uncertainty(noise: Uncertainty) -> None:
         console.print(f"flown under ETA uncertainty: {noise.label()} (plans on the nominal one)")
 
 
-def _print_sweep(table: pd.DataFrame, tls: pd.DataFrame) -> None:
+def _print_sweep(table: pd.DataFrame, tls: pd.DataFrame, paper: bool) -> None:
+    """The sweep table and the largest capacity meeting the TLS (beside the paper's, when
+    the paper's network was flown)."""
     import pandas as pd
     from rich.table import Table
 
     from deconflict.experiments.report import fmt
 
-    view = Table(title="estimated MACs / 100,000 fh (mean ± 95 % CI, TLS verdict; paper)")
+    view = Table(
+        title="estimated MACs / 100,000 fh (mean ± 95 % CI, TLS verdict"
+        + ("; paper)" if paper else ")")
+    )
     view.add_column("C", justify="right")
     methods = list(dict.fromkeys(table["tactical"]))
     for m in methods:
@@ -243,43 +199,33 @@ def _print_sweep(table: pd.DataFrame, tls: pd.DataFrame) -> None:
                 cells.append("")
                 continue
             r = row.iloc[0]
-            paper = r["paper_mac_est_per_100k_fh"]
+            ref = r["paper_mac_est_per_100k_fh"]
             cells.append(
                 fmt(r["mac_est_per_100k_fh"], r["mac_est_per_100k_fh_ci95"])
                 + f" {r['tls_verdict']}"
-                + ("" if paper is None or pd.isna(paper) else f" ({paper:g})")
+                + ("" if ref is None or pd.isna(ref) else f" ({ref:g})")
             )
         view.add_row(str(cap), *cells)
     console.print(view)
     for _, r in tls.iterrows():
         largest = r["largest_capacity_meeting_tls"]
-        paper = r["paper_largest_capacity"]
+        ref = r["paper_largest_capacity"]
         console.print(
             f"{r['tactical']}: largest C meeting the TLS "
             f"{'none' if largest is None or pd.isna(largest) else int(largest)}"
-            f" (paper: {'none' if paper is None or pd.isna(paper) else int(paper)})"
+            + (f" (paper: {'none' if ref is None or pd.isna(ref) else int(ref)})" if paper else "")
         )
 
 
 @experiment_app.command("comparison")
+@grid_options
 def comparison_cmd(
-    runs: RunsOpt = 30,
+    ctx: typer.Context,
+    *,
     levels: Annotated[str, typer.Option(help="Demand levels, comma-separated.")] = (
         "high,medium,low"
     ),
-    seed: SeedOpt = 0,
-    workers: WorkersOpt = None,
-    backend: BackendOpt = "local",
-    address: AddressOpt = None,
-    chunk: ChunkOpt = 10,
-    p_mac: PMacOpt = None,
-    pmac_runs: PMacRunsOpt = 200,
-    detection: DetectionOpt = "forward",
-    model: ModelOpt = None,
-    basis: BasisOpt = "default",
-    on_mac: OnMacOpt = None,
-    departure_error: DepartureErrorOpt = None,
-    speed_factor_sd: SpeedFactorSdOpt = 0.0,
+    shared: GridOptions,
     out: Annotated[Path | None, typer.Option(help="Study folder (default runs/comparison).")] = (
         None
     ),
@@ -287,46 +233,24 @@ def comparison_cmd(
 ) -> None:
     """The paper's six-method table (no intervention, rule, MARL, DCB C=1, rule+DCB C=4,
     MARL+DCB C=7) at each demand level, every metric with its 95 % CI beside the paper's."""
-    from deconflict.experiments.studies import parse_names
     from deconflict.experiments.study import ComparisonStudy
 
-    chosen = get_basis(basis)
     lv = parse_names(levels, LEVELS, "demand level")
-    check_runs(runs)
-    check_pmac_runs(p_mac, pmac_runs)
-    noise = uncertainty(departure_error, speed_factor_sd)
-    model_path = model_arg(model, detection)
-    study = ComparisonStudy(
-        runs, tuple(lv), detection, model_path, chosen, on_mac, uncertainty=noise
-    )
-    ctx, folder, result = run_study(
-        study,
-        out,
-        "comparison",
-        {"levels": lv},
-        runs,
-        seed,
-        p_mac,
-        pmac_runs,
-        detection,
-        model_path,
-        chosen,
-        on_mac,
-        (workers, backend, address, chunk),
-        noise,
-        overwrite,
-    )
-    if "table" not in result:
-        report_failures(ctx, folder.path)
-        return
-    table = result["table"]
-    _print_comparison(table, lv)
-    _print_uncertainty(noise)
-    console.print(f"results: {folder.path}/comparison.csv, comparison_summary.csv, comparison.png")
-    report_failures(ctx, folder.path)
+    opts = shared
+    study = ComparisonStudy(levels=tuple(lv), **opts.study_fields())
+    grid, folder, result = run_study(study, "comparison", {"levels": lv}, opts, ctx)
+    if "table" in result:
+        _print_comparison(result["table"], lv, opts.scenario == PAPER_SCENARIO)
+        _print_uncertainty(opts.uncertainty)
+        console.print(
+            f"results: {folder.path}/comparison.csv, comparison_summary.csv, comparison.png"
+        )
+    report_failures(grid, folder.path)
 
 
-def _print_comparison(table: pd.DataFrame, levels: list[str]) -> None:
+def _print_comparison(table: pd.DataFrame, levels: list[str], paper: bool) -> None:
+    """One table per demand level (the paper's value in brackets, when its network was
+    flown)."""
     import pandas as pd
     from rich.table import Table
 
@@ -340,7 +264,7 @@ def _print_comparison(table: pd.DataFrame, levels: list[str]) -> None:
         ("ground_delay_s", "ground delay s", 1),
     ]
     for level in levels:
-        view = Table(title=f"{level} demand: ours ± 95 % CI (paper)")
+        view = Table(title=f"{level} demand: ours ± 95 % CI" + (" (paper)" if paper else ""))
         view.add_column("method")
         for _, label, _ in metrics:
             view.add_column(label, justify="right")
@@ -349,10 +273,10 @@ def _print_comparison(table: pd.DataFrame, levels: list[str]) -> None:
             cells = []
             for metric, _, digits in metrics:
                 r = rows[(rows["method"] == method) & (rows["metric"] == metric)].iloc[0]
-                paper = r["paper"]
+                ref = r["paper"]
                 cells.append(
                     fmt(r["ours"], r["ci95"], digits)
-                    + ("" if paper is None or pd.isna(paper) else f" ({paper:g})")
+                    + ("" if ref is None or pd.isna(ref) else f" ({ref:g})")
                 )
             view.add_row(str(method), *cells)
         console.print(view)
@@ -360,6 +284,7 @@ def _print_comparison(table: pd.DataFrame, levels: list[str]) -> None:
 
 @experiment_app.command("speed-curves")
 def speed_cmd(
+    ctx: typer.Context,
     run: Annotated[int, ranged(Range(0), "Which run (episode) of the root seed to record.")] = 0,
     seed: SeedOpt = 0,
     level: Annotated[str, typer.Option(help="Demand level.")] = "high",
@@ -371,6 +296,7 @@ def speed_cmd(
     out: Annotated[
         Path | None, typer.Option(help="Study folder (default runs/speed-curves).")
     ] = None,
+    overwrite: OverwriteOpt = False,
 ) -> None:
     """Speed against time of 8 aircraft, rule-based (ours and the authors' preset) vs MARL."""
     limit_threads()
@@ -378,11 +304,12 @@ def speed_cmd(
         raise InputError(f"--run must be >= 0 (got {run})")
     from deconflict.experiments.speed import run_speed_curves
 
-    folder = out_dir(out, "speed-curves")
+    model_path = model_arg(model, detection)
+    recorded = ("run", "seed", "level", "aircraft", "detection")
+    params = {**{k: ctx.params[k] for k in recorded}, "model": model_path}
+    folder = open_study(out, "speed-curves", params, overwrite, ctx).path
     t0 = time.perf_counter()
-    path = run_speed_curves(
-        folder, seed, run, level, aircraft, detection, model_arg(model, detection)
-    )
+    path = run_speed_curves(folder, seed, run, level, aircraft, detection, model_path)
     console.print(
         f"speed curves written to {path} ({time.perf_counter() - t0:.1f} s); "
         f"recordings in {folder}/rule, rule-paper, marl (replayable)"

@@ -21,9 +21,10 @@ from deconflict.cli.common import (
     console,
     uncertainty,
 )
+from deconflict.cli.grid_options import GridOptions, run_study
 from deconflict.errors import InputError
 from deconflict.experiments.experiment import TACTICAL_METHOD_NAMES
-from deconflict.experiments.paper import LEVELS
+from deconflict.experiments.paper import LEVELS, PAPER_SCENARIO
 from deconflict.strategic.options import MIN_DISTANCE_M, MIN_SPACING_S
 
 if TYPE_CHECKING:
@@ -65,6 +66,7 @@ def _names(text: str, known: tuple[str, ...], what: str) -> list[str]:
 
 
 def frontier_cmd(
+    ctx: typer.Context,
     levels: Annotated[str, typer.Option(help="Demand levels, comma-separated.")] = (
         "high,medium,low"
     ),
@@ -123,12 +125,21 @@ def frontier_cmd(
     caps = [int(c) for c in parse_values(capacities, "--capacities", POSITIVE_INT, True)]
     spaced = parse_values(spacings, "--spacings", MIN_SPACING_S)
     dists = parse_values(distances, "--distances", MIN_DISTANCE_M)
-    grid.check_runs(runs)
-    grid.check_pmac_runs(p_mac, pmac_runs)
-    noise = uncertainty(departure_error, speed_factor_sd)
-    model_path = grid.model_arg(model, detection) if "marl" in methods else None
-    if model is not None and model_path is None:
+    if model is not None and "marl" not in methods:
         raise InputError("--model is for the MARL points: add marl to --tactical")
+    # P(MAC|NMAC), if estimated, on nominal unmitigated traffic of the paper's network, on
+    # the default basis; the frontier's own uncertainty is one of its settings
+    opts = GridOptions.parse(
+        {
+            **ctx.params,
+            "scenario_name": PAPER_SCENARIO,
+            "basis": "default",
+            "on_mac": None,
+            "departure_error": None,
+            "speed_factor_sd": 0.0,
+        }
+    )
+    noise = uncertainty(departure_error, speed_factor_sd)
 
     from deconflict.demand.uncertainty import Uncertainty
     from deconflict.experiments.frontier import (
@@ -137,44 +148,26 @@ def frontier_cmd(
         default_planners,
         load_planners,
     )
-    from deconflict.metrics.basis import BASES
 
     entries = default_planners(caps, spaced, dists)
     entries += load_planners(planners) if planners is not None else ()
     check_planners(entries)
     settings = (Uncertainty(), noise) if noise.active else (Uncertainty(),)
-    study = FrontierStudy(entries, tuple(methods), tuple(lv), settings, runs, detection, model_path)
+    study = FrontierStudy(entries, tuple(methods), tuple(lv), settings, runs, detection, opts.model)
     params = {
         "levels": lv,
         "tactical": methods,
         "planners": [[p.label, p.family, p.method, p.options_text] for p in entries],
         "uncertainties": [grid.uncertainty_meta(u) for u in settings],
     }
-    ctx, folder, result = grid.run_study(
-        study,
-        out,
-        "strategic-frontier",
-        params,
-        runs=runs,
-        seed=seed,
-        p_mac=p_mac,
-        pmac_runs=pmac_runs,
-        detection=detection,
-        model_path=model_path,
-        basis=BASES["default"],
-        on_mac=None,
-        grid=(workers, backend, address, chunk),
-        # P(MAC|NMAC), if estimated, on nominal unmitigated traffic
-        uncertainty=Uncertainty(),
-        overwrite=overwrite,
-    )
+    done, folder, result = run_study(study, "strategic-frontier", params, opts, ctx)
     if "best" in result:
         _print_best(result["best"])
         console.print(
             f"results: {folder.path}/frontier.csv, frontier_best.csv, "
             + ", ".join(f"frontier_{level}.png" for level in lv)
         )
-    grid.report_failures(ctx, folder.path)
+    grid.report_failures(done, folder.path)
 
 
 def _print_best(best: pd.DataFrame) -> None:

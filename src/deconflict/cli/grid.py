@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -14,6 +14,7 @@ import typer
 from deconflict.checks import POSITIVE_INT, SEED
 from deconflict.cli.common import console, limit_threads, output_dir, ranged
 from deconflict.errors import InputError
+from deconflict.experiments.paper import PAPER_SCENARIO
 from deconflict.metrics.basis import Basis, MacModel
 
 if TYPE_CHECKING:
@@ -63,6 +64,41 @@ ModelOpt = Annotated[
 DetectionOpt = Annotated[str, typer.Option(help="Intruder detection: forward or all.")]
 
 
+def parse_capacities(text: str) -> list[int]:
+    """``1-11``, ``2,4,7`` or a mix (``1-3,7``) → sorted capacities, each >= 1."""
+    values: set[int] = set()
+    for part in (p.strip() for p in text.split(",")):
+        if not part:
+            continue
+        lo, sep, hi = part.partition("-")
+        try:
+            a = int(lo)
+            b = int(hi) if sep else a
+        except ValueError:
+            raise InputError(
+                f"capacity range '{text}': '{part}' is not a number or a range like 1-11"
+            ) from None
+        if b < a:
+            raise InputError(f"capacity range '{part}' is empty: write it low-high, e.g. {b}-{a}")
+        if a < 1:
+            raise InputError(f"capacity range '{part}': capacities must be >= 1")
+        values.update(range(a, b + 1))
+    if not values:
+        raise InputError(f"capacity range '{text}' names no capacity")
+    return sorted(values)
+
+
+def parse_names(text: str, known: Sequence[str], what: str) -> list[str]:
+    """Comma-separated names, each one of ``known``, in the given order, without repeats."""
+    names = list(dict.fromkeys(p.strip() for p in text.split(",") if p.strip()))
+    if not names:
+        raise InputError(f"no {what} given")
+    for name in names:
+        if name not in known:
+            raise InputError(f"unknown {what} '{name}': use one of {', '.join(known)}")
+    return names
+
+
 def out_dir(out: Path | None, study: str) -> Path:
     """The study folder: ``--out`` or ``runs/<study>`` (fixed, so re-running resumes)."""
     path = output_dir(out if out is not None else Path("runs") / study, "the study folder")
@@ -71,14 +107,23 @@ def out_dir(out: Path | None, study: str) -> Path:
 
 
 def open_study(
-    out: Path | None, study: str, params: dict[str, Any], overwrite: bool = False
+    out: Path | None,
+    study: str,
+    params: dict[str, Any],
+    overwrite: bool = False,
+    command: typer.Context | None = None,
 ) -> StudyFolder:
     """The study's run folder (``--out`` or ``runs/<study>``), opened for ``params``: new,
-    resumed (the same options), or refused (other options, or not a folder of this study)."""
+    resumed (the same options), or refused (other options, or not a folder of this study).
+    ``command``'s options are written to ``study.toml``, which ``deconflict run`` replays."""
+    from deconflict.cli.command_file import write_command_file
     from deconflict.experiments.rundir import StudyFolder
 
     path = output_dir(out if out is not None else Path("runs") / study, "the study folder")
-    return StudyFolder(path, study, params, overwrite)
+    folder = StudyFolder(path, study, params, overwrite)
+    if command is not None:
+        write_command_file(folder.path, command)
+    return folder
 
 
 def default_workers(workers: int | None) -> int:
@@ -193,19 +238,20 @@ def resolve_p_mac(
     basis: Basis,
     folder: Path,
     uncertainty: Uncertainty | None = None,
+    scenario: str = PAPER_SCENARIO,
 ) -> MacModel:
-    """The MAC model of ``--p-mac`` on ``basis`` (``estimate`` runs ``pmac`` into ``folder``,
-    under the study's ``uncertainty``)."""
+    """The MAC model of ``--p-mac`` on ``basis`` for ``scenario`` (its stored P values, or
+    ``estimate``: ``pmac`` run on it into ``folder``, under the study's ``uncertainty``)."""
     from deconflict.experiments.experiment import ExperimentConfig, MetricsConfig
     from deconflict.experiments.rundir import write_json
     from deconflict.experiments.studies import run_pmac
 
     if value == "estimate":
-        est = run_pmac(ctx, runs, on_mac=basis.on_mac, uncertainty=uncertainty)
+        est = run_pmac(ctx, runs, on_mac=basis.on_mac, scenario=scenario, uncertainty=uncertainty)
         write_json(folder / "pmac.json", est)
         value = str(folder / "pmac.json")
-    cfg = ExperimentConfig(metrics=MetricsConfig(basis=basis.name, p_mac=value))
-    return cfg.mac_model(cfg.load_network())  # the studies fly icm-paper-v1
+    cfg = ExperimentConfig(scenario=scenario, metrics=MetricsConfig(basis=basis.name, p_mac=value))
+    return cfg.mac_model(cfg.load_network())
 
 
 def check_pmac_runs(p_mac: str | None, pmac_runs: int) -> None:
@@ -250,44 +296,3 @@ def uncertainty_meta(uncertainty: Uncertainty) -> dict[str, Any]:
     import dataclasses
 
     return {**dataclasses.asdict(uncertainty), "label": uncertainty.label()}
-
-
-def run_study(
-    study: Any,
-    out: Path | None,
-    name: str,
-    params: dict[str, Any],
-    runs: int,
-    seed: int,
-    p_mac: str | None,
-    pmac_runs: int,
-    detection: str,
-    model_path: str | None,
-    basis: Basis,
-    on_mac: str | None,
-    grid: tuple[int | None, str, str | None, int],
-    uncertainty: Uncertainty,
-    overwrite: bool = False,
-) -> tuple[StudyContext, StudyFolder, dict[str, Any]]:
-    """Open the study's folder for its options, resolve P(MAC|NMAC) and run it there."""
-    from deconflict.experiments.rundir import write_json
-
-    meta = {
-        **params,
-        "runs": runs,
-        "seed": seed,
-        "p_mac": p_mac,
-        "pmac_runs": pmac_runs,
-        "detection": detection,
-        "model": model_path,
-        "basis": basis.name,
-        "on_mac": on_mac or basis.on_mac,
-        "uncertainty": uncertainty_meta(uncertainty),
-    }
-    folder = open_study(out, name, meta, overwrite)
-    workers, backend, address, chunk = grid
-    with study_context(folder, seed, workers, backend, address, chunk) as ctx:
-        mac = resolve_p_mac(p_mac, ctx, pmac_runs, basis, folder.path, uncertainty)
-        write_json(folder.path / "p_mac.json", mac.config())
-        result = study.run(ctx, mac, folder.path)
-    return ctx, folder, result

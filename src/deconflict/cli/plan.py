@@ -17,6 +17,7 @@ from deconflict.cli.common import (
     IntervalOpt,
     LevelOpt,
     MinDistanceOpt,
+    MinSpacingOpt,
     RobustQuantileOpt,
     ScenarioOpt,
     SeedOpt,
@@ -233,14 +234,7 @@ def plan(
     separation_s: SeparationOpt = None,
     eta_mode: EtaModeOpt = "geometry",
     time_limit_s: TimeLimitOpt = None,
-    min_spacing_s: Annotated[
-        float | None,
-        typer.Option(
-            "--min-spacing",
-            help="Minimum time between consecutive planned passages at every resource (s), "
-            "alongside --capacity or alone (--method heuristic or milp). Range: (0, 3600] s.",
-        ),
-    ] = None,
+    min_spacing_s: MinSpacingOpt = None,
     mip_gap: MipGapOpt = 0.0,
     min_distance_m: MinDistanceOpt = None,
     eta_model: EtaModelOpt = None,

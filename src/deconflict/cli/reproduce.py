@@ -39,6 +39,7 @@ from deconflict.errors import InputError
 
 @app.command("reproduce")
 def reproduce(
+    ctx: typer.Context,
     out: Annotated[Path, typer.Option(help="Report folder (re-running it resumes).")] = Path(
         "report"
     ),
@@ -121,10 +122,10 @@ def reproduce(
         "seed": seed,
         "training_runs": [str(p.resolve()) for p in logs.values()],
     }
-    folder = open_study(out, "reproduce", params, overwrite)
+    folder = open_study(out, "reproduce", params, overwrite, ctx)
     t0 = time.perf_counter()
-    with study_context(folder, seed, workers, backend, address, chunk) as ctx:
-        run_reproduction(ctx, spec, folder.path, logs)
+    with study_context(folder, seed, workers, backend, address, chunk) as grid:
+        run_reproduction(grid, spec, folder.path, logs)
     path = build_report(folder.path)
     console.print(f"report written to {path} ({time.perf_counter() - t0:.0f} s)")
-    report_failures(ctx, folder.path)
+    report_failures(grid, folder.path)

@@ -13,20 +13,18 @@ from deconflict.cli.common import (
     BasisOpt,
     DepartureErrorOpt,
     EtaModelOpt,
-    FlightsOpt,
-    GeneratorOpt,
-    IntervalOpt,
+    GeneratedDemand,
     JsonOpt,
-    LevelOpt,
     MinDistanceOpt,
+    MinSpacingOpt,
     OnMacOpt,
     OverwriteOpt,
     PMacOpt,
     RobustQuantileOpt,
     RunOutOpt,
-    ScenarioOpt,
     SeedOpt,
     SpeedFactorSdOpt,
+    demand_options,
     limit_threads,
     ranged,
     uncertainty,
@@ -42,12 +40,9 @@ AUTO_LOOKS_DEFAULT = 30
 
 
 @app.command("simulate")
+@demand_options
 def simulate(
-    scenario_name: ScenarioOpt = "icm-paper-v1",
-    level: LevelOpt = None,
-    interval_s: IntervalOpt = None,
-    generator: GeneratorOpt = "beta",
-    flights_per_route: FlightsOpt = 10,
+    generated: GeneratedDemand,
     demand: Annotated[
         list[str] | None,
         typer.Option(
@@ -82,14 +77,7 @@ def simulate(
         int | None,
         ranged(POSITIVE_INT, "DCB capacity C: flights per window at each resource (DCB only)."),
     ] = None,
-    min_spacing_s: Annotated[
-        float | None,
-        typer.Option(
-            "--min-spacing",
-            help="Minimum time between consecutive planned passages at every resource (s), "
-            "alongside --capacity or alone (--strategic heuristic or milp). Range: (0, 3600] s.",
-        ),
-    ] = None,
+    min_spacing_s: MinSpacingOpt = None,
     min_distance_m: MinDistanceOpt = None,
     eta_model: EtaModelOpt = None,
     robust_quantile: RobustQuantileOpt = None,
@@ -171,7 +159,7 @@ def simulate(
 ) -> None:
     """Simulate Monte Carlo episodes; report every safety and efficiency metric (mean, 95 % CI)."""
     limit_threads()
-    from deconflict.experiments.experiment import DemandConfig, ExperimentConfig, MetricsConfig
+    from deconflict.experiments.experiment import ExperimentConfig, MetricsConfig
     from deconflict.sim.config import SimConfig
     from deconflict.strategic.options import StrategicOptions
     from deconflict.tactical.options import TacticalOptions
@@ -180,14 +168,8 @@ def simulate(
     if runs is None:
         runs = str(len(files)) if len(files) > 1 else "30"
     cfg = ExperimentConfig(
-        scenario=scenario_name,
-        demand=DemandConfig(
-            level=level or "high",
-            interval_s=interval_s,
-            generator=generator,
-            flights_per_route=flights_per_route,
-            files=tuple(str(f.resolve()) for f in files),
-        ),
+        scenario=generated.scenario,
+        demand=generated.config(tuple(str(f.resolve()) for f in files)),
         strategic_method=strategic,
         strategic=StrategicOptions(
             capacity=capacity,

@@ -11,6 +11,7 @@ import typer
 
 from deconflict.checks import POSITIVE_INT, SEED, Range
 from deconflict.cli import app
+from deconflict.cli.command_file import TRAIN_FILE, set_option, write_command_file
 from deconflict.cli.common import console, limit_threads, output_dir, ranged
 from deconflict.cli.train_parse import (
     check_resume,
@@ -31,6 +32,7 @@ DEFAULT_EPISODES = 20000
 
 @app.command("train")
 def train(
+    ctx: typer.Context,
     scenario: Annotated[str, typer.Option(help="Scenario name or network file.")] = "icm-paper-v1",
     capacity: Annotated[
         str,
@@ -191,6 +193,7 @@ def train(
         folder = TrainFolder(resume, written)
         if episodes is not None:  # an explicit --episodes sets a new total for the run
             cfg = dataclasses.replace(cfg, episodes=episodes)
+            set_option(resume / TRAIN_FILE, "episodes", episodes)
         text = config_text(cfg.to_json(), cfg.table_sets())
         if text != written:  # a new total, or fields added since
             folder.write_text("config.json", text)
@@ -220,9 +223,12 @@ def train(
             reward=RewardWeights(**parse_overrides(RewardWeights, reward or [], "--reward")),
         )
         if seed_values is not None:
+            out.mkdir(parents=True, exist_ok=True)
+            write_command_file(out, ctx, TRAIN_FILE)
             _train_seeds(cfg, out, seed_values, overwrite)
             return
         folder = TrainFolder(out, config_text(cfg.to_json(), cfg.table_sets()), overwrite)
+        write_command_file(out, ctx, TRAIN_FILE)
     _open_and_run(cfg, folder)
 
 

@@ -37,7 +37,6 @@ TOML layout (every key optional; an unknown key is an error naming it and the fi
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -46,7 +45,13 @@ from deconflict.checks import BETA, FLIGHTS_PER_ROUTE, INTERVAL_S, POSITIVE_INT,
 from deconflict.demand.levels import DEMAND_LEVELS_S
 from deconflict.demand.uncertainty import Uncertainty
 from deconflict.errors import InputError
-from deconflict.experiments.tomlfile import check_type, drop_none, relative_to, section
+from deconflict.experiments.tomlfile import (
+    check_type,
+    drop_none,
+    read_toml,
+    relative_to,
+    section,
+)
 from deconflict.metrics.basis import ACAS_X_RISK_RATIO, BASES
 from deconflict.sim.config import SimConfig
 from deconflict.strategic.options import (
@@ -332,16 +337,7 @@ class ExperimentConfig:
     def from_toml(cls, path: Path) -> ExperimentConfig:
         """Read an experiment file."""
         path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except FileNotFoundError:
-            raise InputError("experiment file does not exist", source=str(path)) from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise InputError(f"cannot read the experiment file: {exc}", source=str(path)) from None
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise InputError(f"not valid TOML: {exc}", source=str(path)) from None
+        data = read_toml(path, "experiment file")
         return cls.from_dict(relative_to(data, path.parent), source=str(path))
 
 

@@ -13,6 +13,9 @@ from deconflict.metrics.basis import TLS_MAC_PER_100K_FH as TLS_MAC_PER_100K_FH
 LEVELS = ("high", "medium", "low")
 """Demand levels in the paper's column order."""
 
+PAPER_SCENARIO = "icm-paper-v1"
+"""The network the paper's numbers were measured on: studies on another one show none of them."""
+
 COMPARISON_METRICS = (
     ("lowc_per_fh", "LoWC / fh"),
     ("mac_est_per_100k_fh", "est. MAC / 1e5 fh"),

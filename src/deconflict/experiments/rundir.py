@@ -18,6 +18,7 @@ import pandas as pd
 
 import deconflict
 from deconflict.experiments.montecarlo import BatchOutput
+from deconflict.experiments.speed import SPEED_METHODS
 from deconflict.folders import OwnedFolder, atomic_write_bytes, atomic_write_text
 
 
@@ -256,6 +257,8 @@ STUDY_FILES = (
     "policies.csv",
     "reproduce.json",
     "report.md",
+    "speed_curves.png",
+    "study.toml",
 )
 """Files that the studies of ``experiment`` and ``reproduce`` write into their folder."""
 
@@ -272,7 +275,7 @@ class StudyFolder(OwnedFolder):
     """
 
     run_files = STUDY_FILES
-    run_dirs = ("paper_basis", "figures", "speed")
+    run_dirs = ("paper_basis", "figures", "speed", *(name for name, _ in SPEED_METHODS))
 
     def __init__(
         self, path: Path, study: str, params: dict[str, Any], overwrite: bool = False

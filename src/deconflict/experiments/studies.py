@@ -21,6 +21,7 @@ from deconflict.experiments.config import RunConfig
 from deconflict.experiments.paper import (
     LEVELS,
     PAPER_COMPARISON,
+    PAPER_SCENARIO,
     paper_sweep,
     paper_tls_capacity,
 )
@@ -82,41 +83,6 @@ def policy_fingerprints(configs: Sequence[RunConfig]) -> dict[str, str]:
         if path.is_file():  # a missing file is reported by the task that needs it
             out["default" if ref is None else str(ref)] = file_sha256(path)
     return out
-
-
-def parse_capacities(text: str) -> list[int]:
-    """``1-11``, ``2,4,7`` or a mix (``1-3,7``) → sorted capacities, each >= 1."""
-    values: set[int] = set()
-    for part in (p.strip() for p in text.split(",")):
-        if not part:
-            continue
-        lo, sep, hi = part.partition("-")
-        try:
-            a = int(lo)
-            b = int(hi) if sep else a
-        except ValueError:
-            raise InputError(
-                f"capacity range '{text}': '{part}' is not a number or a range like 1-11"
-            ) from None
-        if b < a:
-            raise InputError(f"capacity range '{part}' is empty: write it low-high, e.g. {b}-{a}")
-        if a < 1:
-            raise InputError(f"capacity range '{part}': capacities must be >= 1")
-        values.update(range(a, b + 1))
-    if not values:
-        raise InputError(f"capacity range '{text}' names no capacity")
-    return sorted(values)
-
-
-def parse_names(text: str, known: Sequence[str], what: str) -> list[str]:
-    """Comma-separated names, each one of ``known``, in the given order, without repeats."""
-    names = list(dict.fromkeys(p.strip() for p in text.split(",") if p.strip()))
-    if not names:
-        raise InputError(f"no {what} given")
-    for name in names:
-        if name not in known:
-            raise InputError(f"unknown {what} '{name}': use one of {', '.join(known)}")
-    return names
 
 
 def config_summary(
@@ -235,10 +201,12 @@ def sweep_configs(
     model: str | None = None,
     on_mac: str = "remove-both",
     uncertainty: Uncertainty | None = None,
+    scenario: str = PAPER_SCENARIO,
 ) -> list[RunConfig]:
     """Every (capacity, tactical method), smallest capacity first (slowest plans start first)."""
     return [
         RunConfig(
+            scenario=scenario,
             level=level,
             strategic=strategic,
             capacity=c,
@@ -253,9 +221,12 @@ def sweep_configs(
     ]
 
 
-def tls_capacities(summary: pd.DataFrame, tls: float = TLS_MAC_PER_100K_FH) -> pd.DataFrame:
+def tls_capacities(
+    summary: pd.DataFrame, tls: float = TLS_MAC_PER_100K_FH, paper: bool = True
+) -> pd.DataFrame:
     """Per tactical method: largest C whose verdict is "meets" (upper 95 % bound below the
-    TLS), whether every smaller C meets it too, and the capacities left undecided."""
+    TLS), whether every smaller C meets it too, the capacities left undecided and (if
+    ``paper``: the paper's network was flown) the paper's largest C."""
     rows = []
     for tactical, group in summary.groupby("tactical", sort=False):
         group = group.sort_values("capacity")
@@ -277,14 +248,15 @@ def tls_capacities(summary: pd.DataFrame, tls: float = TLS_MAC_PER_100K_FH) -> p
                 "undecided_capacities": ",".join(
                     str(c) for c in caps[(group["tls_verdict"] == "undecided").to_numpy()]
                 ),
-                "paper_largest_capacity": paper_tls_capacity(str(tactical), tls),
+                "paper_largest_capacity": paper_tls_capacity(str(tactical), tls) if paper else None,
             }
         )
     return pd.DataFrame(rows)
 
 
-def sweep_table(summary: pd.DataFrame) -> pd.DataFrame:
-    """The sweep as a tidy table with the paper's value beside ours."""
+def sweep_table(summary: pd.DataFrame, paper: bool = True) -> pd.DataFrame:
+    """The sweep as a tidy table with the paper's value beside ours (None unless ``paper``:
+    the paper's numbers are of its own network)."""
     cols = [
         "tactical",
         "capacity",
@@ -308,7 +280,7 @@ def sweep_table(summary: pd.DataFrame) -> pd.DataFrame:
     table.insert(1, "uncertainty", summary["uncertainty"])
     table["capacity"] = table["capacity"].astype(int)
     table["paper_mac_est_per_100k_fh"] = [
-        paper_sweep(str(t), int(c))
+        paper_sweep(str(t), int(c)) if paper else None
         for t, c in zip(table["tactical"], table["capacity"], strict=True)
     ]
     return table
@@ -334,6 +306,7 @@ def comparison_configs(
     model: str | None = None,
     on_mac: str = "remove-both",
     uncertainty: Uncertainty | None = None,
+    scenario: str = PAPER_SCENARIO,
 ) -> list[RunConfig]:
     """The six methods at every demand level, level by level."""
     configs = []
@@ -342,6 +315,7 @@ def comparison_configs(
             marl = fields.get("tactical") == "marl"
             configs.append(
                 RunConfig(
+                    scenario=scenario,
                     level=level,
                     detection=detection,
                     model=model if marl else None,
@@ -364,11 +338,12 @@ def add_risk_ratio(summary: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def comparison_table(summary: pd.DataFrame) -> pd.DataFrame:
-    """Tidy rows (method, level, metric): ours, its CI, the paper's, difference and ratio."""
+def comparison_table(summary: pd.DataFrame, with_paper: bool = True) -> pd.DataFrame:
+    """Tidy rows (method, level, metric): ours, its CI, the paper's, difference and ratio
+    (the paper's None unless ``with_paper``: its numbers are of its own network)."""
     rows = []
     for _, row in summary.iterrows():
-        paper = PAPER_COMPARISON.get(str(row["method"]), {})
+        paper = PAPER_COMPARISON.get(str(row["method"]), {}) if with_paper else {}
         for metric in (
             "lowc_per_fh",
             "mac_est_per_100k_fh",

@@ -18,7 +18,7 @@ import pandas as pd
 
 from deconflict.demand.uncertainty import Uncertainty
 from deconflict.experiments.config import RunConfig
-from deconflict.experiments.paper import LEVELS, PAPER_COMPARISON, PAPER_SWEEP
+from deconflict.experiments.paper import LEVELS, PAPER_COMPARISON, PAPER_SCENARIO, PAPER_SWEEP
 from deconflict.experiments.rundir import save_figure, write_json, write_table
 from deconflict.experiments.speed import run_speed_curves
 from deconflict.experiments.studies import (
@@ -103,6 +103,8 @@ class SweepStudy:
     name: str = "capacity sweep"
     uncertainty: Uncertainty = field(default_factory=Uncertainty)
     """ETA uncertainty of every configuration's runs (off by default)."""
+    scenario: str = PAPER_SCENARIO
+    """Built-in scenario name or network file (the paper's values are shown on its own only)."""
 
     def configs(self) -> list[RunConfig]:
         return sweep_configs(
@@ -113,6 +115,7 @@ class SweepStudy:
             model=self.model,
             on_mac=self.on_mac or self.basis.on_mac,
             uncertainty=self.uncertainty,
+            scenario=self.scenario,
         )
 
     def run(self, ctx: StudyContext, mac: MacModel, folder: Path) -> dict[str, Any]:
@@ -121,8 +124,9 @@ class SweepStudy:
         summary = config_summary(episodes, configs, mac, self.basis)
         if summary.empty:
             return {"summary": summary}
-        table = sweep_table(summary)
-        tls = tls_capacities(summary)
+        paper = self.scenario == PAPER_SCENARIO
+        table = sweep_table(summary, paper)
+        tls = tls_capacities(summary, paper=paper)
         write_table(folder / "capacity_sweep.csv", table)
         write_table(folder / "tls.csv", tls)
         from deconflict.plots.studies import capacity_sweep_figure
@@ -130,10 +134,11 @@ class SweepStudy:
         figure = capacity_sweep_figure(
             table,
             TLS_MAC_PER_100K_FH,
-            f"{self.level} demand, {self.runs} runs per point, {self.basis.name} basis, "
+            ("" if paper else f"{self.scenario}, ")
+            + f"{self.level} demand, {self.runs} runs per point, {self.basis.name} basis, "
             f"P(MAC|NMAC) = {mac.require(self.basis).value:.4g}"
             + ("" if not self.uncertainty.active else f"; {self.uncertainty.label()}"),
-            paper=PAPER_SWEEP,
+            paper=PAPER_SWEEP if paper else None,
         )
         save_figure(figure, self.figure or folder / "capacity_sweep.png", dpi=130)
         return {"summary": summary, "table": table, "tls": tls}
@@ -156,6 +161,8 @@ class ComparisonStudy:
     name: str = "comparison"
     uncertainty: Uncertainty = field(default_factory=Uncertainty)
     """ETA uncertainty of every configuration's runs (off by default)."""
+    scenario: str = PAPER_SCENARIO
+    """Built-in scenario name or network file (the paper's values are shown on its own only)."""
 
     def configs(self) -> list[RunConfig]:
         return comparison_configs(
@@ -164,6 +171,7 @@ class ComparisonStudy:
             self.model,
             self.on_mac or self.basis.on_mac,
             self.uncertainty,
+            self.scenario,
         )
 
     def run(self, ctx: StudyContext, mac: MacModel, folder: Path) -> dict[str, Any]:
@@ -173,7 +181,8 @@ class ComparisonStudy:
         if summary.empty:
             return {"summary": summary}
         write_table(folder / "comparison_summary.csv", summary)
-        table = comparison_table(summary)
+        paper = self.scenario == PAPER_SCENARIO
+        table = comparison_table(summary, paper)
         write_table(folder / "comparison.csv", table)
         if self.draw:
             from deconflict.plots.studies import comparison_figure
@@ -182,7 +191,7 @@ class ComparisonStudy:
                 summary,
                 [m for m, _ in COMPARISON_ROWS],
                 list(self.levels),
-                paper=PAPER_COMPARISON,
+                paper=PAPER_COMPARISON if paper else None,
                 paper_levels=LEVELS,
             )
             save_figure(figure, self.figure or folder / "comparison.png", dpi=130)

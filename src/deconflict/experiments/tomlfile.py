@@ -5,10 +5,27 @@ file names resolved, None left out on writing (used by
 from __future__ import annotations
 
 import dataclasses
+import tomllib
 from pathlib import Path
 from typing import Any
 
 from deconflict.errors import InputError
+
+
+def read_toml(path: Path, what: str) -> dict[str, Any]:
+    """The data of a TOML file; a missing, unreadable or invalid file is an
+    :class:`InputError` naming it (``what``: what the messages call it)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{what} does not exist", source=str(path)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read the {what}: {exc}", source=str(path)) from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"not valid TOML: {exc}", source=str(path)) from None
 
 
 def relative_to(data: dict[str, Any], folder: Path) -> dict[str, Any]:

@@ -42,6 +42,7 @@ class TrainFolder(OwnedFolder):
         "last.pt",
         "best.pt",
         "heldout.json",
+        "train.toml",
     )
 
     def owns(self, old: str) -> bool:
