@@ -242,3 +242,10 @@ def test_tls_capacities():
     assert pd.isna(none["largest_capacity_meeting_tls"])
     assert not none["all_smaller_meet_tls"]
     assert pd.isna(none["ground_delay_s_at_that_capacity"])
+
+
+def test_a_speed_curves_folder_owns_every_recording():
+    from deconflict.experiments.rundir import StudyFolder
+    from deconflict.experiments.speed import SPEED_METHODS
+
+    assert {name for name, _ in SPEED_METHODS} <= set(StudyFolder.run_dirs)

@@ -18,7 +18,6 @@ import pandas as pd
 
 import deconflict
 from deconflict.experiments.montecarlo import BatchOutput
-from deconflict.experiments.speed import SPEED_METHODS
 from deconflict.folders import OwnedFolder, atomic_write_bytes, atomic_write_text
 
 
@@ -275,7 +274,9 @@ class StudyFolder(OwnedFolder):
     """
 
     run_files = STUDY_FILES
-    run_dirs = ("paper_basis", "figures", "speed", *(name for name, _ in SPEED_METHODS))
+    # the recordings of ``experiment speed-curves`` are ``rule``, ``rule-paper``, ``marl`` (the
+    # names of speed.SPEED_METHODS, which imports this module: a test keeps the two equal)
+    run_dirs = ("paper_basis", "figures", "speed", "rule", "rule-paper", "marl")
 
     def __init__(
         self, path: Path, study: str, params: dict[str, Any], overwrite: bool = False
