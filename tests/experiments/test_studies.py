@@ -7,6 +7,7 @@ import re
 import pandas as pd
 import pytest
 
+from deconflict.cli.grid import parse_capacities, parse_names
 from deconflict.demand.uncertainty import Uncertainty
 from deconflict.errors import InputError
 from deconflict.experiments.config import RunConfig
@@ -16,8 +17,6 @@ from deconflict.experiments.reproduce import ReproduceSpec, pmac_studies, reprod
 from deconflict.experiments.studies import (
     COMPARISON_ROWS,
     comparison_configs,
-    parse_capacities,
-    parse_names,
     pmac_estimate,
     sweep_configs,
     tls_capacities,
@@ -243,3 +242,10 @@ def test_tls_capacities():
     assert pd.isna(none["largest_capacity_meeting_tls"])
     assert not none["all_smaller_meet_tls"]
     assert pd.isna(none["ground_delay_s_at_that_capacity"])
+
+
+def test_a_speed_curves_folder_owns_every_recording():
+    from deconflict.experiments.rundir import StudyFolder
+    from deconflict.experiments.speed import SPEED_METHODS
+
+    assert {name for name, _ in SPEED_METHODS} <= set(StudyFolder.run_dirs)

@@ -256,6 +256,8 @@ STUDY_FILES = (
     "policies.csv",
     "reproduce.json",
     "report.md",
+    "speed_curves.png",
+    "study.toml",
 )
 """Files that the studies of ``experiment`` and ``reproduce`` write into their folder."""
 
@@ -266,13 +268,15 @@ class StudyFolder(OwnedFolder):
     (the options that change results: never ``--workers``, ``--backend`` or ``--chunk``).
 
     The episodes go to ``episodes.csv``, an append journal
-    (:class:`~deconflict.experiments.runner.EpisodeStore`), one record per finished task; the
+    (:class:`~deconflict.experiments.store.EpisodeStore`), one record per finished task; the
     results tables and figures are rewritten (atomically) from it on every run, so a resumed
     or repeated run gives the same bytes as an uninterrupted one.
     """
 
     run_files = STUDY_FILES
-    run_dirs = ("paper_basis", "figures", "speed")
+    # the recordings of ``experiment speed-curves`` are ``rule``, ``rule-paper``, ``marl`` (the
+    # names of speed.SPEED_METHODS, which imports this module: a test keeps the two equal)
+    run_dirs = ("paper_basis", "figures", "speed", "rule", "rule-paper", "marl")
 
     def __init__(
         self, path: Path, study: str, params: dict[str, Any], overwrite: bool = False
