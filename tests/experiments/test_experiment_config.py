@@ -202,4 +202,4 @@ def test_generator_names_are_the_schedule_generators_and_od():
     from deconflict.demand.levels import GENERATOR_NAMES
     from deconflict.demand.schedule import GENERATORS
 
-    assert GENERATOR_NAMES == (*GENERATORS, "od")
+    assert (*GENERATORS, "od") == GENERATOR_NAMES

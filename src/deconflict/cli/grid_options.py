@@ -13,6 +13,7 @@ import typer
 from deconflict.cli.common import (
     BasisOpt,
     DepartureErrorOpt,
+    GeneratorOpt,
     OnMacOpt,
     ScenarioOpt,
     SpeedFactorSdOpt,
@@ -55,6 +56,8 @@ class GridOptions:
 
     scenario: str
     """Built-in scenario name or network file that every configuration flies."""
+    generator: str
+    """Demand generator of every configuration (``od``: the scenario's OD model)."""
     runs: int
     seed: int
     p_mac: str | None
@@ -80,6 +83,7 @@ class GridOptions:
         return cls(
             **{name: params[name] for name in same},
             scenario=params["scenario_name"],
+            generator=params["generator"],
             model=model_arg(None if model is None else Path(model), params["detection"]),
             basis=get_basis(params["basis"]),
             uncertainty=_uncertainty(params["departure_error"], params["speed_factor_sd"]),
@@ -97,6 +101,7 @@ class GridOptions:
             "on_mac": self.on_mac,
             "uncertainty": self.uncertainty,
             "scenario": self.scenario,
+            "generator": self.generator,
         }
 
     def meta(self) -> dict[str, Any]:
@@ -104,6 +109,7 @@ class GridOptions:
         (the scenario only when it is not the paper's, so older folders still resume)."""
         return {
             **({} if self.scenario == PAPER_SCENARIO else {"scenario": self.scenario}),
+            **({} if self.generator == "beta" else {"generator": self.generator}),
             "runs": self.runs,
             "seed": self.seed,
             "p_mac": self.p_mac,
@@ -145,6 +151,7 @@ grid_options = option_block(
     (
         option("runs", RunsOpt, 30),
         option("scenario_name", ScenarioOpt, PAPER_SCENARIO),
+        option("generator", GeneratorOpt, "beta"),
         option("seed", SeedOpt, 0),
         option("workers", WorkersOpt, None),
         option("backend", BackendOpt, "local"),

@@ -202,11 +202,13 @@ def sweep_configs(
     on_mac: str = "remove-both",
     uncertainty: Uncertainty | None = None,
     scenario: str = PAPER_SCENARIO,
+    generator: str = "beta",
 ) -> list[RunConfig]:
     """Every (capacity, tactical method), smallest capacity first (slowest plans start first)."""
     return [
         RunConfig(
             scenario=scenario,
+            generator=generator,
             level=level,
             strategic=strategic,
             capacity=c,
@@ -307,6 +309,7 @@ def comparison_configs(
     on_mac: str = "remove-both",
     uncertainty: Uncertainty | None = None,
     scenario: str = PAPER_SCENARIO,
+    generator: str = "beta",
 ) -> list[RunConfig]:
     """The six methods at every demand level, level by level."""
     configs = []
@@ -316,6 +319,7 @@ def comparison_configs(
             configs.append(
                 RunConfig(
                     scenario=scenario,
+                    generator=generator,
                     level=level,
                     detection=detection,
                     model=model if marl else None,

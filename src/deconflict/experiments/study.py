@@ -105,6 +105,8 @@ class SweepStudy:
     """ETA uncertainty of every configuration's runs (off by default)."""
     scenario: str = PAPER_SCENARIO
     """Built-in scenario name or network file (the paper's values are shown on its own only)."""
+    generator: str = "beta"
+    """Demand generator of every configuration (``od``: the scenario's OD model, per run)."""
 
     def configs(self) -> list[RunConfig]:
         return sweep_configs(
@@ -116,6 +118,7 @@ class SweepStudy:
             on_mac=self.on_mac or self.basis.on_mac,
             uncertainty=self.uncertainty,
             scenario=self.scenario,
+            generator=self.generator,
         )
 
     def run(self, ctx: StudyContext, mac: MacModel, folder: Path) -> dict[str, Any]:
@@ -163,6 +166,8 @@ class ComparisonStudy:
     """ETA uncertainty of every configuration's runs (off by default)."""
     scenario: str = PAPER_SCENARIO
     """Built-in scenario name or network file (the paper's values are shown on its own only)."""
+    generator: str = "beta"
+    """Demand generator of every configuration (``od``: the scenario's OD model, per run)."""
 
     def configs(self) -> list[RunConfig]:
         return comparison_configs(
@@ -172,6 +177,7 @@ class ComparisonStudy:
             self.on_mac or self.basis.on_mac,
             self.uncertainty,
             self.scenario,
+            self.generator,
         )
 
     def run(self, ctx: StudyContext, mac: MacModel, folder: Path) -> dict[str, Any]:
