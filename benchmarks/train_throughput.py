@@ -22,13 +22,18 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import torch  # noqa: E402
 
+from deconflict.rl.mixture import Condition  # noqa: E402
 from deconflict.rl.train import TrainConfig, Trainer  # noqa: E402
 
 PAPER_EPISODES_PER_S = 150_000 / (4 * 3600)
 
 
-def measure(pipeline: bool, updates: int) -> tuple[float, float, float]:
+NETWORKS = ("icm-paper-v1", "merges-v1", "crossings-v1")
+
+
+def measure(pipeline: bool, updates: int, mixture: bool = False) -> tuple[float, float, float]:
     """(episodes/s, agent-decisions/s, rollout seconds per update) of ``updates`` updates."""
+    mix = tuple(Condition(name, None) for name in NETWORKS) if mixture else None
     cfg = TrainConfig(
         capacity=None,
         episodes=32 * (updates + 1),
@@ -36,6 +41,7 @@ def measure(pipeline: bool, updates: int) -> tuple[float, float, float]:
         pool_size=32,
         eval_every=10**9,
         pipeline=pipeline,
+        mixture=mix,
     )
     trainer = Trainer(cfg, Path(tempfile.mkdtemp()))
     try:
@@ -54,14 +60,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--updates", type=int, default=5)
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--mixture", action="store_true", help="also the 3-network mixture")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     print(f"{args.updates} updates x 32 episodes, torch threads {args.threads}")
     base = None
-    for pipeline in (False, True):
-        eps, dps, roll = measure(pipeline, args.updates)
+    runs = [(False, False), (True, False)] + ([(True, True)] if args.mixture else [])
+    for pipeline, mixture in runs:
+        eps, dps, roll = measure(pipeline, args.updates, mixture)
         base = base or eps
         name = "pipelined (2 processes)" if pipeline else "sequential (1 process)"
+        name = "mixture of 3, pipelined" if mixture else name
         print(
             f"{name:<26} episodes/s {eps:5.1f} (x{eps / base:.2f} sequential, "
             f"x{eps / PAPER_EPISODES_PER_S:.1f} the paper's ~{PAPER_EPISODES_PER_S:.0f})  "

@@ -79,6 +79,15 @@ def train(
             "(e.g. 7,none: C = 7 and no DCB), planned by --dcb-method at --level."
         ),
     ] = "7,none",
+    mixture: Annotated[
+        Path | None,
+        typer.Option(
+            help="Train over a mixture of conditions (TOML: [[condition]] tables of scenario, "
+            "capacity or 'none', level, generator and weight > 0; lists expand to every "
+            "combination): each episode draws its condition by weight. Replaces --scenario, "
+            "--capacity, --level and --heldout-capacity (each condition is held out on its own)."
+        ),
+    ] = None,
     seed: Annotated[int, ranged(SEED, "Root seed.")] = 0,
     seeds: Annotated[
         str | None,
@@ -175,7 +184,10 @@ def train(
             raise InputError("--overwrite replaces the run of --out; --resume continues one")
     elif out is None:
         raise InputError("give --out DIR for a new run, or --resume DIR to continue one")
-    else:
+    conditions = None
+    if mixture is not None:
+        conditions = _read_mixture(mixture, resume, scenario, capacity, level, heldout_capacity)
+    if out is not None:
         output_dir(out, "the training run")
     import torch
 
@@ -214,6 +226,7 @@ def train(
             retire_overtime=retire_overtime,
             dt_s=dt_s,
             decision_interval_s=decision_interval_s,
+            mixture=conditions,
             ppo=PPOConfig(
                 **{"anneal_lr": anneal_lr, **parse_overrides(PPOConfig, ppo or [], "--ppo")}
             ),
@@ -224,6 +237,34 @@ def train(
             return
         folder = TrainFolder(out, config_text(cfg.to_json(), cfg.table_sets()), overwrite)
     _open_and_run(cfg, folder)
+
+
+def _read_mixture(
+    path: Path, resume: Path | None, scenario: str, capacity: str, level: str, heldout: str
+) -> Any:
+    """The conditions of ``--mixture``; the options it replaces must be left at their
+    defaults (a resumed run keeps its own mixture)."""
+    if resume is not None:
+        raise InputError("--mixture sets up a new run; a resumed run keeps its own mixture")
+    given = [
+        name
+        for name, value, default in (
+            ("--scenario", scenario, "icm-paper-v1"),
+            ("--capacity", capacity, "10"),
+            ("--level", level, "high"),
+            ("--heldout-capacity", heldout, "7,none"),
+        )
+        if value != default
+    ]
+    if given:
+        raise InputError(
+            f"--mixture names the network, capacity and level of every condition, and holds "
+            f"out each condition: leave out {', '.join(given)}"
+        )
+    from deconflict.airspace import load_scenario
+    from deconflict.rl.mixture import load_mixture
+
+    return load_mixture(path, load_scenario)
 
 
 def _open_and_run(cfg: Any, folder: Any) -> None:

@@ -17,12 +17,13 @@ from typing import Any
 
 import numpy as np
 
-from deconflict.airspace import Network
+from deconflict.airspace import Network, load_scenario
 from deconflict.airspace.scenarios import safety_constants_path
 from deconflict.demand import generate_schedule, resolve_interval_s
 from deconflict.metrics import episode_table, event_table, flight_table, risk_ratio, summarize
 from deconflict.metrics.basis import get_basis, resolve_mac_model
 from deconflict.metrics.tables import result_samples
+from deconflict.rl.mixture import condition_tables, mixture_scenarios
 from deconflict.rl.model import MarlPolicy, PolicySpec
 from deconflict.rl.network import AttentionActorCritic
 from deconflict.rl.train_config import TrainConfig
@@ -73,7 +74,39 @@ def heldout_report(
 ) -> dict[str, Any]:
     """The held-out numbers of ``net`` (the chosen update) and of no intervention, for each
     of ``cfg.heldout_capacity`` at the run's demand level, on ``cfg.heldout_episodes``
-    tables; the same tables for every condition and both methods (paired)."""
+    tables; the same tables for every condition and both methods (paired). With a mixture,
+    each of its conditions instead, on its own network (``network`` is then unused)."""
+    net.eval()
+    conditions = []
+    if cfg.mixture is None:
+        for capacity in cfg.heldout_capacity:
+            episodes = tables(network, cfg, cfg.heldout_seed, cfg.heldout_episodes, capacity)
+            out: dict[str, Any] = {"capacity": capacity, "level": cfg.level}
+            out["dcb_method"] = "none" if capacity is None else cfg.dcb_method
+            conditions.append(_flown(out, net, spec, cfg, network, cfg.scenario, episodes))
+        return {"tables": cfg.table_sets(), "conditions": conditions}
+    networks = {name: load_scenario(name) for name in mixture_scenarios(cfg.mixture)}
+    for cond in cfg.mixture:
+        seq = np.random.SeedSequence(cfg.heldout_seed)
+        where = networks[cond.scenario]
+        episodes = condition_tables(where, cond, cfg.dcb_method, seq, cfg.heldout_episodes)
+        out = {"name": cond.name, "scenario": cond.scenario, "generator": cond.generator}
+        out.update({"weight": cond.weight, "capacity": cond.capacity, "level": cond.level})
+        out["dcb_method"] = "none" if cond.capacity is None else cfg.dcb_method
+        conditions.append(_flown(out, net, spec, cfg, where, cond.scenario, episodes))
+    return {"tables": cfg.table_sets(), "conditions": conditions}
+
+
+def _flown(
+    out: dict[str, Any],
+    net: AttentionActorCritic,
+    spec: PolicySpec,
+    cfg: TrainConfig,
+    network: Network,
+    scenario: str,
+    episodes: list[Episode],
+) -> dict[str, Any]:
+    """``out`` with the summaries of ``net`` and of no intervention on ``episodes``."""
     sim = dataclasses.replace(cfg.sim_config(), on_mac=get_basis("default").on_mac)
     simulator = Simulator(network, sim)
     basis = get_basis("default")
@@ -81,32 +114,25 @@ def heldout_report(
         None,
         basis,
         network.name,
-        safety_constants_path(cfg.scenario),
+        safety_constants_path(scenario),
         fallback=safety_constants_path("icm-paper-v1"),
     )
     detector = IntruderDetector(network, spec.detection, spec.range_m, spec.k_max)
-    net.eval()
-    conditions = []
-    for capacity in cfg.heldout_capacity:
-        episodes = tables(network, cfg, cfg.heldout_seed, cfg.heldout_episodes, capacity)
-        out: dict[str, Any] = {"capacity": capacity, "level": cfg.level}
-        out["dcb_method"] = "none" if capacity is None else cfg.dcb_method
-        mac_est = {}
-        for name, hooks in (
-            ("marl", [PolicyHook(MarlPolicy(net, spec), detector, network.aircraft, "max")]),
-            ("none", []),
-        ):
-            result = simulator.run(episodes, hooks)
-            table = episode_table(
-                flight_table(result, network),
-                event_table(result),
-                sim.steps_per_decision,
-                len(episodes),
-                samples=result_samples(result),
-            )
-            summary = summarize(table, mac, basis)
-            out[name] = {k: _plain(summary[k]) for k in REPORTED}
-            mac_est[name] = float(summary["mac_est_per_100k_fh"])
-        out["risk_ratio"] = _plain(risk_ratio(mac_est["marl"], mac_est["none"]))
-        conditions.append(out)
-    return {"tables": cfg.table_sets(), "conditions": conditions}
+    mac_est = {}
+    for name, hooks in (
+        ("marl", [PolicyHook(MarlPolicy(net, spec), detector, network.aircraft, "max")]),
+        ("none", []),
+    ):
+        result = simulator.run(episodes, hooks)
+        table = episode_table(
+            flight_table(result, network),
+            event_table(result),
+            sim.steps_per_decision,
+            len(episodes),
+            samples=result_samples(result),
+        )
+        summary = summarize(table, mac, basis)
+        out[name] = {k: _plain(summary[k]) for k in REPORTED}
+        mac_est[name] = float(summary["mac_est_per_100k_fh"])
+    out["risk_ratio"] = _plain(risk_ratio(mac_est["marl"], mac_est["none"]))
+    return out

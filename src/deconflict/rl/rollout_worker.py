@@ -13,8 +13,10 @@ import numpy as np
 import torch
 
 from deconflict.airspace import Network, load_scenario
+from deconflict.airspace.union import NetworkUnion, side_by_side
 from deconflict.metrics import episode_table, event_table, flight_table
 from deconflict.rl.mdp import DecisionProcess, nominal_time_s
+from deconflict.rl.mixture import mixture_scenarios
 from deconflict.rl.model import PolicySpec
 from deconflict.rl.network import AttentionActorCritic, NetworkConfig
 from deconflict.rl.observations import INTRUDER_FEATURES, OWN_FEATURES, Scales
@@ -44,7 +46,10 @@ class RolloutRunner:
 
     def __init__(self, cfg: TrainConfig) -> None:
         self.cfg = cfg
-        self.network = load_scenario(cfg.scenario)
+        names = [cfg.scenario] if cfg.mixture is None else mixture_scenarios(cfg.mixture)
+        self.union: NetworkUnion = side_by_side([load_scenario(name) for name in names])
+        """The run's networks side by side (one network unless a mixture names several)."""
+        self.network = self.union.network
         self.sim_config = cfg.sim_config()
         self.simulator = Simulator(self.network, self.sim_config)
         self.detector = IntruderDetector(self.network, cfg.detection, cfg.range_m, cfg.k_max)
@@ -119,6 +124,12 @@ def _rollout_worker(
             conn.send((roll, counts, time.perf_counter() - t0))
     except (EOFError, OSError):  # the training process closed the pipe or died: nothing to do
         return
+
+
+def _episode_counts(result: Any, network: Network, sim: SimConfig) -> Any:
+    """Per-episode table of a batch (separation counts, flight hours, delays)."""
+    flights = flight_table(result, network)
+    return episode_table(flights, event_table(result), sim.steps_per_decision, len(result.episodes))
 
 
 def _separation_counts(result: Any, network: Network, sim: SimConfig) -> dict[str, float]:

@@ -27,7 +27,9 @@ MARL verdict is 'meets' (so its median over seeds says whether most seeds meet t
 
 
 def condition_name(cond: Mapping[str, Any]) -> str:
-    """``C=7 heuristic high`` or ``no DCB high``."""
+    """``C=7 heuristic high`` or ``no DCB high``; a mixture condition's own name."""
+    if "name" in cond:
+        return str(cond["name"])
     cap = cond["capacity"]
     where = "no DCB" if cap is None else f"C={cap} {cond['dcb_method']}"
     return f"{where} {cond['level']}"

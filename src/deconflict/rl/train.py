@@ -32,6 +32,7 @@ from deconflict.demand import generate_schedule, resolve_interval_s
 from deconflict.errors import InputError
 from deconflict.folders import atomic_write_text
 from deconflict.rl.heldout import heldout_report
+from deconflict.rl.mixture import condition_eval_rows, draw_picks, episode_rows, mixture_tables
 from deconflict.rl.model import (
     MarlPolicy,
     atomic_torch_save,
@@ -54,6 +55,7 @@ from deconflict.rl.rewards import REWARD_TERMS
 from deconflict.rl.rollout_worker import (
     RolloutRunner,
     RolloutWorkerDied,
+    _episode_counts,
     _rollout_worker,
     _separation_counts,
     rollout_seed,
@@ -98,8 +100,16 @@ class Trainer:
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.ppo.learning_rate, eps=1e-5)
         self.rng = np.random.default_rng(np.random.SeedSequence(cfg.seed).spawn(3)[0])
         self.torch_gen = torch.Generator().manual_seed(cfg.seed + 1)
-        self.pool = build_pool(self.network, cfg, cfg.seed, cfg.pool_size)
-        self.eval_set = build_pool(self.network, cfg, cfg.selection_seed, cfg.eval_episodes)
+        if cfg.mixture is None:
+            self.pool = build_pool(self.network, cfg, cfg.seed, cfg.pool_size)
+            self.eval_set = build_pool(self.network, cfg, cfg.selection_seed, cfg.eval_episodes)
+        else:  # condition after condition, on the networks side by side
+            union, mix = self.runner.union, cfg.mixture
+            self.pool = mixture_tables(union, mix, cfg.dcb_method, cfg.seed, cfg.pool_per_condition)
+            self.eval_set = mixture_tables(
+                union, mix, cfg.dcb_method, cfg.selection_seed, cfg.selection_per_condition
+            )
+            self.weights = np.array([c.weight for c in mix])
         self.update = 0
         self.best_score = float("inf")
         self.reward_rms = RunningMeanStd()
@@ -114,6 +124,13 @@ class Trainer:
         """Updates kept by the last checkpoint written or read."""
         self.log = CsvLog(out / "log.csv")
         self.timing = CsvLog(out / "timing.csv")
+        self.logs = [self.log, self.timing]
+        if cfg.mixture is not None:
+            self.episode_log = CsvLog(out / "episodes.csv")
+            """Mixture runs: the condition and table of every training episode."""
+            self.eval_log = CsvLog(out / "eval.csv")
+            """Mixture runs: every selection evaluation, per condition."""
+            self.logs += [self.episode_log, self.eval_log]
 
     # ---- checkpoints -------------------------------------------------------------------------
     def save_checkpoint(self) -> None:
@@ -146,8 +163,8 @@ class Trainer:
         if (self.out / "checkpoint.pt").exists():
             self.load_checkpoint()
         else:
-            self.log.load(0)
-            self.timing.load(0)
+            for one in self.logs:
+                one.load(0)
 
     def load_checkpoint(self) -> None:
         """Restore the last checkpoint of ``out``."""
@@ -182,8 +199,8 @@ class Trainer:
                 source=str(path),
             ) from None
         self.saved_update = self.update
-        self.log.load(self.update)  # drop rows of an update that did not reach its checkpoint
-        self.timing.load(self.update)
+        for one in self.logs:  # drop rows of an update that did not reach its checkpoint
+            one.load(self.update)
 
     def _model_extra(self) -> dict[str, Any]:
         return {"train_config": json.dumps(self.cfg.to_json()), "update": self.update}
@@ -194,10 +211,18 @@ class Trainer:
         return self.runner.run(self.net, episodes, self.torch_gen)
 
     # ---- pipelined rollouts ------------------------------------------------------------------
+    def _picks(self) -> np.ndarray:
+        """Pool indices of one update's episodes: uniform over the pool, or with a mixture a
+        condition by weight for each episode, then one of its tables."""
+        n = self.cfg.episodes_per_update
+        if self.cfg.mixture is None:
+            return self.rng.integers(0, len(self.pool), n)
+        return draw_picks(self.rng, self.weights, self.cfg.pool_per_condition, n)
+
     def _request(self, update: int) -> dict[str, Any]:
         """Rollout request of ``update``: its tables, sampling seed, and the current weights."""
         return {
-            "picks": self.rng.integers(0, len(self.pool), self.cfg.episodes_per_update),
+            "picks": self._picks(),
             "seed": rollout_seed(self.cfg.seed, update),
             "weights": {k: v.detach().clone() for k, v in self.net.state_dict().items()},
         }
@@ -243,30 +268,33 @@ class Trainer:
             self._conn = None
             self._inflight = False
 
-    def _pipelined_rollout(self) -> tuple[Any, dict[str, float], float, int]:
+    def _pipelined_rollout(self) -> tuple[Any, dict[str, float], float, np.ndarray]:
         """Rollout of this update (flown meanwhile by the worker); sends the next request."""
         if self.pending is None:
             self.pending = self._request(self.update)
         if not self._inflight:
             self._send(self.pending)
         roll, counts, t_roll = self._receive()
-        n_ep = len(self.pending["picks"])
+        picks = np.asarray(self.pending["picks"])
         # The next update's episodes fly with the weights before this update (lag one).
         self.pending = self._request(self.update + 1)
         if self.update + 1 < self.cfg.updates:
             self._send(self.pending)
-        return roll, counts, t_roll, n_ep
+        return roll, counts, t_roll, picks
 
     def step(self) -> dict[str, float]:
         """One PPO update; returns its log row."""
         t0 = time.perf_counter()
         if self.cfg.pipeline:
-            roll, counts, t_roll, n_ep = self._pipelined_rollout()
+            roll, counts, t_roll, picks = self._pipelined_rollout()
         else:
-            picks = self.rng.integers(0, len(self.pool), self.cfg.episodes_per_update)
+            picks = self._picks()
             roll, counts = self.rollout([self.pool[k] for k in picks])
             t_roll = time.perf_counter() - t0
-            n_ep = len(picks)
+        n_ep = len(picks)
+        if self.cfg.mixture is not None:
+            per = self.cfg.pool_per_condition
+            self.episode_log.add_rows(episode_rows(self.update, picks, self.cfg.mixture, per))
         ppo = self.cfg.ppo
         rewards, reward_scale = roll.rewards, 1.0
         if ppo.norm_reward:
@@ -332,6 +360,12 @@ class Trainer:
         result = self.simulator.run(self.eval_set, [hook])
         self.net.train()
         counts = _separation_counts(result, self.network, self.sim_config)
+        if self.cfg.mixture is not None:
+            table = _episode_counts(result, self.network, self.sim_config)
+            per = self.cfg.selection_per_condition
+            self.eval_log.add_rows(
+                condition_eval_rows(self.update - 1, table, self.cfg.mixture, per)
+            )
         fh = counts["flight_hours"]
         score = counts["nmac_pair_steps"] / fh + 1e-3 * counts["lowc_pair_steps"] / fh
         return {

@@ -8,6 +8,7 @@ from typing import Any
 
 from deconflict.checks import POSITIVE_INT, SEED, Range
 from deconflict.errors import InputError
+from deconflict.rl.mixture import Condition, per_condition
 from deconflict.rl.ppo import PPOConfig
 from deconflict.rl.rewards import RewardWeights
 from deconflict.sim.config import DECISION_INTERVAL_S, DT_S, SimConfig
@@ -92,6 +93,10 @@ class TrainConfig:
     decision_interval_s: float = 5.0
     """Decision interval of the training simulator [s], a whole multiple of ``dt_s``
     (recorded in every model file; evaluation must fly the policy at the same interval)."""
+    mixture: tuple[Condition, ...] | None = None
+    """Training conditions (``--mixture FILE``, :mod:`deconflict.rl.mixture`): each episode
+    draws one by weight. Set, it replaces ``scenario``, ``capacity``, ``level`` (and the
+    held-out conditions: each mixture condition is one); None: one condition, as always."""
     ppo: PPOConfig = field(default_factory=PPOConfig)
     """PPO hyper-parameters."""
     reward: RewardWeights = field(default_factory=RewardWeights)
@@ -112,6 +117,12 @@ class TrainConfig:
             raise InputError(
                 f"--dcb-method '{self.dcb_method}': use one of {', '.join(TRAIN_DCB_METHODS)}"
             )
+        if self.mixture is not None and (
+            not isinstance(self.mixture, tuple)
+            or not self.mixture
+            or not all(isinstance(c, Condition) for c in self.mixture)
+        ):
+            raise InputError("mixture must be a non-empty tuple of conditions")
         if not isinstance(self.ppo, PPOConfig) or not isinstance(self.reward, RewardWeights):
             raise InputError("ppo and reward must be a PPOConfig and a RewardWeights")
         self.sim_config()  # the step and the interval fit together
@@ -132,8 +143,12 @@ class TrainConfig:
         return -(-self.episodes // self.episodes_per_update)
 
     def to_json(self) -> dict[str, Any]:
-        """Plain-data form."""
-        return dataclasses.asdict(self)
+        """Plain-data form (without ``mixture`` when there is none, so that the configuration
+        of a single-condition run reads as it did before mixtures existed)."""
+        data = dataclasses.asdict(self)
+        if self.mixture is None:
+            del data["mixture"]
+        return data
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> TrainConfig:
@@ -152,6 +167,10 @@ class TrainConfig:
             data.setdefault("decision_interval_s", 5.0)
             if isinstance(data.get("capacity"), list):
                 data["capacity"] = tuple(data["capacity"])
+            if isinstance(data.get("mixture"), list | tuple):  # a tuple when not via JSON
+                data["mixture"] = tuple(
+                    c if isinstance(c, Condition) else Condition(**c) for c in data["mixture"]
+                )
             if isinstance(data.get("heldout_capacity"), list):
                 data["heldout_capacity"] = tuple(data["heldout_capacity"])
             return cls(**data)
@@ -172,9 +191,34 @@ class TrainConfig:
         """Root seed of the held-out tables (the set behind ``heldout.json``)."""
         return self.seed + HELDOUT_SEED_OFFSET
 
+    @property
+    def pool_per_condition(self) -> int:
+        """Training tables of each mixture condition (``pool_size`` shared among them)."""
+        return per_condition(self.pool_size, len(self.mixture or (None,)))
+
+    @property
+    def selection_per_condition(self) -> int:
+        """Selection tables of each mixture condition (``eval_episodes`` shared among them)."""
+        return per_condition(self.eval_episodes, len(self.mixture or (None,)))
+
     def table_sets(self) -> dict[str, dict[str, Any]]:
         """The run's three table sets: each drawn as ``SeedSequence(root_seed).spawn(tables)``,
-        from three different roots, so that no table is in two sets."""
+        from three different roots, so that no table is in two sets. With a mixture, condition
+        k of the pool and of the selection set draws ``SeedSequence(root_seed).spawn(
+        conditions)[k].spawn(per condition)``, and each held-out condition the same
+        ``SeedSequence(root_seed).spawn(tables)`` (paired, as without a mixture)."""
+        if self.mixture is not None:
+            n = len(self.mixture)
+            sets = self._single_table_sets()
+            sets["pool"]["tables"] = n * self.pool_per_condition
+            sets["pool"]["tables_per_condition"] = self.pool_per_condition
+            sets["selection"]["tables"] = n * self.selection_per_condition
+            sets["selection"]["tables_per_condition"] = self.selection_per_condition
+            sets["heldout"]["tables_per_condition"] = self.heldout_episodes
+            return sets
+        return self._single_table_sets()
+
+    def _single_table_sets(self) -> dict[str, dict[str, Any]]:
         return {
             "pool": {"root_seed": self.seed, "tables": self.pool_size, "use": "training"},
             "selection": {

@@ -42,6 +42,8 @@ class TrainFolder(OwnedFolder):
         "last.pt",
         "best.pt",
         "heldout.json",
+        "episodes.csv",
+        "eval.csv",
     )
 
     def owns(self, old: str) -> bool:
@@ -81,8 +83,12 @@ class CsvLog:
 
     def add(self, row: dict[str, Any]) -> None:
         """Append ``row`` (its keys the columns; the first row sets the header)."""
-        header, line = pd.DataFrame([row]).to_csv(index=False).splitlines(keepends=True)
+        self.add_rows([row])
+
+    def add_rows(self, rows: list[dict[str, Any]]) -> None:
+        """Append ``rows`` (the same keys each; the first row ever sets the header)."""
+        header, *lines = pd.DataFrame(rows).to_csv(index=False).splitlines(keepends=True)
         if not self.lines:
             self.lines = [header]
-        self.lines.append(line)
+        self.lines.extend(lines)
         atomic_write_text(self.path, "".join(self.lines))

@@ -1,0 +1,305 @@
+"""Training over a mixture of conditions (``deconflict train --mixture FILE``).
+
+A *condition* is where an episode's schedule table comes from: a network, a DCB capacity or
+none, a demand level and a departure-time generator. A mixture is a list of weighted
+conditions. Every training episode draws its condition with probability weight / total
+(:func:`draw_conditions`, the run's seeded generator), then one of that condition's tables.
+
+Batching: the episodes of one update fly in one simulator batch whatever their networks,
+on the networks put side by side (:func:`~deconflict.airspace.union.side_by_side`); each
+row uses only the routes of its own network, so it flies as it would alone.
+
+The file (TOML): one ``[[condition]]`` table per entry, each key one value or a list; an
+entry with lists stands for every combination, its weight split evenly among them::
+
+    [[condition]]
+    scenario = ["icm-paper-v1", "merges-v1", "crossings-v1"]
+    capacity = [5, 7, 9, "none"]     # "none": no DCB (departure separation only)
+    level = "high"                   # high, medium or low
+    generator = "beta"               # beta, poisson or uniform
+    weight = 1.0                     # > 0; relative to the other entries
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from deconflict.airspace.union import NetworkUnion
+from deconflict.demand import DEMAND_LEVELS_S, GENERATORS, generate_schedule
+from deconflict.demand.schedule import Schedule
+from deconflict.errors import InputError
+from deconflict.sim import Episode
+from deconflict.strategic import StrategicOptions, make_planner
+
+MIXTURE_KEYS = ("scenario", "capacity", "level", "generator", "weight")
+"""Keys of a ``[[condition]]`` entry (``scenario`` is required, the rest have defaults)."""
+MAX_CONDITIONS = 10_000
+"""Most conditions a mixture may expand to."""
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One training condition of a mixture."""
+
+    scenario: str
+    """Scenario name or network file."""
+    capacity: int | None
+    """DCB capacity per window; None = no DCB (departure separation Δ only)."""
+    level: str = "high"
+    """Demand level (:data:`~deconflict.demand.DEMAND_LEVELS_S`)."""
+    generator: str = "beta"
+    """Departure-time generator (:data:`~deconflict.demand.GENERATORS`)."""
+    weight: float = 1.0
+    """Relative probability of the condition (> 0)."""
+
+    def __post_init__(self) -> None:
+        cap = self.capacity
+        if cap is not None and (isinstance(cap, bool) or not isinstance(cap, int) or cap < 1):
+            raise InputError(f"capacity must be an integer >= 1 or 'none' (got {cap!r})")
+        if self.level not in DEMAND_LEVELS_S:
+            raise InputError(
+                f"unknown demand level '{self.level}': use one of {', '.join(DEMAND_LEVELS_S)}"
+            )
+        if self.generator not in GENERATORS:
+            raise InputError(
+                f"unknown generator '{self.generator}': use one of {', '.join(GENERATORS)}"
+            )
+        w = self.weight
+        if isinstance(w, bool) or not isinstance(w, int | float) or not math.isfinite(w) or w <= 0:
+            raise InputError(f"weight must be a number > 0 (got {w!r})")
+
+    @property
+    def name(self) -> str:
+        """``icm-paper-v1 C=7 high beta`` or ``merges-v1 no-DCB low poisson``."""
+        where = "no-DCB" if self.capacity is None else f"C={self.capacity}"
+        return f"{Path(self.scenario).stem} {where} {self.level} {self.generator}"
+
+
+def draw_conditions(rng: np.random.Generator, weights: np.ndarray, n: int) -> np.ndarray:
+    """Condition index of each of ``n`` episodes: k with probability weights[k] / sum, (n,)."""
+    p = np.asarray(weights, dtype=float)
+    return rng.choice(p.size, size=n, p=p / p.sum())
+
+
+def draw_picks(
+    rng: np.random.Generator, weights: np.ndarray, per_condition: int, n: int
+) -> np.ndarray:
+    """Pool indices of ``n`` episodes: a condition each (:func:`draw_conditions`), then one of
+    its ``per_condition`` tables uniformly (condition k holds pool entries k·per … k·per +
+    per − 1), shape (n,) [int]."""
+    cond = draw_conditions(rng, weights, n)
+    return cond * per_condition + rng.integers(0, per_condition, n)
+
+
+def per_condition(total: int, conditions: int) -> int:
+    """Tables of each condition when a set of ``total`` tables is shared among them (at least
+    one each)."""
+    return max(1, -(-total // conditions))
+
+
+def condition_tables(
+    network: Any, cond: Condition, dcb_method: str, seq: np.random.SeedSequence, size: int
+) -> list[Episode]:
+    """``size`` tables of ``cond`` on ``network`` from ``seq.spawn(size)``, released by DCB
+    at the condition's capacity with ``dcb_method`` (None: departure separation only)."""
+    lam = DEMAND_LEVELS_S[cond.level]
+    method = "separation" if cond.capacity is None else dcb_method
+    planner = make_planner(method, StrategicOptions(capacity=cond.capacity))
+    out = []
+    for child in seq.spawn(size):
+        sched = generate_schedule(
+            network, np.random.default_rng(child), generator=cond.generator, interval_s=lam
+        )
+        out.append(Episode(sched, planner(sched, network).release_s))
+    return out
+
+
+def moved(episode: Episode, route_offset: int) -> Episode:
+    """``episode`` with its route indices shifted into a union of networks."""
+    s = episode.schedule
+    sched = Schedule(
+        s.flight_id, s.route + route_offset, s.scheduled_departure_s, s.cruise_speed_mps
+    )
+    return Episode(sched, episode.release_s)
+
+
+def mixture_scenarios(conditions: tuple[Condition, ...]) -> list[str]:
+    """The distinct scenarios of ``conditions``, in order of first use (the parts of the
+    union the run flies)."""
+    return list(dict.fromkeys(c.scenario for c in conditions))
+
+
+def mixture_tables(
+    union: NetworkUnion,
+    conditions: tuple[Condition, ...],
+    dcb_method: str,
+    root_seed: int,
+    per: int,
+) -> list[Episode]:
+    """``per`` tables of every condition, condition after condition, on ``union``'s routes:
+    condition k draws ``SeedSequence(root_seed).spawn(len(conditions))[k].spawn(per)``."""
+    parts = mixture_scenarios(conditions)
+    out: list[Episode] = []
+    seqs = np.random.SeedSequence(root_seed).spawn(len(conditions))
+    for cond, seq in zip(conditions, seqs, strict=True):
+        k = parts.index(cond.scenario)
+        tables = condition_tables(union.parts[k], cond, dcb_method, seq, per)
+        out.extend(moved(e, union.route_offset[k]) for e in tables)
+    return out
+
+
+# ---- the file ------------------------------------------------------------------------------
+def _values(entry: dict[str, Any], key: str, default: Any, where: str, source: str) -> list[Any]:
+    value = entry.get(key, default)
+    values = value if isinstance(value, list) else [value]
+    if not values:
+        raise InputError(f"{where}: {key} is an empty list", source)
+    return values
+
+
+def _capacity(value: Any, where: str, source: str) -> int | None:
+    if isinstance(value, str) and value.lower() == "none":
+        return None
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise InputError(f"{where}: capacity {value!r} is not an integer >= 1 or 'none'", source)
+    return value
+
+
+def parse_mixture(data: dict[str, Any], source: str, known: Any) -> tuple[Condition, ...]:
+    """The conditions of a parsed mixture file.
+
+    Args:
+        data: the parsed TOML.
+        source: the file, for messages.
+        known: ``known(scenario)`` raises :class:`InputError` for a network that does not
+            exist (the caller's scenario loader).
+
+    Raises:
+        InputError: no ``[[condition]]``, an unknown key, network, capacity, level or
+            generator, a weight that is not > 0, or one condition given twice; the message
+            names the file and the entry.
+    """
+    entries = data.get("condition")
+    extra = sorted(set(data) - {"condition"})
+    if extra:
+        raise InputError(f"unknown key '{extra[0]}': a mixture has [[condition]] tables", source)
+    if (
+        not isinstance(entries, list)
+        or not entries
+        or not all(isinstance(e, dict) for e in entries)
+    ):
+        raise InputError("no [[condition]] tables: give at least one condition", source)
+    out: list[Condition] = []
+    for k, entry in enumerate(entries):
+        where = f"condition {k + 1}"
+        unknown = sorted(set(entry) - set(MIXTURE_KEYS))
+        if unknown:
+            raise InputError(
+                f"{where}: unknown key '{unknown[0]}' (keys: {', '.join(MIXTURE_KEYS)})", source
+            )
+        if "scenario" not in entry:
+            raise InputError(f"{where}: give its scenario (a network name or file)", source)
+        weight = entry.get("weight", 1.0)
+        if isinstance(weight, bool) or not isinstance(weight, int | float) or not weight > 0:
+            raise InputError(f"{where}: weight must be a number > 0 (got {weight!r})", source)
+        if not math.isfinite(weight):
+            raise InputError(f"{where}: weight must be finite (got {weight!r})", source)
+        scenarios = _values(entry, "scenario", None, where, source)
+        for name in scenarios:
+            if not isinstance(name, str):
+                raise InputError(f"{where}: scenario {name!r} is not a name or a file", source)
+            try:
+                known(name)
+            except InputError as exc:
+                raise InputError(f"{where}: {exc}", source) from None
+        caps = _values(entry, "capacity", 10, where, source)
+        caps = [_capacity(c, where, source) for c in caps]
+        combos = list(
+            itertools.product(
+                scenarios,
+                caps,
+                _values(entry, "level", "high", where, source),
+                _values(entry, "generator", "beta", where, source),
+            )
+        )
+        for scenario, cap, level, gen in combos:
+            try:
+                out.append(Condition(scenario, cap, level, gen, float(weight) / len(combos)))
+            except InputError as exc:
+                raise InputError(f"{where}: {exc}", source) from None
+        if len(out) > MAX_CONDITIONS:
+            raise InputError(f"more than {MAX_CONDITIONS} conditions", source)
+    names = [c.name for c in out]
+    twice = next((n for n in names if names.count(n) > 1), None)
+    if twice is not None:
+        raise InputError(f"condition '{twice}' is given twice: give each condition once", source)
+    return tuple(out)
+
+
+def load_mixture(path: Path, known: Any) -> tuple[Condition, ...]:
+    """The conditions of the mixture file at ``path`` (:func:`parse_mixture`)."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read the mixture file ({exc})", str(path)) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"not a valid TOML file: {exc}", str(path)) from None
+    return parse_mixture(data, str(path), known)
+
+
+# ---- what a mixture run logs ---------------------------------------------------------------
+def episode_rows(
+    update: int, picks: np.ndarray, conditions: tuple[Condition, ...], per: int
+) -> list[dict[str, Any]]:
+    """Rows of ``episodes.csv`` for one update: each episode's condition and table."""
+    return [
+        {
+            "update": update,
+            "episode": i,
+            "condition": int(p) // per,
+            "name": conditions[int(p) // per].name,
+            "table": int(p) % per,
+        }
+        for i, p in enumerate(picks)
+    ]
+
+
+def condition_eval_rows(
+    update: int, table: Any, conditions: tuple[Condition, ...], per: int
+) -> list[dict[str, Any]]:
+    """Rows of ``eval.csv`` for one evaluation: NMAC and LoWC per flight hour and the mean
+    airborne delay of each condition's selection tables.
+
+    Args:
+        update: the update after which the evaluation ran (its row of ``log.csv``).
+        table: the per-episode table (:func:`~deconflict.metrics.episode_table`) of the
+            selection set, ``per`` episodes per condition in condition order, with a
+            ``airborne_delay_s`` column of per-episode means.
+        conditions: the mixture.
+        per: selection tables per condition.
+    """
+    rows = []
+    for k, cond in enumerate(conditions):
+        part = table.iloc[k * per : (k + 1) * per]
+        fh = float(part["flight_hours"].sum())
+        rows.append(
+            {
+                "update": update,
+                "condition": k,
+                "name": cond.name,
+                "episodes": per,
+                "nmac_per_fh": float(part["nmac_pair_steps"].sum()) / fh,
+                "lowc_per_fh": float(part["lowc_pair_steps"].sum()) / fh,
+                "airborne_delay_s": float(part["airborne_delay_s"].mean()),
+            }
+        )
+    return rows

@@ -1,0 +1,211 @@
+"""Training over a mixture of conditions: the file, the sampler's proportions, the networks
+side by side, every bad input, and a tiny mixture run end to end."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import deconflict.airspace
+from deconflict.airspace import load_scenario
+from deconflict.airspace.union import side_by_side
+from deconflict.errors import InputError
+from deconflict.metrics import event_table, flight_table
+from deconflict.rl.mixture import (
+    Condition,
+    condition_tables,
+    draw_conditions,
+    draw_picks,
+    load_mixture,
+    moved,
+)
+from deconflict.sim import SimConfig, Simulator
+from deconflict.tactical.detection import ConflictPoints
+from tests.cli_helpers import run_cli
+
+NETWORKS = ("icm-paper-v1", "merges-v1", "crossings-v1")
+
+
+def write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "mix.toml"
+    path.write_text(text)
+    return path
+
+
+def test_sampler_draws_conditions_in_the_stated_proportions():
+    """200,000 draws with seed 0: every share within 5 binomial standard errors of
+    weight / total (sigma = sqrt(p(1-p)/n) <= 0.0011, so the tolerance is at most 0.0056)."""
+    weights = np.array([3.0, 1.0, 0.5, 5.5])
+    p = weights / weights.sum()
+    n = 200_000
+    got = draw_conditions(np.random.default_rng(0), weights, n)
+    share = np.bincount(got, minlength=4) / n
+    sigma = np.sqrt(p * (1 - p) / n)
+    assert np.all(np.abs(share - p) < 5 * sigma), (share, p)
+    # a chi-square test at the 0.1 % level, 3 degrees of freedom (critical value 16.27)
+    counts = np.bincount(got, minlength=4)
+    assert float(((counts - n * p) ** 2 / (n * p)).sum()) < 16.27
+    # the same seed, the same draws
+    again = draw_conditions(np.random.default_rng(0), weights, n)
+    np.testing.assert_array_equal(got, again)
+
+
+def test_picks_are_a_condition_by_weight_then_a_uniform_table_of_it():
+    weights, per, n = np.array([1.0, 3.0]), 5, 100_000
+    picks = draw_picks(np.random.default_rng(1), weights, per, n)
+    cond, table = picks // per, picks % per
+    assert abs(np.mean(cond == 1) - 0.75) < 5 * np.sqrt(0.75 * 0.25 / n)
+    for k in (0, 1):  # each of its tables 1/per of the time
+        share = np.bincount(table[cond == k], minlength=per) / np.sum(cond == k)
+        assert np.all(np.abs(share - 1 / per) < 0.02)
+
+
+def test_file_lists_expand_to_every_combination_with_the_weight_split(tmp_path):
+    path = write(
+        tmp_path,
+        """
+[[condition]]
+scenario = ["icm-paper-v1", "merges-v1", "crossings-v1"]
+capacity = [7, "none"]
+weight = 3
+
+[[condition]]
+scenario = "icm-paper-v1"
+capacity = 10
+level = "low"
+generator = "poisson"
+""",
+    )
+    mix = load_mixture(path, load_scenario)
+    assert len(mix) == 7
+    assert [c.weight for c in mix] == [0.5] * 6 + [1.0]
+    assert mix[1] == Condition("icm-paper-v1", None, "high", "beta", 0.5)
+    assert mix[-1].name == "icm-paper-v1 C=10 low poisson"
+    assert mix[3].name == "merges-v1 no-DCB high beta"
+
+
+BAD_FILES = [
+    ('[[condition]]\nscenario = "nowhere-v9"\n', "unknown scenario 'nowhere-v9'"),
+    ('[[condition]]\nscenario = ["icm-paper-v1", "atlantis"]\n', "unknown scenario 'atlantis'"),
+    ('[[condition]]\nscenario = "icm-paper-v1"\ncapacity = 0\n', "capacity 0"),
+    ('[[condition]]\nscenario = "icm-paper-v1"\ncapacity = "seven"\n', "capacity 'seven'"),
+    ('[[condition]]\nscenario = "icm-paper-v1"\ncapacity = 7.5\n', "capacity 7.5"),
+    ('[[condition]]\nscenario = "icm-paper-v1"\ngenerator = "gauss"\n', "unknown generator"),
+    ('[[condition]]\nscenario = "icm-paper-v1"\nlevel = "rush"\n', "unknown demand level"),
+    ('[[condition]]\nscenario = "icm-paper-v1"\nweight = 0\n', "weight must be a number > 0"),
+    ('[[condition]]\nscenario = "icm-paper-v1"\nweight = -2.5\n', "weight must be a number > 0"),
+    ('[[condition]]\nscenario = "icm-paper-v1"\nweight = "1"\n', "weight must be a number > 0"),
+    ('[[condition]]\nscenario = "icm-paper-v1"\nweight = nan\n', "weight must be a number > 0"),
+    ('[[condition]]\nscenario = "icm-paper-v1"\nweight = inf\n', "weight must be finite"),
+    ('[[condition]]\nscenario = "icm-paper-v1"\ncapacity = []\n', "capacity is an empty list"),
+    ('[[condition]]\nscenario = "icm-paper-v1"\ncapcity = 7\n', "unknown key 'capcity'"),
+    ("[[condition]]\ncapacity = 7\n", "give its scenario"),
+    ('scenario = "icm-paper-v1"\n', "unknown key 'scenario'"),
+    ("", "no [[condition]] tables"),
+    ('[[condition]]\nscenario = "icm-paper-v1"\ncapacity = [7, 7]\n', "given twice"),
+    ("[[condition]\n", "not a valid TOML file"),
+]
+
+
+@pytest.mark.parametrize(("text", "match"), BAD_FILES)
+def test_bad_mixture_file_is_an_input_error_naming_the_file(tmp_path, text, match):
+    path = write(tmp_path, text)
+    with pytest.raises(InputError, match=re.escape(match)) as err:
+        load_mixture(path, load_scenario)
+    assert str(path) in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [BAD_FILES[0], BAD_FILES[2], BAD_FILES[5], BAD_FILES[7], BAD_FILES[8]],
+)
+def test_bad_mixture_exits_2_from_the_cli_before_any_run_folder(tmp_path, capsys, text, match):
+    path = write(tmp_path, text)
+    res = run_cli(["train", "--mixture", str(path), "--out", str(tmp_path / "run")], capsys)
+    assert res.code == 2
+    assert match in " ".join((res.out + res.err).split())
+    assert not (tmp_path / "run").exists()
+
+
+def test_mixture_refuses_the_options_it_replaces_and_a_seed_list_with_duplicates(tmp_path, capsys):
+    path = write(tmp_path, '[[condition]]\nscenario = "icm-paper-v1"\n')
+    res = run_cli(
+        ["train", "--mixture", str(path), "--capacity", "7", "--out", str(tmp_path / "r")], capsys
+    )
+    assert res.code == 2 and "leave out --capacity" in " ".join(res.err.split())
+    res = run_cli(["train", "--seeds", "1,1", "--out", str(tmp_path / "r")], capsys)
+    assert res.code == 2 and "seed 1 twice" in " ".join(res.err.split())
+
+
+def test_networks_side_by_side_fly_each_row_as_on_its_own_network():
+    parts = [load_scenario(n) for n in NETWORKS]
+    union = side_by_side(parts)
+    assert union.route_offset == (0, 3, 6)
+    lengths = [r.length_m for r in union.network.routes]
+    assert lengths == pytest.approx([r.length_m for p in parts for r in p.routes])
+    # no leg of one network meets a leg of another
+    points = ConflictPoints.from_network(union.network)
+    for a in range(9):
+        for b in range(9):
+            if a // 3 != b // 3:
+                assert np.isnan(points.own_m[a, b]).all()
+    # merges-v1's tables, flown alone and as rows of the union, give the same flights
+    cond = Condition("merges-v1", None)
+    alone = condition_tables(parts[1], cond, "heuristic", np.random.SeedSequence(3), 3)
+    sim = SimConfig()
+    own = flight_table(Simulator(parts[1], sim).run(alone, []), parts[1])
+    both = flight_table(
+        Simulator(union.network, sim).run([moved(e, 3) for e in alone], []), union.network
+    )
+    for col in ("episode", "arrival_s", "airborne_delay_s"):
+        np.testing.assert_allclose(own[col].to_numpy(float), both[col].to_numpy(float))
+    ev_own = event_table(Simulator(parts[1], sim).run(alone, []))
+    ev_both = event_table(Simulator(union.network, sim).run([moved(e, 3) for e in alone], []))
+    assert len(ev_own) == len(ev_both) > 0
+
+
+def test_networks_with_different_aircraft_cannot_share_a_policy(tmp_path):
+    text = Path(deconflict.airspace.__file__).parent / "scenarios" / "merges-v1.toml"
+    other = tmp_path / "slow.toml"
+    other.write_text(
+        text.read_text().replace('name = "merges-v1"', 'name = "slow"').replace("70]", "60]")
+    )
+    with pytest.raises(InputError, match="different aircraft"):
+        side_by_side([load_scenario("icm-paper-v1"), load_scenario(other)])
+
+
+def test_tiny_mixture_run_logs_each_episode_condition_and_evaluates_per_condition(tmp_path, capsys):
+    path = write(
+        tmp_path,
+        '[[condition]]\nscenario = ["icm-paper-v1", "crossings-v1"]\ncapacity = "none"\n'
+        '[[condition]]\nscenario = "merges-v1"\ncapacity = 7\nweight = 2\n',
+    )
+    out = tmp_path / "run"
+    args = ["train", "--mixture", str(path), "--episodes", "6", "--episodes-per-update", "3"]
+    args += ["--pool-size", "3", "--eval-every", "2", "--eval-episodes", "3"]
+    args += ["--heldout-episodes", "1", "--no-pipeline", "--out", str(out)]
+    res = run_cli(args, capsys)
+    assert res.code == 0, res.err
+    episodes = pd.read_csv(out / "episodes.csv")
+    assert list(episodes["update"]) == [0] * 3 + [1] * 3
+    assert set(episodes["condition"]) <= {0, 1, 2}
+    assert (episodes["table"] == 0).all()  # one table per condition (3 shared among 3)
+    names = {0: "icm-paper-v1 no-DCB high beta", 1: "crossings-v1 no-DCB high beta"}
+    names[2] = "merges-v1 C=7 high beta"
+    assert all(episodes["name"] == episodes["condition"].map(names))
+    evals = pd.read_csv(out / "eval.csv")
+    assert list(evals["update"]) == [1, 1, 1] and list(evals["name"]) == list(names.values())
+    log = pd.read_csv(out / "log.csv")
+    assert np.isnan(log["eval_nmac_per_fh"][0]) and np.isfinite(log["eval_nmac_per_fh"][1])
+    held = json.loads((out / "heldout.json").read_text())
+    assert [c["name"] for c in held["conditions"]] == list(names.values())
+    assert [c["dcb_method"] for c in held["conditions"]] == ["none", "none", "heuristic"]
+    assert all(c["none"]["nmac_per_fh"] is not None for c in held["conditions"])
+    config = json.loads((out / "config.json").read_text())
+    assert [c["weight"] for c in config["train"]["mixture"]] == [0.5, 0.5, 2.0]
+    assert config["tables"]["pool"]["tables_per_condition"] == 1
