@@ -209,3 +209,27 @@ def test_tiny_mixture_run_logs_each_episode_condition_and_evaluates_per_conditio
     config = json.loads((out / "config.json").read_text())
     assert [c["weight"] for c in config["train"]["mixture"]] == [0.5, 0.5, 2.0]
     assert config["tables"]["pool"]["tables_per_condition"] == 1
+
+
+def test_mixture_logs_keep_their_bytes_and_drop_rows_past_the_checkpoint(tmp_path):
+    """episodes.csv and eval.csv are CsvLogs keyed by update: a resume from the checkpoint of
+    update u keeps the rows before u byte for byte and drops the rest (written again)."""
+    from deconflict.rl.mixture import episode_rows
+    from deconflict.rl.train_folder import CsvLog
+
+    mix = (Condition("icm-paper-v1", 7), Condition("merges-v1", None, weight=2.0))
+    log = CsvLog(tmp_path / "episodes.csv")
+    for update in range(3):
+        log.add_rows(episode_rows(update, np.array([0, 3, 5]), mix, per=3))
+    text = (tmp_path / "episodes.csv").read_text()
+    assert text.splitlines()[:3] == [
+        "update,episode,condition,name,table",
+        "0,0,0,icm-paper-v1 C=7 high beta,0",
+        "0,1,1,merges-v1 no-DCB high beta,0",
+    ]
+    again = CsvLog(tmp_path / "episodes.csv")
+    again.load(2)
+    kept = (tmp_path / "episodes.csv").read_text()
+    assert text.startswith(kept) and len(kept.splitlines()) == 1 + 2 * 3
+    again.add_rows(episode_rows(2, np.array([0, 3, 5]), mix, per=3))
+    assert (tmp_path / "episodes.csv").read_text() == text
