@@ -186,22 +186,24 @@ def test_tiny_mixture_run_logs_each_episode_condition_and_evaluates_per_conditio
         '[[condition]]\nscenario = "merges-v1"\ncapacity = 7\nweight = 2\n',
     )
     out = tmp_path / "run"
-    args = ["train", "--mixture", str(path), "--episodes", "6", "--episodes-per-update", "3"]
-    args += ["--pool-size", "3", "--eval-every", "2", "--eval-episodes", "3"]
+    args = ["train", "--mixture", str(path), "--episodes", "4", "--episodes-per-update", "4"]
+    args += ["--pool-size", "3", "--eval-every", "1", "--eval-episodes", "3"]
     args += ["--heldout-episodes", "1", "--no-pipeline", "--out", str(out)]
     res = run_cli(args, capsys)
     assert res.code == 0, res.err
     episodes = pd.read_csv(out / "episodes.csv")
-    assert list(episodes["update"]) == [0] * 3 + [1] * 3
+    assert list(episodes["update"]) == [0] * 4 and list(episodes["episode"]) == [0, 1, 2, 3]
     assert set(episodes["condition"]) <= {0, 1, 2}
     assert (episodes["table"] == 0).all()  # one table per condition (3 shared among 3)
     names = {0: "icm-paper-v1 no-DCB high beta", 1: "crossings-v1 no-DCB high beta"}
     names[2] = "merges-v1 C=7 high beta"
     assert all(episodes["name"] == episodes["condition"].map(names))
     evals = pd.read_csv(out / "eval.csv")
-    assert list(evals["update"]) == [1, 1, 1] and list(evals["name"]) == list(names.values())
+    assert list(evals["update"]) == [0, 0, 0] and list(evals["name"]) == list(names.values())
     log = pd.read_csv(out / "log.csv")
-    assert np.isnan(log["eval_nmac_per_fh"][0]) and np.isfinite(log["eval_nmac_per_fh"][1])
+    # the selection score pools the conditions' tables: NMAC/fh between their extremes
+    pooled = float(log["eval_nmac_per_fh"][0])
+    assert evals["nmac_per_fh"].min() - 1e-9 <= pooled <= evals["nmac_per_fh"].max() + 1e-9
     held = json.loads((out / "heldout.json").read_text())
     assert [c["name"] for c in held["conditions"]] == list(names.values())
     assert [c["dcb_method"] for c in held["conditions"]] == ["none", "none", "heuristic"]

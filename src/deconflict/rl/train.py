@@ -10,6 +10,8 @@ run loses at most the update in progress. Every ``eval_every`` updates the
 greedy policy flies the fixed selection tables; the best one is kept as ``best.pt``.
 At the end, ``best.pt`` flies the held-out tables (:mod:`deconflict.rl.heldout`),
 which took no part in that choice, for the numbers a run reports (``heldout.json``).
+With a mixture (:mod:`deconflict.rl.mixture`), each episode's table comes from a condition
+drawn by weight; ``episodes.csv`` logs it and ``eval.csv`` each evaluation per condition.
 """
 
 from __future__ import annotations
@@ -27,12 +29,10 @@ from typing import Any
 import numpy as np
 import torch
 
-from deconflict.airspace import Network
-from deconflict.demand import generate_schedule, resolve_interval_s
 from deconflict.errors import InputError
 from deconflict.folders import atomic_write_text
 from deconflict.rl.heldout import heldout_report
-from deconflict.rl.mixture import condition_eval_rows, draw_picks, episode_rows, mixture_tables
+from deconflict.rl.mixture import condition_eval_rows, draw_picks, episode_rows
 from deconflict.rl.model import (
     MarlPolicy,
     atomic_torch_save,
@@ -60,28 +60,14 @@ from deconflict.rl.rollout_worker import (
     _separation_counts,
     rollout_seed,
 )
+from deconflict.rl.tables import build_pool as build_pool  # re-exported: tests use it here
+from deconflict.rl.tables import run_tables
 from deconflict.rl.train_config import EVAL_COLUMNS, TrainConfig
 from deconflict.rl.train_folder import TIMING_COLUMNS, CsvLog
 from deconflict.sim import Episode
-from deconflict.strategic import StrategicOptions, make_planner
 from deconflict.tactical.policy import PolicyHook
 
 log = logging.getLogger(__name__)
-
-
-def build_pool(network: Network, cfg: TrainConfig, seed: int, size: int) -> list[Episode]:
-    """Schedule tables with cruise speeds, released by the DCB planner (or Δ only)."""
-    lam = resolve_interval_s(cfg.level, None)
-    planners = [
-        make_planner("separation" if c is None else cfg.dcb_method, StrategicOptions(capacity=c))
-        for c in cfg.capacities
-    ]
-    pool = []
-    for k, seq in enumerate(np.random.SeedSequence(seed).spawn(size)):
-        sched = generate_schedule(network, np.random.default_rng(seq), interval_s=lam)
-        planner = planners[k % len(planners)]
-        pool.append(Episode(sched, planner(sched, network).release_s))
-    return pool
 
 
 class Trainer:
@@ -100,16 +86,9 @@ class Trainer:
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.ppo.learning_rate, eps=1e-5)
         self.rng = np.random.default_rng(np.random.SeedSequence(cfg.seed).spawn(3)[0])
         self.torch_gen = torch.Generator().manual_seed(cfg.seed + 1)
-        if cfg.mixture is None:
-            self.pool = build_pool(self.network, cfg, cfg.seed, cfg.pool_size)
-            self.eval_set = build_pool(self.network, cfg, cfg.selection_seed, cfg.eval_episodes)
-        else:  # condition after condition, on the networks side by side
-            union, mix = self.runner.union, cfg.mixture
-            self.pool = mixture_tables(union, mix, cfg.dcb_method, cfg.seed, cfg.pool_per_condition)
-            self.eval_set = mixture_tables(
-                union, mix, cfg.dcb_method, cfg.selection_seed, cfg.selection_per_condition
-            )
-            self.weights = np.array([c.weight for c in mix])
+        self.pool, self.eval_set = run_tables(cfg, self.runner.union)
+        self.weights = np.array([c.weight for c in cfg.mixture or ()])
+        """Mixture runs: the weight of each condition."""
         self.update = 0
         self.best_score = float("inf")
         self.reward_rms = RunningMeanStd()
