@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 
 import numpy as np
 import pytest
@@ -59,3 +60,17 @@ def test_listed_and_shown_by_the_cli(name, capsys):
     assert name in run_cli(["scenario", "list"], capsys).out
     shown = run_cli(["scenario", "show", name], capsys)
     assert shown.code == 0 and name in shown.out
+
+
+@pytest.mark.parametrize("name", ["merges-v1", "crossings-v1"])
+def test_each_ships_its_own_measured_p_mac_given_nmac(name):
+    from deconflict.airspace.scenarios import safety_constants_path
+    from deconflict.metrics.basis import get_basis, resolve_mac_model
+
+    path = safety_constants_path(name)
+    assert path is not None and path.name == f"{name}.pmac.json"
+    model = resolve_mac_model(None, get_basis("default"), name, path)
+    # read, checked to be measured on this network, and not icm-paper-v1's values
+    assert model.p_values and all(v.scenario == name for v in model.p_values)
+    encounter = json.loads(path.read_text())["bases"]["encounter"]["p_mac_given_nmac"]
+    assert 0 < encounter < 1 and encounter != pytest.approx(0.2641, abs=1e-3)
