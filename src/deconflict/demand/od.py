@@ -127,6 +127,25 @@ def _matrix(raw: Any, src: str) -> dict[tuple[str, str], int]:
     return out
 
 
+def scenario_od_model(scenario: str | Path) -> ODDemand:
+    """The origin-destination demand model stored with ``scenario`` (``<name>.demand.toml``),
+    for ``--generator od``.
+
+    Raises:
+        InputError: the scenario has none.
+    """
+    from deconflict.airspace.scenarios import demand_model_path
+
+    path = demand_model_path(scenario)
+    if path is None:
+        raise InputError(
+            f"--generator od needs an origin-destination demand model beside the scenario "
+            f"('{scenario}' has no <name>.demand.toml; dfw-city-v1 ships one, and "
+            "`deconflict scenario demand --help` describes the format)"
+        )
+    return load_od_demand(path)
+
+
 def generate_od_schedule(
     demand: ODDemand, network: Network, rng: np.random.Generator, source: str = "<demand>"
 ) -> Schedule:

@@ -41,10 +41,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from deconflict.checks import BETA, FLIGHTS_PER_ROUTE, INTERVAL_S, POSITIVE_INT, SEED
-from deconflict.demand.levels import DEMAND_LEVELS_S, GENERATOR_NAMES, OD_GENERATOR
+from deconflict.checks import POSITIVE_INT, SEED
+from deconflict.demand.levels import OD_GENERATOR
 from deconflict.demand.uncertainty import Uncertainty
 from deconflict.errors import InputError
+from deconflict.experiments.sections import DemandConfig, MetricsConfig
 from deconflict.experiments.tomlfile import (
     check_type,
     drop_none,
@@ -52,7 +53,6 @@ from deconflict.experiments.tomlfile import (
     relative_to,
     section,
 )
-from deconflict.metrics.basis import ACAS_X_RISK_RATIO, BASES
 from deconflict.sim.config import SimConfig
 from deconflict.strategic.options import (
     STRATEGIC_METHODS,
@@ -63,67 +63,11 @@ from deconflict.tactical.options import TacticalOptions
 
 if TYPE_CHECKING:
     from deconflict.airspace.network import Network
-    from deconflict.demand.od import ODDemand
     from deconflict.experiments.montecarlo import MonteCarloSpec
     from deconflict.metrics.basis import MacModel
 
 TACTICAL_METHOD_NAMES = ("none", "rule", "marl")
 """Tactical methods (the method registry's names; checked against it in the tests)."""
-
-
-@dataclass(frozen=True)
-class DemandConfig:
-    """Where each run's flights come from."""
-
-    level: str | None = "high"
-    """Demand level (``high``, ``medium``, ``low``); ignored when ``interval_s`` is given."""
-    interval_s: float | None = None
-    """Custom mean inter-departure time λ per route [s]."""
-    generator: str = "beta"
-    """Departure-time generator (``beta``, ``poisson``, ``uniform``), or ``od``: each run draws a
-    day of the scenario's origin-destination demand model (``<scenario>.demand.toml``), and
-    ``level``, ``interval_s`` and ``flights_per_route`` are unused."""
-    flights_per_route: int = 10
-    """Flights per route and run."""
-    files: tuple[str, ...] = ()
-    """Demand CSVs instead of a generator: one file is flown by every run, several by one run
-    each."""
-
-    def __post_init__(self) -> None:
-        if self.interval_s is None and self.level not in DEMAND_LEVELS_S:
-            raise InputError(
-                f"unknown demand level '{self.level}': use one of {', '.join(DEMAND_LEVELS_S)} "
-                "or give interval_s"
-            )
-        INTERVAL_S.check("interval_s (--interval)", self.interval_s)
-        FLIGHTS_PER_ROUTE.check("flights_per_route (--flights-per-route)", self.flights_per_route)
-        if self.generator not in GENERATOR_NAMES:
-            raise InputError(
-                f"unknown demand generator '{self.generator}' (--generator): use one of "
-                f"{', '.join(GENERATOR_NAMES)}"
-            )
-        if self.files and self.generator == OD_GENERATOR:
-            raise InputError(
-                "--generator od draws each run's day from the scenario's demand model; with "
-                "--demand files there is nothing to draw: give one or the other"
-            )
-
-
-@dataclass(frozen=True)
-class MetricsConfig:
-    """How the safety numbers are counted and estimated."""
-
-    basis: str = "default"
-    """Basis of the safety numbers (:data:`~deconflict.metrics.basis.BASES`)."""
-    p_mac: str | None = None
-    """P(MAC|NMAC) override (``--p-mac`` text); None = the value stored with the scenario."""
-    beta: float = ACAS_X_RISK_RATIO
-    """ACAS X risk ratio β."""
-
-    def __post_init__(self) -> None:
-        if self.basis not in BASES:
-            raise InputError(f"unknown basis '{self.basis}': use one of {', '.join(BASES)}")
-        BETA.check("beta (--beta)", self.beta)
 
 
 @dataclass(frozen=True)
@@ -243,24 +187,11 @@ class ExperimentConfig:
 
         return load_scenario(self.scenario)
 
-    def _od_model(self) -> ODDemand:
-        """The scenario's origin-destination demand model, for ``generator = "od"``."""
-        from deconflict.airspace.scenarios import demand_model_path
-        from deconflict.demand.od import load_od_demand
-
-        path = demand_model_path(self.scenario)
-        if path is None or not path.is_file():
-            raise InputError(
-                f"--generator od needs an origin-destination demand model beside the scenario "
-                f"('{self.scenario}' has no <name>.demand.toml; dfw-city-v1 ships one, and "
-                "`deconflict scenario demand --help` describes the format)"
-            )
-        return load_od_demand(path)
-
     def build(self, network: Network | None = None, first_run: int = 0) -> MonteCarloSpec:
         """The Monte Carlo spec of the first pass (demand read, planner and policy built)."""
         from deconflict.demand import load_schedule
         from deconflict.demand.levels import resolve_interval_s
+        from deconflict.demand.od import scenario_od_model
         from deconflict.experiments.montecarlo import DemandSpec, MonteCarloSpec
         from deconflict.methods import make_hook_factory
         from deconflict.strategic.registry import make_planner
@@ -275,7 +206,7 @@ class ExperimentConfig:
             schedule=tables[0] if len(tables) == 1 else None,
             schedules=tables if len(tables) > 1 else (),
             sources=d.files if len(tables) > 1 else (),
-            od=self._od_model() if d.generator == OD_GENERATOR else None,
+            od=scenario_od_model(self.scenario) if d.generator == OD_GENERATOR else None,
         )
         if self.strategic.eta_model is not None:  # refused before any episode flies
             from deconflict.strategic.eta_model import EtaModel
