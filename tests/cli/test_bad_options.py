@@ -8,6 +8,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import typer
 
@@ -286,11 +287,32 @@ def test_ctrl_c_says_interrupted_and_exits_130(tmp_path, monkeypatch, capsys):
 
 def test_huge_batch_is_refused_before_allocating():
     from deconflict.errors import InputError
-    from deconflict.sim.separation import SeparationMonitor, pair_memory_bytes
+    from deconflict.sim.separation import DenseSeparationMonitor, pair_memory_bytes
 
     assert pair_memory_bytes(1, 1_000_000, 3) > 900 * 2**30
     with pytest.raises(InputError, match=r"GiB.*--flights-per-route.*--batch-size"):
-        SeparationMonitor(1, 1_000_000, (500.0, 150.0, 10.0))
+        DenseSeparationMonitor(1, 1_000_000, (500.0, 150.0, 10.0))
+
+
+def test_demand_too_large_for_the_memory_limit_is_refused_before_any_work(monkeypatch):
+    from deconflict.airspace import load_scenario
+    from deconflict.demand import Schedule
+    from deconflict.errors import InputError
+    from deconflict.sim import Episode, Simulator
+    from deconflict.sim.memory import flight_memory_bytes
+
+    monkeypatch.setenv("DECONFLICT_PAIR_MEMORY_GIB", "1")
+    n = 2_000_000  # 2 GB of flights at about 1 kB each: over 1 GiB
+    assert flight_memory_bytes(1, n, slots=False) > 2**30
+    schedule = Schedule(
+        flight_id=np.zeros(n, dtype=object),
+        route=np.zeros(n, dtype=np.int64),
+        scheduled_departure_s=np.zeros(n),
+        cruise_speed_mps=np.full(n, 30.0),
+    )
+    sim = Simulator(load_scenario("icm-paper-v1"))
+    with pytest.raises(InputError, match=r"2,000,000 flights.*GiB.*split the demand file"):
+        sim.run([Episode(schedule, np.zeros(n))])
 
 
 def test_simulate_over_the_memory_limit_exits_2(tmp_path, monkeypatch, capsys):

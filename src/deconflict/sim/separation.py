@@ -11,6 +11,13 @@ through a threshold between samples.
 A broad phase skips pairs that cannot come within the largest threshold: no
 point of a path in the step is farther from its end point than the distance
 flown in the step.
+
+:class:`SeparationMonitor` finds the near pairs with a uniform grid over the airborne
+aircraft and keeps state only for open encounters (:mod:`deconflict.sim.broadphase` says
+why), so its memory and time follow the traffic in the air. :class:`DenseSeparationMonitor`
+is the earlier kernel, with state for every pair of slots (O(batch × n²) memory, a check
+before allocating); it stays as the reference the sparse one is tested and benchmarked
+against.
 """
 
 from __future__ import annotations
@@ -21,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from deconflict.errors import InputError
+from deconflict.sim.broadphase import sparse_separation_kernel
 from deconflict.sim.kernel import separation_kernel
 
 LEVELS = ("lowc", "nmac", "mac")
@@ -96,7 +104,7 @@ _BYTES_PER_PAIR_LEVEL = 1 + 8 + 8 + 8
 
 
 def pair_memory_bytes(batch: int, n_max: int, levels: int) -> int:
-    """Bytes of the O(batch × n_max²) pair state of :class:`SeparationMonitor`."""
+    """Bytes of the O(batch × n_max²) pair state of :class:`DenseSeparationMonitor`."""
     pairs = n_max * (n_max - 1) // 2
     return pairs * (_BYTES_PER_PAIR + batch * levels * _BYTES_PER_PAIR_LEVEL)
 
@@ -137,8 +145,8 @@ def check_pair_memory(batch: int, n_max: int, levels: int) -> None:
         )
 
 
-class SeparationMonitor:
-    """Finds every threshold encounter of every pair, exactly, and logs them.
+class DenseSeparationMonitor:
+    """Finds every threshold encounter of every pair, exactly, and logs them (dense pair state).
 
     It also counts, at sampled instants, the pairs inside each threshold (the
     paper basis, SPEC §3.1): at every whole second and at every decision
@@ -179,8 +187,13 @@ class SeparationMonitor:
         self.pairs_examined = 0
         """Pairs that passed the broad phase, over the whole run (diagnostics)."""
 
-    def update(self, step: int, t0_s: float, paths: StepPaths) -> None:
-        """Process the step with index ``step`` that starts at time ``t0_s`` [s]."""
+    def update(
+        self, step: int, t0_s: float, paths: StepPaths, flight: np.ndarray | None = None
+    ) -> None:
+        """Process the step with index ``step`` that starts at time ``t0_s`` [s].
+
+        Slots are flights here: ``flight`` must be None or ``arange(n_max)`` in every row.
+        """
         ended, examined = separation_kernel(
             step,
             t0_s,
@@ -236,3 +249,158 @@ class SeparationMonitor:
                 for k in EVENT_COLUMNS
             }
         return {k: np.concatenate([r[k] for r in self._rows]) for k in EVENT_COLUMNS}
+
+
+_EMPTY_EVENTS = {
+    k: np.zeros(0, dtype=float if k.endswith(("_s", "_m")) else np.int64) for k in EVENT_COLUMNS
+}
+
+
+class EventLog:
+    """Separation events as growing column buffers: rows are appended in place (capacity
+    doubles), and :meth:`columns` returns views, so the log is never held twice."""
+
+    def __init__(self) -> None:
+        self._n = 0
+        self._cols = {k: v.copy() for k, v in _EMPTY_EVENTS.items()}
+
+    def __len__(self) -> int:
+        return self._n
+
+    def append(self, rows: dict[str, np.ndarray]) -> None:
+        """Append rows given as one array per column of :data:`EVENT_COLUMNS`."""
+        k = len(rows["episode"])
+        if not k:
+            return
+        need = self._n + k
+        for name, col in self._cols.items():
+            if need > len(col):
+                grown = np.empty(max(need, 2 * len(col), 1024), dtype=col.dtype)
+                grown[: self._n] = col[: self._n]
+                self._cols[name] = col = grown
+            col[self._n : need] = rows[name]
+        self._n = need
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The log so far, one view per column of :data:`EVENT_COLUMNS`."""
+        return {k: v[: self._n] for k, v in self._cols.items()}
+
+
+class SeparationMonitor:
+    """Exact separation with a grid broad phase and pair state only for open encounters.
+
+    The same encounters, counts and event order as :class:`DenseSeparationMonitor` (see
+    there for the definitions), with events in flight indices, not slots: slot ``n`` of
+    episode ``b`` holds flight ``flight[b, n]`` of that episode, so slots can be reused.
+
+    Args:
+        batch: episodes.
+        n_flights: the most flights in one episode (flight indices are below it).
+        thresholds_m: (LoWC, NMAC, MAC) [m], decreasing.
+        dt_s: step [s].
+        steps_per_decision: steps per decision interval.
+    """
+
+    def __init__(
+        self,
+        batch: int,
+        n_flights: int,
+        thresholds_m: tuple[float, ...],
+        dt_s: float = 1.0,
+        steps_per_decision: int = 5,
+    ) -> None:
+        self.thresholds_m = np.asarray(thresholds_m, dtype=float)  # (levels,) [m], decreasing
+        self.dt_s = dt_s
+        self.steps_per_decision = steps_per_decision
+        if batch * float(n_flights) ** 2 >= 2.0**62:
+            raise InputError(
+                f"{batch} episode(s) of {n_flights:,} flights are too many to number their "
+                "pairs in 64 bits: fly fewer episodes together (--batch-size)"
+            )
+        self.n_flights = max(int(n_flights), 1)
+        levels = len(self.thresholds_m)
+        self._instant = np.zeros((batch, levels), dtype=np.int64)
+        self.samples_1s = np.zeros((batch, levels), dtype=np.int64)
+        """Pairs inside each threshold, summed over the whole-second instants, (batch, levels)."""
+        self.samples_decision = np.zeros((batch, levels), dtype=np.int64)
+        """Pairs inside each threshold, summed over the decision instants, (batch, levels)."""
+        self._key = np.zeros(0, dtype=np.int64)  # (K,) open encounters, sorted
+        self._inside = np.zeros((0, levels), dtype=bool)  # (K, levels)
+        self._first = np.zeros((0, levels), dtype=np.int64)
+        self._min_d = np.zeros((0, levels))  # [m]
+        self._t_min = np.zeros((0, levels))  # [s]
+        self.log = EventLog()
+        self.pairs_examined = 0
+        """Pairs that passed the broad phase, over the whole run (diagnostics)."""
+
+    @property
+    def open_encounters(self) -> int:
+        """Pairs inside some threshold at the end of the last step (the pair state's rows)."""
+        return len(self._key)
+
+    def update(self, step: int, t0_s: float, paths: StepPaths, flight: np.ndarray) -> None:
+        """Process step ``step`` starting at ``t0_s`` [s]; ``flight`` (batch, n_slots) maps
+        slots to flight indices."""
+        out = sparse_separation_kernel(
+            step,
+            t0_s,
+            self.thresholds_m,
+            _BROAD_PHASE_SLACK_M,
+            flight,
+            self.n_flights,
+            paths.active,
+            paths.t_start,
+            paths.t_kink,
+            paths.t_end,
+            paths.p_start,
+            paths.p_kink,
+            paths.p_end,
+            paths.flown_m,
+            paths.stays,
+            self._key,
+            self._inside,
+            self._first,
+            self._min_d,
+            self._t_min,
+            self._instant,
+        )
+        self._key, self._inside, self._first, self._min_d, self._t_min = out[:5]
+        ended_int, ended_flt, examined = out[5], out[6], out[7]
+        self.pairs_examined += examined
+        t_end = t0_s + self.dt_s
+        if abs(t_end - round(t_end)) < 1e-9:
+            self.samples_1s += self._instant
+        if (step + 1) % self.steps_per_decision == 0:
+            self.samples_decision += self._instant
+        if len(ended_int):
+            self._emit(ended_int, ended_flt, step)
+
+    def _emit(self, ints: np.ndarray, flts: np.ndarray, last_step: int) -> None:
+        self.log.append(
+            {
+                "episode": ints[:, 0],
+                "flight_a": ints[:, 1],
+                "flight_b": ints[:, 2],
+                "level": ints[:, 3],
+                "first_step": ints[:, 4],
+                "last_step": np.full(len(ints), last_step, dtype=np.int64),
+                "min_distance_m": flts[:, 0],
+                "t_min_s": flts[:, 1],
+            }
+        )
+
+    def close(self, last_step: int) -> dict[str, np.ndarray]:
+        """Flush encounters still open after ``last_step``; return the event log columns."""
+        k, level = np.nonzero(self._inside)
+        if k.size:
+            key = self._key[k]
+            f2 = self.n_flights * self.n_flights
+            b, rest = key // f2, key % f2
+            ints = np.stack(
+                [b, rest // self.n_flights, rest % self.n_flights, level, self._first[k, level]],
+                axis=1,
+            )
+            flts = np.stack([self._min_d[k, level], self._t_min[k, level]], axis=1)
+            self._emit(ints, flts, last_step)
+            self._inside[:] = False
+        return self.log.columns()

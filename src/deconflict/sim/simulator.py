@@ -2,17 +2,25 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from deconflict.airspace.network import Network
 from deconflict.errors import InputError
+from deconflict.sim.broadphase import sparse_collision_kernel
 from deconflict.sim.config import ON_MAC_MODES, SimConfig  # noqa: F401  (re-exported)
 from deconflict.sim.kernel import advance_kernel, collision_kernel, truncate_paths
+from deconflict.sim.memory import check_flight_memory
 from deconflict.sim.routes import RouteTable
-from deconflict.sim.separation import _BROAD_PHASE_SLACK_M, SeparationMonitor, StepPaths
+from deconflict.sim.separation import (
+    _BROAD_PHASE_SLACK_M,
+    DenseSeparationMonitor,
+    SeparationMonitor,
+    StepPaths,
+)
+from deconflict.sim.slots import SlotPool
 from deconflict.sim.state import (  # Episode: re-exported, it lived here
     ARRIVED,
     WAITING,
@@ -62,12 +70,46 @@ class SimResult:
     """Pairs inside (LoWC, NMAC, MAC) summed over whole-second instants, (batch, 3)."""
     samples_decision: np.ndarray | None = None
     """Pairs inside (LoWC, NMAC, MAC) summed over decision instants, (batch, 3)."""
+    slots: int = 0
+    """Slots per episode the simulation used: the most flights in the air in one step with
+    reused slots, the flights per episode without."""
+
+
+REUSE_MIN_FLIGHTS = 256
+"""``run`` reuses slots (:mod:`deconflict.sim.slots`) from this many flights per episode on;
+below it one slot per flight costs less than seating and retiring flights every step."""
+
+
+PAIR_STATES: dict[
+    str, tuple[type[SeparationMonitor] | type[DenseSeparationMonitor], Callable[..., np.ndarray]]
+] = {
+    "sparse": (SeparationMonitor, sparse_collision_kernel),
+    "dense": (DenseSeparationMonitor, collision_kernel),
+}
+"""Pair-state kernels: the grid broad phase with state for open encounters only, and the
+earlier all-pairs kernels (state for every pair of slots, O(n²) memory). Both give the same
+events (``tests/sim/test_sparse.py``)."""
+
+DENSE_MAX_FLIGHTS = 64
+"""``pairs="auto"`` uses the dense kernels up to this many flights per episode: there its
+pair state is small (64 flights: 2,016 pairs, 150 kB per episode) and it is about 10 %
+faster than merging the sparse state every step (icm-paper-v1, batch 64,
+``benchmarks/city_scale.py``); above it the sparse kernels."""
 
 
 class Simulator:
-    """Steps a batch of episodes on one network; owns its state, clock and event log."""
+    """Steps a batch of episodes on one network; owns its state, clock and event log.
 
-    def __init__(self, network: Network, config: SimConfig | None = None) -> None:
+    ``pairs`` picks the pair-state kernels (:data:`PAIR_STATES`, or ``"auto"``: dense up to
+    :data:`DENSE_MAX_FLIGHTS` flights per episode, sparse above).
+    """
+
+    def __init__(
+        self, network: Network, config: SimConfig | None = None, pairs: str = "auto"
+    ) -> None:
+        if pairs != "auto" and pairs not in PAIR_STATES:
+            raise ValueError(f"pairs must be auto, {', '.join(PAIR_STATES)} (got {pairs!r})")
+        self.pairs = pairs
         self.network = network
         self.config = config or SimConfig()
         self.routes = RouteTable.from_network(network)
@@ -80,12 +122,34 @@ class Simulator:
                 f"than one step at maximum speed ({reach:.0f} m): use a smaller dt_s"
             )
 
-    def run(self, episodes: Sequence[Episode], hooks: Sequence[DecisionHook] = ()) -> SimResult:
+    def run(
+        self,
+        episodes: Sequence[Episode],
+        hooks: Sequence[DecisionHook] = (),
+        reuse_slots: bool | None = None,
+    ) -> SimResult:
         """Simulate ``episodes`` together until every flight has arrived (or the time limit).
 
         At every decision instant each hook sees the state and its controls are applied.
+        ``reuse_slots`` (None: from :data:`REUSE_MIN_FLIGHTS` flights per episode on, when
+        there are no hooks and no recorded trajectories) flies the airborne aircraft in
+        reused slots (:class:`~deconflict.sim.slots.SlotPool`); the result is the same.
+        Hooks see, and may re-time, waiting flights, so they need one slot per flight.
         """
-        batch = self.start(episodes)
+        n_flights = max((len(e.schedule) for e in episodes), default=0)
+        plain = not hooks and not self.config.record_trajectories
+        plain &= self.pair_state(n_flights) == "sparse"
+        if reuse_slots is None:
+            reuse_slots = plain and n_flights >= REUSE_MIN_FLIGHTS
+        elif reuse_slots and not plain:
+            raise ValueError("reused slots need no hooks, no trajectories and sparse pairs")
+        if reuse_slots:
+            if not episodes:
+                raise InputError("no episodes to simulate")
+            ledger = self._initial_state(episodes, slots=False)
+            batch = RunningBatch(self, episodes, ledger, SlotPool(ledger, self.routes.vertices_m))
+        else:
+            batch = self.start(episodes)
         while not batch.done:
             if batch.at_decision:
                 for hook in hooks:
@@ -95,17 +159,27 @@ class Simulator:
             batch.step()
         return batch.finish()
 
+    def pair_state(self, n_flights: int) -> str:
+        """The pair-state kernels (a key of :data:`PAIR_STATES`) for episodes of up to
+        ``n_flights`` flights."""
+        if self.pairs != "auto":
+            return self.pairs
+        return "dense" if n_flights <= DENSE_MAX_FLIGHTS else "sparse"
+
     def start(self, episodes: Sequence[Episode]) -> RunningBatch:
         """Begin a batch that the caller steps itself (environments, training loops)."""
         if not episodes:
             raise InputError("no episodes to simulate")
         return RunningBatch(self, episodes, self._initial_state(episodes))
 
-    def _initial_state(self, episodes: Sequence[Episode]) -> TrafficState:
+    def _initial_state(self, episodes: Sequence[Episode], slots: bool = True) -> TrafficState:
+        """Every flight of ``episodes``, waiting, (batch, most flights); ``slots``: it will be
+        simulated in place (step buffers too), else it is a :class:`SlotPool`'s ledger."""
         batch = len(episodes)
         n_max = max(len(e.schedule) for e in episodes)
         if n_max == 0:
             raise InputError("every episode is empty: the demand has no flights")
+        check_flight_memory(batch, n_max, slots)
         exists = np.zeros((batch, n_max), dtype=bool)
         route = np.zeros((batch, n_max), dtype=np.int64)
         cruise = np.ones((batch, n_max))
@@ -204,17 +278,22 @@ class RunningBatch:
     """A batch of episodes in flight: its state, clock, separation monitor and recordings."""
 
     def __init__(
-        self, simulator: Simulator, episodes: Sequence[Episode], state: TrafficState
+        self,
+        simulator: Simulator,
+        episodes: Sequence[Episode],
+        state: TrafficState,
+        pool: SlotPool | None = None,
     ) -> None:
         self.simulator = simulator
         self.episodes = tuple(episodes)
-        self.state = state
+        self._pool = pool
+        self._ledger = state
+        """Every flight, (batch, n_flights): the simulated state itself without a pool."""
         cfg = simulator.config
-        self.monitor = SeparationMonitor(
-            *state.shape, cfg.thresholds_m, cfg.dt_s, cfg.steps_per_decision
-        )
-        self._paths = StepPaths.empty(*state.shape)
-        self._paths.p_end = state.xy_m  # the kernel leaves each flight's path end in state.xy_m
+        monitor, self._collision_kernel = PAIR_STATES[simulator.pair_state(state.shape[1])]
+        self.monitor: SeparationMonitor | DenseSeparationMonitor
+        self.monitor = monitor(*state.shape, cfg.thresholds_m, cfg.dt_s, cfg.steps_per_decision)
+        self._bind(pool.state if pool is not None else state)
         self._record: list[tuple[np.ndarray, np.ndarray]] = []
         self._max_steps = int(np.ceil(cfg.max_duration_s / cfg.dt_s))
         self.steps = 0
@@ -222,6 +301,24 @@ class RunningBatch:
         self.airborne_steps = 0
         """Aircraft-steps flown so far."""
         self._remaining = int(np.count_nonzero(state.exists & (state.status != ARRIVED)))
+
+    def _bind(self, state: TrafficState) -> None:
+        """Simulate ``state`` (slots): step buffers of its shape, and its slot -> flight map."""
+        self.state = state
+        self._paths = StepPaths.empty(*state.shape)
+        self._paths.p_end = state.xy_m  # the kernel leaves each flight's path end in state.xy_m
+        if self._pool is None:
+            self._flight = np.broadcast_to(np.arange(state.shape[1]), state.shape)
+
+    @property
+    def paths(self) -> StepPaths:
+        """Every slot's path in the last step (entries of inactive slots are stale)."""
+        return self._paths
+
+    @property
+    def flight(self) -> np.ndarray:
+        """Flight index held by each slot in the last step, (batch, n_slots)."""
+        return self._flight
 
     @property
     def t_s(self) -> float:
@@ -247,11 +344,19 @@ class RunningBatch:
         if self.simulator.config.record_trajectories:
             self._record.append(_snapshot(self.state))
         t = self.t_s
+        pool = self._pool
+        if pool is not None:
+            if pool.admit(t, self.simulator.config.dt_s):
+                self._bind(pool.state)
+            self._flight = pool.flight
         flying, self._remaining = self.simulator._advance(t, self.state, self._paths)
         self.airborne_steps += flying
         if self.simulator.config.on_mac != "continue":
             self._collide(t)
-        self.monitor.update(self.steps, t, self._paths)
+        self.monitor.update(self.steps, t, self._paths, self._flight)
+        if pool is not None:
+            pool.retire()
+            self._remaining += pool.queued
         self.steps += 1
 
     def _collide(self, t: float) -> None:
@@ -262,7 +367,7 @@ class RunningBatch:
         (they have left the simulation) with ``collide_s`` set and no arrival time.
         """
         cfg, paths, st = self.simulator.config, self._paths, self.state
-        hits = collision_kernel(
+        hits = self._collision_kernel(
             cfg.mac_m,
             _BROAD_PHASE_SLACK_M,
             paths.active,
@@ -277,7 +382,11 @@ class RunningBatch:
         if not len(hits):
             return
         removed: dict[tuple[int, int], float] = {}
-        for b, i, j, tc in hits[np.lexsort((hits[:, 3], hits[:, 0]))]:
+        hb, hi, hj = (hits[:, k].astype(np.int64) for k in range(3))
+        fi, fj = self._flight[hb, hi], self._flight[hb, hj]
+        # Time order; ties by flight pair, as with one slot per flight.
+        order = np.lexsort((np.maximum(fi, fj), np.minimum(fi, fj), hits[:, 3], hb))
+        for b, i, j, tc in hits[order]:
             pair = ((int(b), int(i)), (int(b), int(j)))
             if any(removed.get(f, np.inf) < tc for f in pair):
                 continue  # one of the two had already collided with another aircraft
@@ -285,7 +394,8 @@ class RunningBatch:
             if cfg.on_mac == "remove-both":
                 victims = pair
             else:
-                later = (st.depart_s[pair[1]], pair[1][1]) > (st.depart_s[pair[0]], pair[0][1])
+                f0, f1 = (int(self._flight[p]) for p in pair)
+                later = (st.depart_s[pair[1]], f1) > (st.depart_s[pair[0]], f0)
                 victims = (pair[1],) if later else (pair[0],)
             for v in victims:
                 removed[v] = min(removed.get(v, np.inf), float(tc))
@@ -321,6 +431,8 @@ class RunningBatch:
         cfg = self.simulator.config
         if cfg.record_trajectories:
             self._record.append(_snapshot(self.state))
+        if self._pool is not None:
+            self._pool.retire(everything=True)
         events = self.monitor.close(self.steps - 1)
         trajectories = None
         if self._record:
@@ -331,16 +443,17 @@ class RunningBatch:
             )
         return SimResult(
             episodes=self.episodes,
-            state=self.state,
+            state=self._ledger,
             events=events,
             config=cfg,
             steps=self.steps,
             end_s=self.t_s,
-            route_length_m=self.simulator.routes.length_m[self.state.route],
+            route_length_m=self.simulator.routes.length_m[self._ledger.route],
             airborne_steps=self.airborne_steps,
             trajectories=trajectories,
             samples_1s=self.monitor.samples_1s,
             samples_decision=self.monitor.samples_decision,
+            slots=self._pool.peak if self._pool is not None else self.state.shape[1],
         )
 
 
