@@ -10,10 +10,10 @@ one axis tests every aircraft in a strip of width ``h`` across the whole city: o
 network, where traffic concentrates on lines, a corridor along the sweep axis puts all its
 aircraft in each other's strip and the sweep degrades towards the dense O(m²) loop. The grid
 does not depend on orientation. Cells are found by sorting the aircraft by cell key
-(O(m log m)) and binary search, so no grid array is allocated and the city's extent does
-not matter. Below :data:`GRID_MIN_AIRBORNE` aircraft in an episode the plain double loop is
-faster than building the grid and is used instead; both give the same pairs, since the exact
-reach test decides either way.
+(O(m log m)) and sweeping pointers along the sorted keys, so no grid array is allocated and
+the city's extent does not matter. Below :data:`GRID_MIN_AIRBORNE` aircraft in an episode
+the plain double loop is faster than building the grid and is used instead; both give the
+same pairs, since the exact reach test decides either way.
 
 Pair state. Every encounter that is open at the end of a step involves two aircraft that
 were inside the threshold at that instant, so the next step's broad phase finds the pair
@@ -126,6 +126,11 @@ def _grid_pairs(
     key = (cx - x0) * ny + (cy - y0)
     order = np.argsort(key)
     sk = key[order]
+    # The three range ends below only grow with the key, so they are found by pointers that
+    # sweep forward once (O(m) in all) rather than by binary search.
+    hi_own = 0
+    lo_nb = 0
+    hi_nb = 0
     for s in range(m):
         a = order[s]
         i = idx[a]
@@ -136,9 +141,13 @@ def _grid_pairs(
         lo_next = k + ny - 1 if row > 0 else k + ny
         hi_next = k + ny + 1 if row < ny - 1 else k + ny
         up = k + 1 if row < ny - 1 else k
-        hi_own = np.searchsorted(sk, up, side="right")
-        lo_nb = np.searchsorted(sk, lo_next)
-        hi_nb = np.searchsorted(sk, hi_next, side="right")
+        while hi_own < m and sk[hi_own] <= up:
+            hi_own += 1
+        while lo_nb < m and sk[lo_nb] < lo_next:
+            lo_nb += 1
+        hi_nb = max(hi_nb, lo_nb)
+        while hi_nb < m and sk[hi_nb] <= hi_next:
+            hi_nb += 1
         for t in range(s + 1, hi_own + hi_nb - lo_nb):
             u = t if t < hi_own else lo_nb + t - hi_own
             j = idx[order[u]]
@@ -154,14 +163,45 @@ def _grid_pairs(
 
 
 @_jit
+def near_candidates(
+    active: np.ndarray, p_end: np.ndarray, flown: np.ndarray, broad: float
+) -> np.ndarray:
+    """Slot pairs of every episode that may come within ``broad`` [m] in the step
+    (:func:`candidate_pairs`): rows (episode, i, j), i < j, shape (k, 3).
+
+    One list serves the collision pass and the separation pass of a step: a collision only
+    shortens paths, so the pairs of the shortened paths that can come near are among these.
+    """
+    batch, n_slots = active.shape
+    idx = np.empty(n_slots, dtype=np.int64)
+    cand = np.empty((min(4 * n_slots + 64, 1 << 20), 2), dtype=np.int64)  # rarely regrown
+    out = np.empty((256, 3), dtype=np.int64)
+    n_out = 0
+    for b in range(batch):
+        m = 0
+        for n in range(n_slots):
+            if active[b, n]:
+                idx[m] = n
+                m += 1
+        cand, n_cand = candidate_pairs(b, idx, m, p_end, flown, broad, cand)
+        if n_out + n_cand > out.shape[0]:
+            out = _resize(out, n_out, 2 * (n_out + n_cand))
+        for c in range(n_cand):
+            out[n_out, 0] = b
+            out[n_out, 1] = cand[c, 0]
+            out[n_out, 2] = cand[c, 1]
+            n_out += 1
+    return out[:n_out]
+
+
+@_jit
 def sparse_separation_kernel(
     step: int,
     t0: float,
     thresholds: np.ndarray,
-    margin: float,
+    candidates: np.ndarray,
     flight: np.ndarray,
     n_flights: int,
-    active: np.ndarray,
     t_start: np.ndarray,
     t_kink: np.ndarray,
     t_end: np.ndarray,
@@ -179,6 +219,7 @@ def sparse_separation_kernel(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
     """One step of exact separation with sparse pair state (see the module docstring).
 
+    ``candidates`` (k, 3) are the pairs of :func:`near_candidates` for the largest threshold.
     ``flight`` (batch, n_slots) is the flight index (within its episode) held by each slot.
     ``open_*`` are the open encounters after the previous step: keys (K,) sorted ascending,
     and per level (K, levels) the inside flag, first step, minimum distance [m] and its time
@@ -187,49 +228,31 @@ def sparse_separation_kernel(
     Returns (new open key, inside, first, min, tmin; ended episode, flight_a, flight_b,
     level, first step, min distance, its time; pairs examined exactly).
     """
-    batch, n_slots = active.shape
     n_levels = thresholds.shape[0]
-    broad = thresholds[0] + margin
-    idx = np.empty(n_slots, dtype=np.int64)
-    cand = np.empty((64, 2), dtype=np.int64)
-    near_key = np.empty(64, dtype=np.int64)
-    near_f = np.empty((64, 3))  # dist [m], t of min [s], distance at the common end [m]
-    near_stay = np.empty(64, dtype=np.bool_)
-    near_b = np.empty(64, dtype=np.int64)
+    n_cand = candidates.shape[0]
+    near_key = np.empty(n_cand, dtype=np.int64)
+    near_f = np.empty((n_cand, 3))  # dist [m], t of min [s], distance at the common end [m]
+    near_stay = np.empty(n_cand, dtype=np.bool_)
+    near_b = np.empty(n_cand, dtype=np.int64)
     n_near = 0
-    n_exact = 0
     instant[:] = 0
-    for b in range(batch):
-        m = 0
-        for n in range(n_slots):
-            if active[b, n]:
-                idx[m] = n
-                m += 1
-        cand, n_cand = candidate_pairs(b, idx, m, p_end, flown, broad, cand)
-        if n_near + n_cand > near_key.shape[0]:  # room for every candidate of the episode
-            size = 2 * (n_near + n_cand)
-            near_key = _resize(near_key, n_near, size)
-            near_f = _resize(near_f, n_near, size)
-            near_stay = _resize(near_stay, n_near, size)
-            near_b = _resize(near_b, n_near, size)
-        for c in range(n_cand):
-            i, j = cand[c, 0], cand[c, 1]
-            n_exact += 1
-            dist, tm, d_end, overlap = pair_closest(
-                b, i, j, t_start, t_kink, t_end, p_start, p_kink, p_end
-            )
-            if not overlap or dist >= thresholds[0]:
-                continue
-            fa, fb = flight[b, i], flight[b, j]
-            if fa > fb:
-                fa, fb = fb, fa
-            near_key[n_near] = (b * n_flights + fa) * n_flights + fb
-            near_f[n_near, 0] = dist
-            near_f[n_near, 1] = tm
-            near_f[n_near, 2] = d_end
-            near_stay[n_near] = stays[b, i] and stays[b, j]
-            near_b[n_near] = b
-            n_near += 1
+    for c in range(n_cand):
+        b, i, j = candidates[c, 0], candidates[c, 1], candidates[c, 2]
+        dist, tm, d_end, overlap = pair_closest(
+            b, i, j, t_start, t_kink, t_end, p_start, p_kink, p_end
+        )
+        if not overlap or dist >= thresholds[0]:
+            continue
+        fa, fb = flight[b, i], flight[b, j]
+        if fa > fb:
+            fa, fb = fb, fa
+        near_key[n_near] = (b * n_flights + fa) * n_flights + fb
+        near_f[n_near, 0] = dist
+        near_f[n_near, 1] = tm
+        near_f[n_near, 2] = d_end
+        near_stay[n_near] = stays[b, i] and stays[b, j]
+        near_b[n_near] = b
+        n_near += 1
     order = np.argsort(near_key[:n_near])
     n_open = open_key.shape[0]
     cap = n_open + n_near
@@ -247,10 +270,11 @@ def sparse_separation_kernel(
         key = near_key[order[q]] if q < n_near else np.iinfo(np.int64).max
         while p < n_open and open_key[p] < key:  # open, not found again: carried unchanged
             new_key[n_new] = open_key[p]
-            new_inside[n_new] = open_inside[p]
-            new_first[n_new] = open_first[p]
-            new_min[n_new] = open_min[p]
-            new_tmin[n_new] = open_tmin[p]
+            for lv in range(n_levels):
+                new_inside[n_new, lv] = open_inside[p, lv]
+                new_first[n_new, lv] = open_first[p, lv]
+                new_min[n_new, lv] = open_min[p, lv]
+                new_tmin[n_new, lv] = open_tmin[p, lv]
             n_new += 1
             p += 1
         if q == n_near:
@@ -258,10 +282,11 @@ def sparse_separation_kernel(
         k = order[q]
         new_key[n_new] = key
         if p < n_open and open_key[p] == key:
-            new_inside[n_new] = open_inside[p]
-            new_first[n_new] = open_first[p]
-            new_min[n_new] = open_min[p]
-            new_tmin[n_new] = open_tmin[p]
+            for lv in range(n_levels):
+                new_inside[n_new, lv] = open_inside[p, lv]
+                new_first[n_new, lv] = open_first[p, lv]
+                new_min[n_new, lv] = open_min[p, lv]
+                new_tmin[n_new, lv] = open_tmin[p, lv]
             p += 1
         b = near_b[k]
         dist, tm, d_end = near_f[k, 0], near_f[k, 1], near_f[k, 2]
@@ -289,7 +314,10 @@ def sparse_separation_kernel(
                 e_flt[n_end, 0] = new_min[n_new, lv]
                 e_flt[n_end, 1] = new_tmin[n_new, lv]
                 n_end += 1
-        if new_inside[n_new].any():
+        kept = False
+        for lv in range(n_levels):
+            kept |= new_inside[n_new, lv]
+        if kept:
             n_new += 1
     return (
         new_key[:n_new].copy(),
@@ -299,7 +327,7 @@ def sparse_separation_kernel(
         new_tmin[:n_new].copy(),
         e_int[:n_end].copy(),
         e_flt[:n_end].copy(),
-        n_exact,
+        n_cand,
     )
 
 
@@ -307,7 +335,7 @@ def sparse_separation_kernel(
 def sparse_collision_kernel(
     threshold: float,
     margin: float,
-    active: np.ndarray,
+    candidates: np.ndarray,
     t_start: np.ndarray,
     t_kink: np.ndarray,
     t_end: np.ndarray,
@@ -316,39 +344,27 @@ def sparse_collision_kernel(
     p_end: np.ndarray,
     flown: np.ndarray,
 ) -> np.ndarray:
-    """Every slot pair that comes within ``threshold`` (the MAC distance) in the step, found
-    through :func:`candidate_pairs`: rows (episode, i, j, time of closest approach [s]) as
-    floats, shape (k, 4), i < j; the same rows as :func:`~deconflict.sim.kernel.collision_kernel`
-    in the same order."""
-    batch, n_slots = active.shape
-    idx = np.empty(n_slots, dtype=np.int64)
-    cand = np.empty((64, 2), dtype=np.int64)
+    """Every candidate pair (:func:`near_candidates`) that comes within ``threshold`` (the
+    MAC distance) in the step: rows (episode, i, j, time of closest approach [s]) as floats,
+    shape (k, 4), i < j; the rows of :func:`~deconflict.sim.kernel.collision_kernel`, in
+    candidate order (the caller sorts)."""
     hits = np.empty((8, 4))
     n_hits = 0
-    for b in range(batch):
-        m = 0
-        for n in range(n_slots):
-            if active[b, n]:
-                idx[m] = n
-                m += 1
-        cand, n_cand = candidate_pairs(b, idx, m, p_end, flown, threshold + margin, cand)
-        first = n_hits
-        for c in range(n_cand):
-            i, j = cand[c, 0], cand[c, 1]
-            dist, tm, _, overlap = pair_closest(
-                b, i, j, t_start, t_kink, t_end, p_start, p_kink, p_end
-            )
-            if not overlap or dist >= threshold:
-                continue
-            if n_hits == hits.shape[0]:
-                hits = _resize(hits, n_hits, 2 * n_hits)
-            hits[n_hits, 0] = b
-            hits[n_hits, 1] = i
-            hits[n_hits, 2] = j
-            hits[n_hits, 3] = tm
-            n_hits += 1
-        if n_hits - first > 1:  # the dense loop's order: by slot i, then j
-            part = hits[first:n_hits]
-            srt = np.argsort(part[:, 1] * n_slots + part[:, 2])
-            hits[first:n_hits] = part[srt]
+    for c in range(candidates.shape[0]):
+        b, i, j = candidates[c, 0], candidates[c, 1], candidates[c, 2]
+        dx = p_end[b, i, 0] - p_end[b, j, 0]
+        dy = p_end[b, i, 1] - p_end[b, j, 1]
+        reach = threshold + margin + flown[b, i] + flown[b, j]
+        if dx * dx + dy * dy >= reach * reach:
+            continue
+        dist, tm, _, overlap = pair_closest(b, i, j, t_start, t_kink, t_end, p_start, p_kink, p_end)
+        if not overlap or dist >= threshold:
+            continue
+        if n_hits == hits.shape[0]:
+            hits = _resize(hits, n_hits, 2 * n_hits)
+        hits[n_hits, 0] = b
+        hits[n_hits, 1] = i
+        hits[n_hits, 2] = j
+        hits[n_hits, 3] = tm
+        n_hits += 1
     return hits[:n_hits]

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from deconflict.errors import InputError
-from deconflict.sim.broadphase import sparse_separation_kernel
+from deconflict.sim.broadphase import near_candidates, sparse_separation_kernel
 from deconflict.sim.kernel import separation_kernel
 
 LEVELS = ("lowc", "nmac", "mac")
@@ -333,22 +333,35 @@ class SeparationMonitor:
         self.pairs_examined = 0
         """Pairs that passed the broad phase, over the whole run (diagnostics)."""
 
+    def candidates(self, paths: StepPaths) -> np.ndarray:
+        """Slot pairs (episode, i, j) of the step that the grid finds near, shape (k, 3)."""
+        broad = float(self.thresholds_m[0]) + _BROAD_PHASE_SLACK_M
+        return near_candidates(paths.active, paths.p_end, paths.flown_m, broad)
+
     @property
     def open_encounters(self) -> int:
         """Pairs inside some threshold at the end of the last step (the pair state's rows)."""
         return len(self._key)
 
-    def update(self, step: int, t0_s: float, paths: StepPaths, flight: np.ndarray) -> None:
+    def update(
+        self,
+        step: int,
+        t0_s: float,
+        paths: StepPaths,
+        flight: np.ndarray,
+        candidates: np.ndarray | None = None,
+    ) -> None:
         """Process step ``step`` starting at ``t0_s`` [s]; ``flight`` (batch, n_slots) maps
-        slots to flight indices."""
+        slots to flight indices; ``candidates``: the step's :meth:`candidates`, if known."""
+        if candidates is None:
+            candidates = self.candidates(paths)
         out = sparse_separation_kernel(
             step,
             t0_s,
             self.thresholds_m,
-            _BROAD_PHASE_SLACK_M,
+            candidates,
             flight,
             self.n_flights,
-            paths.active,
             paths.t_start,
             paths.t_kink,
             paths.t_end,

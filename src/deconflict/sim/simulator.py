@@ -351,26 +351,35 @@ class RunningBatch:
             self._flight = pool.flight
         flying, self._remaining = self.simulator._advance(t, self.state, self._paths)
         self.airborne_steps += flying
-        if self.simulator.config.on_mac != "continue":
-            self._collide(t)
-        self.monitor.update(self.steps, t, self._paths, self._flight)
+        monitor = self.monitor
+        if isinstance(monitor, SeparationMonitor):  # one grid for both passes
+            cand = monitor.candidates(self._paths)
+            if self.simulator.config.on_mac != "continue":
+                self._collide(t, cand)
+            monitor.update(self.steps, t, self._paths, self._flight, cand)
+        else:
+            if self.simulator.config.on_mac != "continue":
+                self._collide(t, None)
+            monitor.update(self.steps, t, self._paths, self._flight)
         if pool is not None:
             pool.retire()
             self._remaining += pool.queued
         self.steps += 1
 
-    def _collide(self, t: float) -> None:
+    def _collide(self, t: float, candidates: np.ndarray | None) -> None:
         """End the flights that collide in the step at the collision instant (``on_mac``).
 
         Collisions are taken in time order; one involving a flight already removed
         earlier in the step never happens. Removed flights take the ARRIVED status
         (they have left the simulation) with ``collide_s`` set and no arrival time.
+        ``candidates``: the sparse kernels' pairs of the step (None: the dense kernel).
         """
         cfg, paths, st = self.simulator.config, self._paths, self.state
+        near = (paths.active,) if candidates is None else (candidates,)
         hits = self._collision_kernel(
             cfg.mac_m,
             _BROAD_PHASE_SLACK_M,
-            paths.active,
+            *near,
             paths.t_start,
             paths.t_kink,
             paths.t_end,

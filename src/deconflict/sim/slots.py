@@ -38,6 +38,10 @@ _COPIED = (
     "mark_s",
 )
 """Slot fields copied to the ledger when a flight leaves its slot."""
+_FLOATS = ("s_m", "speed_mps", "target_mps", "depart_s", "arrive_s", "collide_s", "mark_s")
+"""The float fields of :data:`_COPIED`."""
+_INTS = ("alerts", "commands")
+"""The integer fields of :data:`_COPIED`."""
 
 
 @_jit
@@ -75,21 +79,102 @@ def _admit(
 
 
 @_jit
-def _free_slots(slot_flight: np.ndarray, status: np.ndarray, everything: bool) -> np.ndarray:
-    """Rows (episode, slot, flight) of occupied slots whose flight has left (all occupied
-    slots if ``everything``)."""
+def _seat(
+    slot_flight: np.ndarray,
+    exists: np.ndarray,
+    status: np.ndarray,
+    route: np.ndarray,
+    cruise: np.ndarray,
+    scheduled: np.ndarray,
+    release: np.ndarray,
+    s: np.ndarray,
+    v: np.ndarray,
+    target: np.ndarray,
+    xy: np.ndarray,
+    depart: np.ndarray,
+    arrive: np.ndarray,
+    alerts: np.ndarray,
+    commands: np.ndarray,
+    collide: np.ndarray,
+    mark: np.ndarray,
+    f_route: np.ndarray,
+    f_cruise: np.ndarray,
+    f_scheduled: np.ndarray,
+    f_release: np.ndarray,
+    vertices: np.ndarray,
+) -> int:
+    """Fill the slots just given a flight (occupied, not yet ``exists``) from the ledger
+    (``f_*``), as a waiting flight at its origin; returns the most occupied slots of an
+    episode."""
     batch, cap = slot_flight.shape
-    out = np.empty((batch * cap, 3), dtype=np.int64)
-    k = 0
+    most = 0
+    for b in range(batch):
+        busy = 0
+        for n in range(cap):
+            f = slot_flight[b, n]
+            if f < 0:
+                continue
+            busy += 1
+            if exists[b, n]:
+                continue
+            r = f_route[b, f]
+            exists[b, n] = True
+            status[b, n] = WAITING
+            route[b, n] = r
+            cruise[b, n] = f_cruise[b, f]
+            scheduled[b, n] = f_scheduled[b, f]
+            release[b, n] = f_release[b, f]
+            s[b, n] = 0.0
+            v[b, n] = f_cruise[b, f]
+            target[b, n] = f_cruise[b, f]
+            xy[b, n, 0] = vertices[r, 0, 0]
+            xy[b, n, 1] = vertices[r, 0, 1]
+            depart[b, n] = np.nan
+            arrive[b, n] = np.nan
+            collide[b, n] = np.nan
+            mark[b, n] = np.nan
+            alerts[b, n] = 0
+            commands[b, n] = 0
+        most = max(most, busy)
+    return most
+
+
+@_jit
+def _retire(
+    everything: bool,
+    slot_flight: np.ndarray,
+    exists: np.ndarray,
+    status: np.ndarray,
+    floats: np.ndarray,
+    ints: np.ndarray,
+    xy: np.ndarray,
+    f_status: np.ndarray,
+    f_floats: np.ndarray,
+    f_ints: np.ndarray,
+    f_xy: np.ndarray,
+) -> None:
+    """Copy each leaving flight's slot fields to its ledger row (``f_*``) and free the slot;
+    with ``everything`` copy every occupied slot and free none (the end of the run).
+
+    ``floats`` / ``ints`` stack the float and integer fields of :data:`_FLOATS` / :data:`_INTS`
+    as (fields, batch, slots) views; ``f_floats`` / ``f_ints`` the ledger's, (fields, batch, F).
+    """
+    batch, cap = slot_flight.shape
     for b in range(batch):
         for n in range(cap):
             f = slot_flight[b, n]
-            if f >= 0 and (everything or status[b, n] == ARRIVED):
-                out[k, 0] = b
-                out[k, 1] = n
-                out[k, 2] = f
-                k += 1
-    return out[:k]
+            if f < 0 or not (everything or status[b, n] == ARRIVED):
+                continue
+            f_status[b, f] = status[b, n]
+            for k in range(floats.shape[0]):
+                f_floats[k, b, f] = floats[k, b, n]
+            for k in range(ints.shape[0]):
+                f_ints[k, b, f] = ints[k, b, n]
+            f_xy[b, f, 0] = xy[b, n, 0]
+            f_xy[b, f, 1] = xy[b, n, 1]
+            if not everything:
+                slot_flight[b, n] = -1
+                exists[b, n] = False
 
 
 class SlotPool:
@@ -114,8 +199,10 @@ class SlotPool:
         self._next = np.zeros(batch, dtype=np.int64)  # (batch,) next queued flight
         self.flight = np.full((batch, 0), -1, dtype=np.int64)
         """Flight index held by each slot, -1 when free, (batch, capacity)."""
+        self._ledger_floats, self._ledger_ints = _stacked(ledger)
         self.state = _slot_state(ledger, 0)
         """The slots' traffic state, (batch, capacity)."""
+        self._slot_floats, self._slot_ints = _stacked(self.state)
         self.peak = 0
         """The most slots used in one step by an episode."""
         self.grow(min(max(capacity, 1), max(n_flights, 1)))
@@ -136,6 +223,7 @@ class SlotPool:
         flight = np.full((len(self.flight), capacity), -1, dtype=np.int64)
         flight[:, :old] = self.flight
         self.state, self.flight = bigger, flight
+        self._slot_floats, self._slot_ints = _stacked(bigger)
 
     def admit(self, t_s: float, dt_s: float) -> bool:
         """Seat the flights departing in [t, t + dt]; True if the slots had to grow (the
@@ -146,38 +234,64 @@ class SlotPool:
         ):
             self.grow(max(need, 2 * self.flight.shape[1]))
             grew = True
-        seated = (self.flight >= 0) & ~self.state.exists
-        b, n = np.nonzero(seated)
-        if b.size:
-            self._seat(b, n, self.flight[b, n])
-        self.peak = max(self.peak, int((self.flight >= 0).sum(axis=1).max()))
-        return grew
-
-    def _seat(self, b: np.ndarray, n: np.ndarray, f: np.ndarray) -> None:
         st, lg = self.state, self.ledger
-        st.exists[b, n] = True
-        st.status[b, n] = WAITING
-        for name in ("route", "cruise_mps", "scheduled_s", "release_s"):
-            getattr(st, name)[b, n] = getattr(lg, name)[b, f]
-        st.s_m[b, n] = 0.0
-        st.speed_mps[b, n] = st.target_mps[b, n] = st.cruise_mps[b, n]
-        st.xy_m[b, n] = self._vertices[st.route[b, n], 0]
-        for name in ("depart_s", "arrive_s", "collide_s", "mark_s"):
-            getattr(st, name)[b, n] = np.nan
-        st.alerts[b, n] = st.commands[b, n] = 0
+        most = _seat(
+            self.flight,
+            st.exists,
+            st.status,
+            st.route,
+            st.cruise_mps,
+            st.scheduled_s,
+            st.release_s,
+            st.s_m,
+            st.speed_mps,
+            st.target_mps,
+            st.xy_m,
+            st.depart_s,
+            st.arrive_s,
+            st.alerts,
+            st.commands,
+            st.collide_s,
+            st.mark_s,
+            lg.route,
+            lg.cruise_mps,
+            lg.scheduled_s,
+            lg.release_s,
+            self._vertices,
+        )
+        self.peak = max(self.peak, most)
+        return grew
 
     def retire(self, everything: bool = False) -> None:
         """Copy the outcome of every flight that has left its slot to the ledger and free the
         slot (every occupied slot if ``everything``: the end of the run)."""
-        rows = _free_slots(self.flight, self.state.status, everything)
-        if not len(rows):
-            return
-        b, n, f = rows[:, 0], rows[:, 1], rows[:, 2]
-        for name in _COPIED:
-            getattr(self.ledger, name)[b, f] = getattr(self.state, name)[b, n]
-        if not everything:
-            self.flight[b, n] = -1
-            self.state.exists[b, n] = False
+        st, lg = self.state, self.ledger
+        _retire(
+            everything,
+            self.flight,
+            st.exists,
+            st.status,
+            self._slot_floats,
+            self._slot_ints,
+            st.xy_m,
+            lg.status,
+            self._ledger_floats,
+            self._ledger_ints,
+            lg.xy_m,
+        )
+
+
+def _stacked(state: TrafficState) -> tuple[np.ndarray, np.ndarray]:
+    """Stack the :data:`_FLOATS` and :data:`_INTS` fields of ``state`` into two arrays,
+    (fields, batch, n), and make the fields views of them, so one kernel argument reaches
+    them all."""
+    stacks = []
+    for names in (_FLOATS, _INTS):
+        stack = np.stack([getattr(state, name) for name in names])
+        for k, name in enumerate(names):
+            setattr(state, name, stack[k])
+        stacks.append(stack)
+    return stacks[0], stacks[1]
 
 
 def _slot_state(ledger: TrafficState, capacity: int) -> TrafficState:
