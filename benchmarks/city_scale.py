@@ -2,7 +2,8 @@
 
 Traffic on ``dfw-city-v1``: flights on uniformly drawn routes, departures uniform over a
 window, so that about the target number is airborne once the first flights arrive (1 s step,
-exact separation on, no intervention). Prints, in one run:
+exact separation on, no intervention; aircraft fly on through a MAC so that the density
+holds). Prints, in one run:
 
 1. aircraft-steps per second [M/s] of the sparse kernels (grid broad phase, pair state for
    open encounters, reused slots) and of the dense all-pairs kernels (``pairs="dense"``, the
@@ -17,7 +18,7 @@ exact separation on, no intervention). Prints, in one run:
 Times are CPU seconds of this process (``time.process_time``), best of ``--repeat``: the
 benchmark machine's 2 cores are shared, and wall time there measures the neighbours.
 
-    .venv/bin/python benchmarks/city_scale.py [--quick] [--csv FILE]
+    .venv/bin/python benchmarks/city_scale.py [--quick] [--csv-dir docs/data/benchmarks]
 """
 
 from __future__ import annotations
@@ -51,11 +52,21 @@ def city_episode(net: Network, flights: int, window_s: float, seed: int = 0) -> 
     return Episode(schedule, depart.copy())
 
 
+def nominal_airborne(net: Network, ep: Episode, window_s: float) -> float:
+    """Mean flights in the air over [0, window_s] if all fly their cruise speed [-]."""
+    length = np.array([r.length_m for r in net.routes])[ep.schedule.route]
+    start = ep.release_s
+    end = np.minimum(start + length / ep.schedule.cruise_speed_mps, window_s)
+    return float(np.sum(np.maximum(end - start, 0.0)) / window_s)
+
+
 def flights_for(net: Network, airborne: int, window_s: float) -> int:
-    """Flights over ``window_s`` that keep about ``airborne`` in the air (Little's law)."""
-    mean_length = np.mean([r.length_m for r in net.routes])
-    mean_speed = np.mean(net.aircraft.cruise_speeds_mps)
-    return max(2, round(airborne * window_s / (mean_length / mean_speed)))
+    """Flights departing uniformly over ``window_s`` [s] that keep ``airborne`` in the air
+    on average over the window (nominal flights, ramp-up included), by one rescaling of a
+    first guess."""
+    guess = max(2, 10 * airborne)
+    mean = nominal_airborne(net, city_episode(net, guess, window_s), window_s)
+    return max(2, round(guess * airborne / mean))
 
 
 def rate(sim: Simulator, episodes: list[Episode], repeat: int) -> tuple[float, object]:
@@ -71,7 +82,9 @@ def rate(sim: Simulator, episodes: list[Episode], repeat: int) -> tuple[float, o
 def throughput(net: Network, args: argparse.Namespace) -> list[dict[str, object]]:
     rows = []
     window = args.window_s
-    cfg = SimConfig(max_duration_s=window)  # cut at the window's end: steady traffic only
+    # Cut at the window's end; aircraft fly on through a MAC, so that the density (and the
+    # exact separation work) stays what was asked for rather than thinning by collisions.
+    cfg = SimConfig(max_duration_s=window, on_mac="continue")
     for target in args.airborne:
         ep = city_episode(net, flights_for(net, target, window), window)
         n = len(ep.schedule)
@@ -140,15 +153,31 @@ def child(flights: int, window_s: float, pairs: str) -> None:
     net = load_scenario("dfw-city-v1")
     ep = city_episode(net, flights, window_s)
     t0 = time.perf_counter()
-    res = Simulator(net, pairs=pairs).run([ep])
+    cfg = SimConfig(max_duration_s=window_s + 7200.0)  # every flight lands: no cut
+    res = Simulator(net, cfg, pairs=pairs).run([ep])
     sim_s = time.perf_counter() - t0
     ft = flight_table(res, net)
     et = event_table(res)
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
+    rss = peak_rss_mib()
+    landed = int(ft["arrived"].sum() + ft["collided"].sum())
     print(
-        f"{rss:.0f} {sim_s:.1f} {res.airborne_steps} {res.slots} {len(ft)} {len(et)}",
+        f"{rss:.0f} {sim_s:.1f} {res.airborne_steps} {res.slots} {landed} {len(et)}",
         flush=True,
     )
+
+
+def peak_rss_mib() -> float:
+    """Peak resident memory of this process [MiB]: ``VmHWM`` (reset at exec, unlike
+    ``getrusage``'s ``ru_maxrss``, which a child started by fork inherits from its parent),
+    else ``ru_maxrss``."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
 
 
 def rss(flights: int, window_s: float, pairs: str, timeout_s: float) -> dict[str, object]:
@@ -157,7 +186,7 @@ def rss(flights: int, window_s: float, pairs: str, timeout_s: float) -> dict[str
         out = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s, check=True)
     except subprocess.TimeoutExpired:
         return {"flights": flights, "kernel": pairs, "peak RSS MiB": f"> {timeout_s:.0f} s"}
-    mib, sim_s, steps, slots, n_ft, n_ev = out.stdout.split()
+    mib, sim_s, steps, slots, landed, n_ev = out.stdout.split()
     row = {
         "flights": flights,
         "window h": round(window_s / 3600, 2),
@@ -166,6 +195,7 @@ def rss(flights: int, window_s: float, pairs: str, timeout_s: float) -> dict[str
         "simulation s": float(sim_s),
         "aircraft-steps": int(steps),
         "peak airborne": int(slots),
+        "flights landed or collided": int(landed),
         "events": int(n_ev),
     }
     print(row, flush=True)
@@ -176,14 +206,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="10 / 100 / 1,000 only, 1 repeat")
     parser.add_argument("--airborne", type=int, nargs="+", default=[10, 100, 1000, 10000])
-    parser.add_argument("--window-s", type=float, default=1800.0)
+    parser.add_argument("--window-s", type=float, default=2400.0)
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--dense-limit-gib", type=float, default=2.0)
     parser.add_argument("--rss-flights", type=int, default=1_000_000)
     parser.add_argument("--rss-window-h", type=float, default=24.0)
     parser.add_argument("--rss-timeout-s", type=float, default=1800.0)
     parser.add_argument("--skip-rss", action="store_true")
-    parser.add_argument("--csv", help="write the tables here (one file, a 'table' column)")
+    parser.add_argument("--only-rss", action="store_true")
+    parser.add_argument("--csv-dir", help="write city_scale_{throughput,icm,rss}.csv here")
     parser.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
@@ -192,7 +223,9 @@ def main() -> None:
     if args.quick:
         args.airborne, args.repeat = [10, 100, 1000], 1
     net = load_scenario("dfw-city-v1")
-    tables = {"throughput": throughput(net, args), "icm-paper-v1 batch 64": icm_batch(args.repeat)}
+    tables = {}
+    if not args.only_rss:
+        tables = {"throughput": throughput(net, args), "icm": icm_batch(args.repeat)}
     if not args.skip_rss:
         tables["rss"] = [
             rss(3_000, 3 * 3600.0, "dense", args.rss_timeout_s),
@@ -200,11 +233,12 @@ def main() -> None:
             rss(10_000, 3 * 3600.0, "sparse", args.rss_timeout_s),
             rss(args.rss_flights, args.rss_window_h * 3600, "sparse", args.rss_timeout_s),
         ]
-    if args.csv:
+    if args.csv_dir:
         import pandas as pd
 
-        frames = [pd.DataFrame(rows).assign(table=name) for name, rows in tables.items()]
-        pd.concat(frames, ignore_index=True).to_csv(args.csv, index=False)
+        for name, rows in tables.items():
+            path = os.path.join(args.csv_dir, f"city_scale_{name}.csv")
+            pd.DataFrame(rows).to_csv(path, index=False)
 
 
 if __name__ == "__main__":
