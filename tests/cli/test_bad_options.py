@@ -315,6 +315,27 @@ def test_demand_too_large_for_the_memory_limit_is_refused_before_any_work(monkey
         sim.run([Episode(schedule, np.zeros(n))])
 
 
+def test_demand_file_too_large_for_the_memory_limit_exits_2_before_reading(
+    tmp_path, monkeypatch, capsys
+):
+    from deconflict.demand import files
+
+    monkeypatch.setenv("DECONFLICT_PAIR_MEMORY_GIB", "0.001")  # about 1 MB: some 650 flights
+    path = tmp_path / "day.csv"
+    rows = [f"F{k},R1,{k}.0" for k in range(2000)]
+    path.write_text("flight_id,route,scheduled_departure_s\n" + "\n".join(rows) + "\n")
+
+    def never(*args, **kwargs):
+        raise AssertionError("the demand file was read")
+
+    monkeypatch.setattr(files, "_read_rows", never)
+    res = run_cli(["simulate", "--demand", str(path), "--out", str(tmp_path / "r")], capsys)
+    assert res.code == 2, res.err
+    assert "day.csv" in res.err and "2,000 flights" in res.err and "split the demand" in res.err
+    assert "Traceback" not in res.out + res.err
+    assert not (tmp_path / "r").exists()
+
+
 def test_simulate_over_the_memory_limit_exits_2(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("DECONFLICT_PAIR_MEMORY_GIB", "0.0001")  # about 100 kB
     res = run_cli(

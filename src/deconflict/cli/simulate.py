@@ -177,6 +177,10 @@ def simulate(
     from deconflict.tactical.options import TacticalOptions
 
     files = demand_files(demand or [])
+    from deconflict.sim.memory import check_demand_file
+
+    for file in files:  # before anything is read or simulated
+        check_demand_file(file)
     if runs is None:
         runs = str(len(files)) if len(files) > 1 else "30"
     cfg = ExperimentConfig(

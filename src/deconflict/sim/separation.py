@@ -22,7 +22,6 @@ against.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,6 +29,7 @@ import numpy as np
 from deconflict.errors import InputError
 from deconflict.sim.broadphase import near_candidates, sparse_separation_kernel
 from deconflict.sim.kernel import separation_kernel
+from deconflict.sim.memory import PAIR_MEMORY_LIMIT_GIB, pair_memory_limit_bytes
 
 LEVELS = ("lowc", "nmac", "mac")
 """Separation levels, from the largest threshold to the smallest."""
@@ -94,9 +94,6 @@ class StepPaths:
         )
 
 
-PAIR_MEMORY_LIMIT_GIB = 8.0
-"""Largest pair state a batch may allocate [GiB] (also at most half the physical memory);
-the environment variable ``DECONFLICT_PAIR_MEMORY_GIB`` sets another limit."""
 _BYTES_PER_PAIR = 16
 """Pair index arrays: two int64 per pair [bytes]."""
 _BYTES_PER_PAIR_LEVEL = 1 + 8 + 8 + 8
@@ -107,24 +104,6 @@ def pair_memory_bytes(batch: int, n_max: int, levels: int) -> int:
     """Bytes of the O(batch × n_max²) pair state of :class:`DenseSeparationMonitor`."""
     pairs = n_max * (n_max - 1) // 2
     return pairs * (_BYTES_PER_PAIR + batch * levels * _BYTES_PER_PAIR_LEVEL)
-
-
-def pair_memory_limit_bytes() -> int:
-    """The pair-state limit: :data:`PAIR_MEMORY_LIMIT_GIB` (or the environment's), and at most
-    half of the physical memory where the system reports it."""
-    text = os.environ.get("DECONFLICT_PAIR_MEMORY_GIB")
-    try:
-        gib = float(text) if text else PAIR_MEMORY_LIMIT_GIB
-    except ValueError:
-        raise InputError(
-            f"DECONFLICT_PAIR_MEMORY_GIB must be a number of GiB (got '{text}')"
-        ) from None
-    limit = int(gib * 2**30)
-    try:
-        physical = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (AttributeError, ValueError, OSError):
-        physical = 0
-    return min(limit, physical // 2) if physical > 0 else limit
 
 
 def check_pair_memory(batch: int, n_max: int, levels: int) -> None:
