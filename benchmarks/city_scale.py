@@ -10,10 +10,10 @@ holds). Prints, in one run:
    kernel before issue 13) for 10 / 100 / 1,000 / 10,000 airborne, with their ratio; the
    dense kernel is skipped where its pair state alone would exceed ``--dense-limit-gib``;
 2. ``icm-paper-v1`` at batch 64 with the dense, sparse and automatic kernels;
-3. peak RSS (``resource.getrusage`` in a fresh subprocess: simulation, flight and event
-   tables) of a 10,000-flight city episode, of the same with the dense kernel at 3,000
-   flights (the baseline of the issue), and of the largest demand asked for (``--rss-flights``,
-   default 1,000,000 over 24 h).
+3. peak RSS (``VmHWM`` of a fresh subprocess: simulation, then flight and event tables; also
+   the peak before the tables) of 3,000 flights with the dense kernel (the issue's baseline)
+   and the sparse one, of a 10,000-flight city episode, and of the largest demand asked for
+   (``--rss-flights``, default 1,000,000 over 24 h).
 
 Times are CPU seconds of this process (``time.process_time``), best of ``--repeat``: the
 benchmark machine's 2 cores are shared, and wall time there measures the neighbours.
@@ -156,12 +156,13 @@ def child(flights: int, window_s: float, pairs: str) -> None:
     cfg = SimConfig(max_duration_s=window_s + 7200.0)  # every flight lands: no cut
     res = Simulator(net, cfg, pairs=pairs).run([ep])
     sim_s = time.perf_counter() - t0
+    rss_sim = peak_rss_mib()
     ft = flight_table(res, net)
     et = event_table(res)
     rss = peak_rss_mib()
     landed = int(ft["arrived"].sum() + ft["collided"].sum())
     print(
-        f"{rss:.0f} {sim_s:.1f} {res.airborne_steps} {res.slots} {landed} {len(et)}",
+        f"{rss:.0f} {rss_sim:.0f} {sim_s:.1f} {res.airborne_steps} {res.slots} {landed} {len(et)}",
         flush=True,
     )
 
@@ -186,12 +187,13 @@ def rss(flights: int, window_s: float, pairs: str, timeout_s: float) -> dict[str
         out = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s, check=True)
     except subprocess.TimeoutExpired:
         return {"flights": flights, "kernel": pairs, "peak RSS MiB": f"> {timeout_s:.0f} s"}
-    mib, sim_s, steps, slots, landed, n_ev = out.stdout.split()
+    mib, mib_sim, sim_s, steps, slots, landed, n_ev = out.stdout.split()
     row = {
         "flights": flights,
         "window h": round(window_s / 3600, 2),
         "kernel": pairs,
         "peak RSS MiB": float(mib),
+        "peak RSS before tables MiB": float(mib_sim),
         "simulation s": float(sim_s),
         "aircraft-steps": int(steps),
         "peak airborne": int(slots),

@@ -72,36 +72,43 @@ def flight_table(result: SimResult, network: Network, episode_offset: int = 0) -
 
 
 def event_table(result: SimResult, episode_offset: int = 0) -> pd.DataFrame:
-    """The separation-event log: one row per (pair, level, encounter)."""
+    """The separation-event log: one row per (pair, level, encounter), sorted by episode,
+    first step, flight indices and level (largest threshold first).
+
+    The rows are put in order before the columns are built, and the frame takes the built
+    columns without copying them, so a long log is held once beside the simulator's, not
+    three times (frame, sorted frame) — a city day has millions of events.
+    """
     ev = result.events
     dt = result.config.dt_s
     names = np.asarray(LEVELS, dtype=object)
-    b = ev["episode"]
-    ids = flight_ids(result)
-    ids_a, ids_b = ids[b, ev["flight_a"]], ids[b, ev["flight_b"]]
     thresholds = np.asarray(result.config.thresholds_m)
-    table = pd.DataFrame(
-        {
-            "episode": b + episode_offset,
-            "flight_a": ids_a,
-            "flight_b": ids_b,
-            "index_a": ev["flight_a"],
-            "index_b": ev["flight_b"],
-            "level": names[ev["level"]] if b.size else np.zeros(0, dtype=object),
-            "threshold_m": thresholds[ev["level"]] if b.size else np.zeros(0),
-            "first_step": ev["first_step"],
-            "last_step": ev["last_step"],
-            "start_s": ev["first_step"] * dt,
-            "end_s": (ev["last_step"] + 1) * dt,
-            "min_distance_m": ev["min_distance_m"],
-            "t_min_s": ev["t_min_s"],
-        }
+    level = ev["level"]
+    threshold = thresholds[level] if level.size else np.zeros(0)
+    order = np.lexsort(
+        (-threshold, ev["flight_b"], ev["flight_a"], ev["first_step"], ev["episode"])
     )
-    return table.sort_values(
-        ["episode", "first_step", "index_a", "index_b", "threshold_m"],
-        ascending=[True, True, True, True, False],
-        ignore_index=True,
-    )
+    b = ev["episode"][order]
+    index_a, index_b = ev["flight_a"][order], ev["flight_b"][order]
+    level = level[order]
+    ids = flight_ids(result)
+    first, last = ev["first_step"][order], ev["last_step"][order]
+    columns = {
+        "episode": b + episode_offset,
+        "flight_a": ids[b, index_a],
+        "flight_b": ids[b, index_b],
+        "index_a": index_a,
+        "index_b": index_b,
+        "level": names[level] if b.size else np.zeros(0, dtype=object),
+        "threshold_m": threshold[order],
+        "first_step": first,
+        "last_step": last,
+        "start_s": first * dt,
+        "end_s": (last + 1) * dt,
+        "min_distance_m": ev["min_distance_m"][order],
+        "t_min_s": ev["t_min_s"][order],
+    }
+    return pd.DataFrame(columns, copy=False)
 
 
 def paper_counts(events: pd.DataFrame, steps_per_decision: int) -> pd.DataFrame:

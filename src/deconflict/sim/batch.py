@@ -96,7 +96,13 @@ class Stepper(Protocol):
 
 
 class RunningBatch:
-    """A batch of episodes in flight: its state, clock, separation monitor and recordings."""
+    """A batch of episodes in flight: its state, clock, separation monitor and recordings.
+
+    Without a ``pool``, :attr:`state` holds every flight (slot n is flight n). With one
+    (:class:`~deconflict.sim.slots.SlotPool`), :attr:`state` holds the slots in the air,
+    :attr:`flight` says which flight each holds, and the result's state is the pool's
+    per-flight ledger, so the output tables are the same either way.
+    """
 
     def __init__(
         self,
