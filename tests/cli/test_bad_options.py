@@ -302,7 +302,7 @@ def test_demand_too_large_for_the_memory_limit_is_refused_before_any_work(monkey
     from deconflict.sim.memory import flight_memory_bytes
 
     monkeypatch.setenv("DECONFLICT_PAIR_MEMORY_GIB", "1")
-    n = 2_000_000  # about 12 GB of flights at about 6 kB each: over 1 GiB
+    n = 2_000_000  # about 8 GB of flights at about 4 kB each: over 1 GiB
     assert flight_memory_bytes(1, n, slots=False) > 2**30
     schedule = Schedule(
         flight_id=np.zeros(n, dtype=object),
@@ -320,7 +320,7 @@ def test_demand_file_too_large_for_the_memory_limit_exits_2_before_reading(
 ):
     from deconflict.demand import files
 
-    monkeypatch.setenv("DECONFLICT_PAIR_MEMORY_GIB", "0.001")  # about 1 MB: some 160 flights
+    monkeypatch.setenv("DECONFLICT_PAIR_MEMORY_GIB", "0.001")  # about 1 MB: some 220 flights
     path = tmp_path / "day.csv"
     rows = [f"F{k},R1,{k}.0" for k in range(2000)]
     path.write_text("flight_id,route,scheduled_departure_s\n" + "\n".join(rows) + "\n")

@@ -37,12 +37,12 @@ def pair_memory_limit_bytes() -> int:
     return min(limit, physical // 2) if physical > 0 else limit
 
 
-BYTES_PER_FLIGHT = 6 * 1024
+BYTES_PER_FLIGHT = 4 * 1024
 """Peak bytes per flight of a simulated episode, tables included, rounded up:
-``benchmarks/city_scale.py`` measured about 5.2 kB per flight for a 1,000,000-flight day on
-``dfw-city-v1`` (5,114 MiB peak RSS less about 200 MiB for the interpreter and libraries;
-16 separation events per flight, most of it the event log and its table), and 2.4 kB per
-flight between its 3,000- and 10,000-flight episodes (199 and 215 MiB; 2–5 events per
+``benchmarks/city_scale.py`` measured about 3.7 kB per flight for a 1,000,000-flight day on
+``dfw-city-v1`` (3,769 MiB peak RSS less about 200 MiB for the interpreter and libraries;
+16 separation events per flight, most of it the event log and its table), and 1.6 kB per
+flight between its 3,000- and 10,000-flight episodes (198 and 209 MiB; 2–5 events per
 flight). Events grow with the traffic density, so this is a guide, not a bound."""
 BYTES_PER_SLOT_FLIGHT = 100
 """Extra bytes per flight when every flight has a simulated slot (step buffers, slot map)."""
