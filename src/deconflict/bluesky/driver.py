@@ -15,7 +15,7 @@ performance, its own time step); this driver only
   bookkeeping (:meth:`~deconflict.sim.simulator.Simulator._apply`);
 * ends a flight when it passes its destination (arrival time interpolated inside the step)
   and deletes it, and applies the MAC rule of the simulation settings
-  (:func:`~deconflict.sim.simulator.remove_collisions`);
+  (:func:`~deconflict.sim.batch.remove_collisions`);
 * feeds every step's motion, straight between BlueSky's samples, to our exact
   :class:`~deconflict.sim.separation.SeparationMonitor`.
 
@@ -35,10 +35,11 @@ from deconflict.bluesky.geo import GeoFrame, tas_to_cas_mps
 from deconflict.bluesky.scn import ScnSettings, acid, flight_lines, setup_lines
 from deconflict.bluesky.session import Session
 from deconflict.errors import InputError
+from deconflict.sim.batch import remove_collisions
 from deconflict.sim.config import SimConfig
 from deconflict.sim.kernel import AIRBORNE, ARRIVED, WAITING
 from deconflict.sim.separation import SeparationMonitor, StepPaths
-from deconflict.sim.simulator import SimResult, Simulator, remove_collisions
+from deconflict.sim.simulator import SimResult, Simulator
 from deconflict.sim.state import DecisionHook, Episode
 from deconflict.units import KT_TO_MPS
 
@@ -91,6 +92,7 @@ class BlueSkyEpisode:
         self.state = simulator._initial_state([episode])  # (1, n) mirror of BlueSky's traffic
         n = self.state.shape[1]
         self.monitor = SeparationMonitor(1, n, cfg.thresholds_m, self.dt_s, self.steps_per_decision)
+        self._flight = np.arange(n)[None, :]  # (1, n): one slot per flight, never reused
         self.paths = StepPaths.empty(1, n)
         self.in_bluesky = np.zeros(0, dtype=np.int64)
         """Our slot of every BlueSky aircraft, in BlueSky's array order."""
@@ -239,7 +241,7 @@ class BlueSkyEpisode:
             remove_collisions(self.simulator.config, paths, st, t)
             gone |= (st.status[0] == ARRIVED) & ~before
         self._delete(np.flatnonzero(gone))
-        self.monitor.update(self.steps, t, paths)
+        self.monitor.update(self.steps, t, paths, self._flight)
         self.steps += 1
 
     def finish(self) -> SimResult:

@@ -3,16 +3,23 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from deconflict.airspace.network import Network
 from deconflict.errors import InputError
+from deconflict.sim.batch import (  # SimResult, Trajectories: re-exported, they lived here
+    PAIR_STATES,
+    RunningBatch,
+    SimResult,
+    Trajectories,
+)
 from deconflict.sim.config import ON_MAC_MODES, SimConfig  # noqa: F401  (re-exported)
-from deconflict.sim.kernel import advance_kernel, collision_kernel, truncate_paths
+from deconflict.sim.kernel import advance_kernel
+from deconflict.sim.memory import check_flight_memory
 from deconflict.sim.routes import RouteTable
-from deconflict.sim.separation import _BROAD_PHASE_SLACK_M, SeparationMonitor, StepPaths
+from deconflict.sim.separation import StepPaths
+from deconflict.sim.slots import SlotPool
 from deconflict.sim.state import (  # Episode: re-exported, it lived here
     ARRIVED,
     WAITING,
@@ -23,51 +30,43 @@ from deconflict.sim.state import (  # Episode: re-exported, it lived here
 )
 from deconflict.units import KT_TO_MPS
 
+__all__ = [
+    "DENSE_MAX_FLIGHTS",
+    "REUSE_MIN_FLIGHTS",
+    "RunningBatch",
+    "SimConfig",
+    "SimResult",
+    "Simulator",
+    "Trajectories",
+    "speed_changed",
+]
 
-@dataclass(frozen=True)
-class Trajectories:
-    """Recorded states, one row per step boundary (t = 0, dt, 2dt, ...)."""
-
-    t_s: np.ndarray
-    """Times, shape (n_t,) [s]."""
-    xy_m: np.ndarray
-    """Positions, shape (n_t, batch, n_max, 2) [m], float32, NaN when not airborne."""
-    speed_mps: np.ndarray
-    """Speeds, shape (n_t, batch, n_max) [m/s], float32, NaN when not airborne."""
+REUSE_MIN_FLIGHTS = 256
+"""``run`` reuses slots (:mod:`deconflict.sim.slots`) from this many flights per episode on;
+below it one slot per flight costs less than seating and retiring flights every step."""
 
 
-@dataclass(frozen=True)
-class SimResult:
-    """Everything a batch of episodes produced."""
-
-    episodes: tuple[Episode, ...]
-    """The inputs, in batch order."""
-    state: TrafficState
-    """Final state (departure/arrival times, alerts per flight)."""
-    events: dict[str, np.ndarray]
-    """Separation-event log columns (see :class:`SeparationMonitor`)."""
-    config: SimConfig
-    """Settings used."""
-    steps: int
-    """Integration steps run."""
-    end_s: float
-    """Simulated time at the end [s]."""
-    route_length_m: np.ndarray = field(repr=False)
-    """Route length per flight, (batch, n_max) [m]."""
-    airborne_steps: int = 0
-    """Aircraft-steps flown (a flight airborne for any part of a step counts once)."""
-    trajectories: Trajectories | None = None
-    """Recorded states when ``config.record_trajectories``."""
-    samples_1s: np.ndarray | None = None
-    """Pairs inside (LoWC, NMAC, MAC) summed over whole-second instants, (batch, 3)."""
-    samples_decision: np.ndarray | None = None
-    """Pairs inside (LoWC, NMAC, MAC) summed over decision instants, (batch, 3)."""
+DENSE_MAX_FLIGHTS = 64
+"""``pairs="auto"`` uses the dense kernels up to this many flights per episode, the sparse
+ones above. Dense pair state is small there (64 flights: 2,016 pairs, 150 kB per episode)
+and the sparse kernels' fixed cost per step does not pay: ``benchmarks/city_scale.py``
+measured them at 0.56× the dense ones with 48 flights on ``dfw-city-v1`` and 1.03× on
+``icm-paper-v1`` (30 flights, batch 64), 7× at 1,000 airborne (4,591 flights)."""
 
 
 class Simulator:
-    """Steps a batch of episodes on one network; owns its state, clock and event log."""
+    """Steps a batch of episodes on one network; owns its state, clock and event log.
 
-    def __init__(self, network: Network, config: SimConfig | None = None) -> None:
+    ``pairs`` picks the pair-state kernels (:data:`PAIR_STATES`, or ``"auto"``: dense up to
+    :data:`DENSE_MAX_FLIGHTS` flights per episode, sparse above).
+    """
+
+    def __init__(
+        self, network: Network, config: SimConfig | None = None, pairs: str = "auto"
+    ) -> None:
+        if pairs != "auto" and pairs not in PAIR_STATES:
+            raise ValueError(f"pairs must be auto, {', '.join(PAIR_STATES)} (got {pairs!r})")
+        self.pairs = pairs
         self.network = network
         self.config = config or SimConfig()
         self.routes = RouteTable.from_network(network)
@@ -80,12 +79,34 @@ class Simulator:
                 f"than one step at maximum speed ({reach:.0f} m): use a smaller dt_s"
             )
 
-    def run(self, episodes: Sequence[Episode], hooks: Sequence[DecisionHook] = ()) -> SimResult:
+    def run(
+        self,
+        episodes: Sequence[Episode],
+        hooks: Sequence[DecisionHook] = (),
+        reuse_slots: bool | None = None,
+    ) -> SimResult:
         """Simulate ``episodes`` together until every flight has arrived (or the time limit).
 
         At every decision instant each hook sees the state and its controls are applied.
+        ``reuse_slots`` (None: from :data:`REUSE_MIN_FLIGHTS` flights per episode on, when
+        there are no hooks and no recorded trajectories) flies the airborne aircraft in
+        reused slots (:class:`~deconflict.sim.slots.SlotPool`); the result is the same.
+        Hooks see, and may re-time, waiting flights, so they need one slot per flight.
         """
-        batch = self.start(episodes)
+        n_flights = max((len(e.schedule) for e in episodes), default=0)
+        plain = not hooks and not self.config.record_trajectories
+        plain &= self.pair_state(n_flights) == "sparse"
+        if reuse_slots is None:
+            reuse_slots = plain and n_flights >= REUSE_MIN_FLIGHTS
+        elif reuse_slots and not plain:
+            raise ValueError("reused slots need no hooks, no trajectories and sparse pairs")
+        if reuse_slots:
+            if not episodes:
+                raise InputError("no episodes to simulate")
+            ledger = self._initial_state(episodes, slots=False)
+            batch = RunningBatch(self, episodes, ledger, SlotPool(ledger, self.routes.vertices_m))
+        else:
+            batch = self.start(episodes)
         while not batch.done:
             if batch.at_decision:
                 for hook in hooks:
@@ -95,17 +116,27 @@ class Simulator:
             batch.step()
         return batch.finish()
 
+    def pair_state(self, n_flights: int) -> str:
+        """The pair-state kernels (a key of :data:`PAIR_STATES`) for episodes of up to
+        ``n_flights`` flights."""
+        if self.pairs != "auto":
+            return self.pairs
+        return "dense" if n_flights <= DENSE_MAX_FLIGHTS else "sparse"
+
     def start(self, episodes: Sequence[Episode]) -> RunningBatch:
         """Begin a batch that the caller steps itself (environments, training loops)."""
         if not episodes:
             raise InputError("no episodes to simulate")
         return RunningBatch(self, episodes, self._initial_state(episodes))
 
-    def _initial_state(self, episodes: Sequence[Episode]) -> TrafficState:
+    def _initial_state(self, episodes: Sequence[Episode], slots: bool = True) -> TrafficState:
+        """Every flight of ``episodes``, waiting, (batch, most flights); ``slots``: it will be
+        simulated in place (step buffers too), else it is a :class:`SlotPool`'s ledger."""
         batch = len(episodes)
         n_max = max(len(e.schedule) for e in episodes)
         if n_max == 0:
             raise InputError("every episode is empty: the demand has no flights")
+        check_flight_memory(batch, n_max, slots)
         exists = np.zeros((batch, n_max), dtype=bool)
         route = np.zeros((batch, n_max), dtype=np.int64)
         cruise = np.ones((batch, n_max))
@@ -200,160 +231,6 @@ class Simulator:
         )
 
 
-class RunningBatch:
-    """A batch of episodes in flight: its state, clock, separation monitor and recordings."""
-
-    def __init__(
-        self, simulator: Simulator, episodes: Sequence[Episode], state: TrafficState
-    ) -> None:
-        self.simulator = simulator
-        self.episodes = tuple(episodes)
-        self.state = state
-        cfg = simulator.config
-        self.monitor = SeparationMonitor(
-            *state.shape, cfg.thresholds_m, cfg.dt_s, cfg.steps_per_decision
-        )
-        self._paths = StepPaths.empty(*state.shape)
-        self._paths.p_end = state.xy_m  # the kernel leaves each flight's path end in state.xy_m
-        self._record: list[tuple[np.ndarray, np.ndarray]] = []
-        self._max_steps = int(np.ceil(cfg.max_duration_s / cfg.dt_s))
-        self.steps = 0
-        """Integration steps done."""
-        self.airborne_steps = 0
-        """Aircraft-steps flown so far."""
-        self._remaining = int(np.count_nonzero(state.exists & (state.status != ARRIVED)))
-
-    @property
-    def t_s(self) -> float:
-        """Current simulated time [s]."""
-        return self.steps * self.simulator.config.dt_s
-
-    @property
-    def at_decision(self) -> bool:
-        """The current time is a decision instant."""
-        return self.steps % self.simulator.config.steps_per_decision == 0
-
-    @property
-    def done(self) -> bool:
-        """Every flight has arrived, or the time limit is reached."""
-        return self._remaining == 0 or self.steps >= self._max_steps
-
-    def apply(self, controls: Controls) -> None:
-        """Apply a decision's controls (speed targets, releases) to the state."""
-        self.simulator._apply(controls, self.state)
-
-    def step(self) -> None:
-        """Advance one integration step (exact separation included)."""
-        if self.simulator.config.record_trajectories:
-            self._record.append(_snapshot(self.state))
-        t = self.t_s
-        flying, self._remaining = self.simulator._advance(t, self.state, self._paths)
-        self.airborne_steps += flying
-        if self.simulator.config.on_mac != "continue":
-            self._collide(t)
-        self.monitor.update(self.steps, t, self._paths)
-        self.steps += 1
-
-    def _collide(self, t: float) -> None:
-        """End the flights that collide in the step (see :func:`remove_collisions`)."""
-        self._remaining -= remove_collisions(self.simulator.config, self._paths, self.state, t)
-
-    def step_to_next_decision(self) -> None:
-        """Advance until the next decision instant (or the end)."""
-        self.step()
-        while not self.done and not self.at_decision:
-            self.step()
-
-    def finish(self) -> SimResult:
-        """Close the event log and return the result."""
-        cfg = self.simulator.config
-        if cfg.record_trajectories:
-            self._record.append(_snapshot(self.state))
-        events = self.monitor.close(self.steps - 1)
-        trajectories = None
-        if self._record:
-            trajectories = Trajectories(
-                t_s=np.arange(len(self._record)) * cfg.dt_s,
-                xy_m=np.stack([r[0] for r in self._record]),
-                speed_mps=np.stack([r[1] for r in self._record]),
-            )
-        return SimResult(
-            episodes=self.episodes,
-            state=self.state,
-            events=events,
-            config=cfg,
-            steps=self.steps,
-            end_s=self.t_s,
-            route_length_m=self.simulator.routes.length_m[self.state.route],
-            airborne_steps=self.airborne_steps,
-            trajectories=trajectories,
-            samples_1s=self.monitor.samples_1s,
-            samples_decision=self.monitor.samples_decision,
-        )
-
-
-def remove_collisions(cfg: SimConfig, paths: StepPaths, st: TrafficState, t: float) -> int:
-    """End the flights that collide in the step starting at ``t`` [s], as ``cfg.on_mac`` says.
-
-    Collisions are taken in time order; one involving a flight already removed
-    earlier in the step never happens. Removed flights take the ARRIVED status
-    (they have left the simulation) with ``collide_s`` set and no arrival time, and their
-    paths in ``paths`` end at the collision instant. Shared by the simulator and the BlueSky
-    driver (:mod:`deconflict.bluesky.driver`), which fills ``paths`` from BlueSky's samples.
-
-    Returns:
-        How many of the removed flights would still have been airborne after the step.
-    """
-    hits = collision_kernel(
-        cfg.mac_m,
-        _BROAD_PHASE_SLACK_M,
-        paths.active,
-        paths.t_start,
-        paths.t_kink,
-        paths.t_end,
-        paths.p_start,
-        paths.p_kink,
-        paths.p_end,
-        paths.flown_m,
-    )
-    if not len(hits):
-        return 0
-    removed: dict[tuple[int, int], float] = {}
-    for b, i, j, tc in hits[np.lexsort((hits[:, 3], hits[:, 0]))]:
-        pair = ((int(b), int(i)), (int(b), int(j)))
-        if any(removed.get(f, np.inf) < tc for f in pair):
-            continue  # one of the two had already collided with another aircraft
-        victims: tuple[tuple[int, int], ...]
-        if cfg.on_mac == "remove-both":
-            victims = pair
-        else:
-            later = (st.depart_s[pair[1]], pair[1][1]) > (st.depart_s[pair[0]], pair[0][1])
-            victims = (pair[1],) if later else (pair[0],)
-        for v in victims:
-            removed[v] = min(removed.get(v, np.inf), float(tc))
-    rows = np.array(list(removed), dtype=np.int64)
-    t_cut = np.array(list(removed.values()))
-    b, n = rows[:, 0], rows[:, 1]
-    stayed = int(np.count_nonzero(paths.stays[b, n]))
-    truncate_paths(
-        rows,
-        t_cut,
-        paths.t_start,
-        paths.t_kink,
-        paths.t_end,
-        paths.p_start,
-        paths.p_kink,
-        paths.p_end,
-        paths.stays,
-    )
-    st.status[b, n] = ARRIVED
-    st.arrive_s[b, n] = np.nan
-    st.collide_s[b, n] = t + paths.t_end[b, n]
-    late_mark = st.mark_s[b, n] > st.collide_s[b, n]
-    st.mark_s[b[late_mark], n[late_mark]] = np.nan
-    return stayed
-
-
 def speed_changed(new_mps: np.ndarray, target_mps: np.ndarray) -> np.ndarray:
     """Where a commanded speed differs from the one commanded now; NaN (keep) never does.
 
@@ -368,10 +245,3 @@ def speed_changed(new_mps: np.ndarray, target_mps: np.ndarray) -> np.ndarray:
         (batch, n_max) [bool].
     """
     return ~np.isnan(new_mps) & (np.abs(new_mps - target_mps) > 1e-9)
-
-
-def _snapshot(state: TrafficState) -> tuple[np.ndarray, np.ndarray]:
-    air = state.airborne
-    xy = np.where(air[..., None], state.xy_m, np.nan).astype(np.float32)
-    v = np.where(air, state.speed_mps, np.nan).astype(np.float32)
-    return xy, v
