@@ -205,22 +205,30 @@ def sweep_configs(
     generator: str = "beta",
 ) -> list[RunConfig]:
     """Every (capacity, tactical method), smallest capacity first (slowest plans start first)."""
+    shared = _shared(scenario, generator, detection, on_mac, uncertainty)
     return [
-        RunConfig(
-            scenario=scenario,
-            generator=generator,
-            level=level,
-            strategic=strategic,
-            capacity=c,
-            tactical=t,
-            detection=detection,
-            model=model if t == "marl" else None,
-            on_mac=on_mac,
-            uncertainty=uncertainty or Uncertainty(),
-        )
+        _point(model, level=level, strategic=strategic, capacity=c, tactical=t, **shared)
         for c in capacities
         for t in tacticals
     ]
+
+
+def _shared(
+    scenario: str, generator: str, detection: str, on_mac: str, uncertainty: Uncertainty | None
+) -> dict[str, Any]:
+    """The RunConfig fields every point of a sweep or comparison shares."""
+    return {
+        "scenario": scenario,
+        "generator": generator,
+        "detection": detection,
+        "on_mac": on_mac,
+        "uncertainty": uncertainty or Uncertainty(),
+    }
+
+
+def _point(model: str | None, **fields: Any) -> RunConfig:
+    """One grid point; the policy file is kept for MARL points only."""
+    return RunConfig(model=model if fields.get("tactical") == "marl" else None, **fields)
 
 
 def tls_capacities(
@@ -312,23 +320,12 @@ def comparison_configs(
     generator: str = "beta",
 ) -> list[RunConfig]:
     """The six methods at every demand level, level by level."""
-    configs = []
-    for level in levels:
-        for _, fields in COMPARISON_ROWS:
-            marl = fields.get("tactical") == "marl"
-            configs.append(
-                RunConfig(
-                    scenario=scenario,
-                    generator=generator,
-                    level=level,
-                    detection=detection,
-                    model=model if marl else None,
-                    on_mac=on_mac,
-                    uncertainty=uncertainty or Uncertainty(),
-                    **fields,
-                )
-            )
-    return configs
+    shared = _shared(scenario, generator, detection, on_mac, uncertainty)
+    return [
+        _point(model, level=level, **fields, **shared)
+        for level in levels
+        for _, fields in COMPARISON_ROWS
+    ]
 
 
 def add_risk_ratio(summary: pd.DataFrame) -> pd.DataFrame:
