@@ -133,6 +133,7 @@ def frontier_cmd(
         {
             **ctx.params,
             "scenario_name": PAPER_SCENARIO,
+            "generator": "beta",
             "basis": "default",
             "on_mac": None,
             "departure_error": None,
