@@ -263,6 +263,14 @@ def test_pmac(tmp_path, capsys):
         ),
         (["reproduce", "--runs", "0"], "--runs must be >= 1 (got 0)"),
         (
+            ["experiment", "capacity-sweep", "--generator", "gravity"],
+            "unknown demand generator 'gravity' (--generator)",
+        ),
+        (  # refused before any task runs, not as a failed task
+            ["experiment", "comparison", "--generator", "od", "--levels", "high"],
+            "'icm-paper-v1' has no <name>.demand.toml",
+        ),
+        (
             ["experiment", "capacity-sweep", "--departure-error", "gauss:3"],
             "--departure-error 'gauss:3': write DIST:SD or DIST:MEAN:SD",
         ),

@@ -127,9 +127,9 @@ def _matrix(raw: Any, src: str) -> dict[tuple[str, str], int]:
     return out
 
 
-def scenario_od_model(scenario: str | Path) -> ODDemand:
-    """The origin-destination demand model stored with ``scenario`` (``<name>.demand.toml``),
-    for ``--generator od``.
+def scenario_od_model_path(scenario: str | Path) -> Path:
+    """Where the origin-destination demand model stored with ``scenario`` is
+    (``<name>.demand.toml``), for ``--generator od``.
 
     Raises:
         InputError: the scenario has none.
@@ -143,7 +143,13 @@ def scenario_od_model(scenario: str | Path) -> ODDemand:
             f"('{scenario}' has no <name>.demand.toml; dfw-city-v1 ships one, and "
             "`deconflict scenario demand --help` describes the format)"
         )
-    return load_od_demand(path)
+    return path
+
+
+def scenario_od_model(scenario: str | Path) -> ODDemand:
+    """The origin-destination demand model stored with ``scenario`` (see
+    :func:`scenario_od_model_path`)."""
+    return load_od_demand(scenario_od_model_path(scenario))
 
 
 def generate_od_schedule(

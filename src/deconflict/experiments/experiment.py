@@ -138,6 +138,10 @@ class ExperimentConfig:
             )
         SEED.check("--seed", self.seed)
         POSITIVE_INT.check("--batch-size", self.batch_size)
+        if self.demand.generator == OD_GENERATOR:  # refused here, before any task is sent out
+            from deconflict.demand.od import scenario_od_model_path
+
+            scenario_od_model_path(self.scenario)
         if self.max_runs is not None:
             POSITIVE_INT.check("--max-runs", self.max_runs)
 
