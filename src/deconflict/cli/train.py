@@ -90,6 +90,14 @@ def train(
             "--capacity, --level and --heldout-capacity (each condition is held out on its own)."
         ),
     ] = None,
+    init_model: Annotated[
+        str | None,
+        typer.Option(
+            help="Warm start: begin from this policy's weights (a shipped name such as "
+            "marl-c7, or a model file) instead of random ones. The run keeps its feature "
+            "scales; its detection, range, timing and width must match the run's."
+        ),
+    ] = None,
     seed: Annotated[int, ranged(SEED, "Root seed.")] = 0,
     seeds: Annotated[
         str | None,
@@ -178,6 +186,8 @@ def train(
             "--seeds trains new runs into --out and compares their held-out numbers: give "
             "--out (not --resume) and --heldout-episodes >= 1"
         )
+    if resume is not None and init_model is not None:
+        raise InputError("--init-model sets up a new run; a resumed run keeps its own start")
     if resume is not None and out is not None:
         raise InputError("give --out DIR for a new run or --resume DIR to continue one, not both")
     if resume is not None:
@@ -230,11 +240,16 @@ def train(
             dt_s=dt_s,
             decision_interval_s=decision_interval_s,
             mixture=conditions,
+            init_model=init_model,
             ppo=PPOConfig(
                 **{"anneal_lr": anneal_lr, **parse_overrides(PPOConfig, ppo or [], "--ppo")}
             ),
             reward=RewardWeights(**parse_overrides(RewardWeights, reward or [], "--reward")),
         )
+        if cfg.init_model is not None:  # refuse a mismatched start before any folder is made
+            from deconflict.rl.rollout_worker import RolloutRunner
+
+            RolloutRunner(cfg)
         if seed_values is not None:
             out.mkdir(parents=True, exist_ok=True)
             write_command_file(out, ctx, TRAIN_FILE)

@@ -22,6 +22,7 @@ from deconflict.rl.network import AttentionActorCritic, NetworkConfig
 from deconflict.rl.observations import INTRUDER_FEATURES, OWN_FEATURES, Scales
 from deconflict.rl.rollout import TrainingHook
 from deconflict.rl.train_config import TrainConfig
+from deconflict.rl.warm_start import adopt
 from deconflict.sim import Episode, SimConfig, Simulator
 from deconflict.tactical.detection import IntruderDetector
 from deconflict.threads import limit_threads
@@ -54,6 +55,10 @@ class RolloutRunner:
         self.simulator = Simulator(self.network, self.sim_config)
         self.detector = IntruderDetector(self.network, cfg.detection, cfg.range_m, cfg.k_max)
         self.spec = policy_spec(self.network, cfg, self.sim_config)
+        self.init_state: dict[str, Any] | None = None
+        """Warm start: the initial model's weights (its scales are in ``spec``)."""
+        if cfg.init_model is not None:
+            self.spec, self.init_state = adopt(self.spec, cfg.init_model)
 
     def run(
         self, net: AttentionActorCritic, episodes: list[Episode], generator: torch.Generator

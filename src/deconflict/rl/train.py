@@ -83,6 +83,8 @@ class Trainer:
         self.spec = self.runner.spec
         torch.manual_seed(cfg.seed)
         self.net = AttentionActorCritic(self.spec.network)
+        if self.runner.init_state is not None:  # warm start; a resumed checkpoint overrides
+            self.net.load_state_dict(self.runner.init_state)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.ppo.learning_rate, eps=1e-5)
         self.rng = np.random.default_rng(np.random.SeedSequence(cfg.seed).spawn(3)[0])
         self.torch_gen = torch.Generator().manual_seed(cfg.seed + 1)

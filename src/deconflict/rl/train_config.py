@@ -97,6 +97,10 @@ class TrainConfig:
     """Training conditions (``--mixture FILE``, :mod:`deconflict.rl.mixture`): each episode
     draws one by weight. Set, it replaces ``scenario``, ``capacity``, ``level`` (and the
     held-out conditions: each mixture condition is one); None: one condition, as always."""
+    init_model: str | None = None
+    """Warm start (``--init-model``): a shipped policy's name or a model file whose weights
+    and feature scales the run starts from (:mod:`deconflict.rl.warm_start`); None: random
+    initial weights."""
     ppo: PPOConfig = field(default_factory=PPOConfig)
     """PPO hyper-parameters."""
     reward: RewardWeights = field(default_factory=RewardWeights)
@@ -123,6 +127,8 @@ class TrainConfig:
             or not all(isinstance(c, Condition) for c in self.mixture)
         ):
             raise InputError("mixture must be a non-empty tuple of conditions")
+        if self.init_model is not None and not isinstance(self.init_model, str):
+            raise InputError(f"init_model must be a model name or path (got {self.init_model!r})")
         if not isinstance(self.ppo, PPOConfig) or not isinstance(self.reward, RewardWeights):
             raise InputError("ppo and reward must be a PPOConfig and a RewardWeights")
         self.sim_config()  # the step and the interval fit together
@@ -148,6 +154,12 @@ class TrainConfig:
         data = dataclasses.asdict(self)
         if self.mixture is None:
             del data["mixture"]
+        if self.init_model is None:
+            del data["init_model"]
+        else:  # which bytes the run started from (not read back: the checkpoint holds them)
+            from deconflict.rl.warm_start import file_sha256, init_model_file
+
+            data["init_model_sha256"] = file_sha256(init_model_file(self.init_model))
         return data
 
     @classmethod
@@ -159,6 +171,7 @@ class TrainConfig:
         """
         try:
             data = dict(data)
+            data.pop("init_model_sha256", None)
             data["ppo"] = PPOConfig(**data["ppo"])
             # Runs saved before the delay term learnt the paper's reward.
             data["reward"] = RewardWeights(**{"delay_penalty": 0.0, **data["reward"]})
