@@ -235,3 +235,19 @@ def test_mixture_logs_keep_their_bytes_and_drop_rows_past_the_checkpoint(tmp_pat
     assert text.startswith(kept) and len(kept.splitlines()) == 1 + 2 * 3
     again.add_rows(episode_rows(2, np.array([0, 3, 5]), mix, per=3))
     assert (tmp_path / "episodes.csv").read_text() == text
+
+
+def test_a_mixture_config_names_only_what_the_run_uses():
+    from deconflict.rl.train_config import TrainConfig
+
+    cfg = TrainConfig(mixture=(Condition("merges-v1", None), Condition("icm-paper-v1", 7)))
+    data = cfg.to_json()
+    for replaced in ("scenario", "capacity", "level", "heldout_capacity"):
+        assert replaced not in data
+    assert TrainConfig.from_json(json.loads(json.dumps(data))) == cfg
+    # folders written before still read (they list the replaced fields at their defaults)
+    old = Path(__file__).parents[2] / "docs/data/recorded/mixture/marl-mix3/config.json"
+    again = TrainConfig.from_json(json.loads(old.read_text(encoding="utf-8"))["train"])
+    assert again.mixture is not None and len(again.mixture) == 6
+    with pytest.raises(InputError, match="leave capacity, level at their defaults"):
+        TrainConfig(mixture=cfg.mixture, capacity=5, level="low")

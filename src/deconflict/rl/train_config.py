@@ -40,6 +40,10 @@ EVAL_COLUMNS = ("eval_nmac_per_fh", "eval_lowc_per_fh", "eval_airborne_delay_s",
 """Log columns filled at evaluation updates (NaN elsewhere)."""
 
 
+MIXTURE_REPLACES = ("scenario", "capacity", "level", "heldout_capacity")
+"""Fields a mixture's conditions replace (left at their defaults, and out of its config)."""
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     """Everything that defines a training run (saved as ``config.json``)."""
@@ -127,6 +131,13 @@ class TrainConfig:
             or not all(isinstance(c, Condition) for c in self.mixture)
         ):
             raise InputError("mixture must be a non-empty tuple of conditions")
+        if self.mixture is not None:
+            given = [n for n in MIXTURE_REPLACES if getattr(self, n) != _DEFAULTS[n]]
+            if given:
+                raise InputError(
+                    f"a mixture names the network, capacity and level of every condition and "
+                    f"holds out each one: leave {', '.join(given)} at their defaults"
+                )
         if self.init_model is not None and not isinstance(self.init_model, str):
             raise InputError(f"init_model must be a model name or path (got {self.init_model!r})")
         if not isinstance(self.ppo, PPOConfig) or not isinstance(self.reward, RewardWeights):
@@ -154,6 +165,9 @@ class TrainConfig:
         data = dataclasses.asdict(self)
         if self.mixture is None:
             del data["mixture"]
+        else:  # the mixture replaces them: a config showing them would name values not used
+            for name in MIXTURE_REPLACES:
+                del data[name]
         if self.init_model is None:
             del data["init_model"]
         else:  # which bytes the run started from (not read back: the checkpoint holds them)
@@ -250,3 +264,9 @@ class TrainConfig:
     def capacities(self) -> tuple[int | None, ...]:
         """The training capacities as a tuple (one entry unless mixed)."""
         return self.capacity if isinstance(self.capacity, tuple) else (self.capacity,)
+
+
+_DEFAULTS = {
+    f.name: f.default for f in dataclasses.fields(TrainConfig) if f.name in MIXTURE_REPLACES
+}
+"""Defaults of :data:`MIXTURE_REPLACES` (a mixture run keeps them)."""
