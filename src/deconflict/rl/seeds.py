@@ -26,6 +26,11 @@ SPREAD_METRICS = (
 MARL verdict is 'meets' (so its median over seeds says whether most seeds meet the TLS)."""
 
 
+STABILITY_METRICS = ("best_nmac_per_fh", "max_after_best", "above_twice_best", "collapsed")
+"""Values of each run's no-collapse summary (:func:`deconflict.rl.stability.stability`) in
+the spread (``collapsed`` is 1 where the run breached twice its best)."""
+
+
 def condition_name(cond: Mapping[str, Any]) -> str:
     """``C=7 heuristic high`` or ``no DCB high``; a mixture condition's own name."""
     if "name" in cond:
@@ -63,6 +68,19 @@ def spread_table(reports: Mapping[int, Mapping[str, Any]]) -> pd.DataFrame:
             for stat, fn in (("min", np.min), ("median", np.median), ("max", np.max)):
                 row[stat] = float(fn(finite)) if finite.size else float("nan")
             rows.append(row)
+    for name in STABILITY_METRICS:
+        if all(name in reports[s].get("stability", {}) for s in seeds):
+            values = [float(reports[s]["stability"][name]) for s in seeds]
+            rows.append(
+                {
+                    "condition": "selection",
+                    "metric": name,
+                    **{f"seed_{s}": v for s, v in zip(seeds, values, strict=True)},
+                    "min": min(values),
+                    "median": float(np.median(values)),
+                    "max": max(values),
+                }
+            )
     chosen = [float(reports[s]["chosen_after_episodes"]) for s in seeds]
     rows.append(
         {

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 import torch
 
 from deconflict.errors import InputError
@@ -60,6 +61,7 @@ from deconflict.rl.rollout_worker import (
     _separation_counts,
     rollout_seed,
 )
+from deconflict.rl.stability import stability
 from deconflict.rl.tables import build_pool as build_pool  # re-exported: tests use it here
 from deconflict.rl.tables import run_tables
 from deconflict.rl.train_config import EVAL_COLUMNS, TrainConfig
@@ -390,6 +392,7 @@ class Trainer:
             "chosen_after_updates": chosen,
             "chosen_after_episodes": chosen * self.cfg.episodes_per_update,
             "selection_score": self.best_score,
+            "stability": stability(pd.read_csv(self.out / "log.csv")),
             **heldout_report(net, spec, self.cfg, self.network),
         }
         atomic_write_text(self.out / "heldout.json", json.dumps(report, indent=2) + "\n")
