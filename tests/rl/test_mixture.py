@@ -23,6 +23,7 @@ from deconflict.rl.mixture import (
     draw_picks,
     load_mixture,
     moved,
+    parse_mixture,
 )
 from deconflict.sim import SimConfig, Simulator
 from deconflict.tactical.detection import ConflictPoints
@@ -109,6 +110,7 @@ BAD_FILES = [
     ("", "no [[condition]] tables"),
     ('[[condition]]\nscenario = "icm-paper-v1"\ncapacity = [7, 7]\n', "given twice"),
     ("[[condition]\n", "not a valid TOML file"),
+    ('[[condition]]\nscenario = "merges-v1"\ngenerator = "od"\n', "needs an origin-destination"),
 ]
 
 
@@ -251,3 +253,20 @@ def test_a_mixture_config_names_only_what_the_run_uses():
     assert again.mixture is not None and len(again.mixture) == 6
     with pytest.raises(InputError, match="leave capacity, level at their defaults"):
         TrainConfig(mixture=cfg.mixture, capacity=5, level="low")
+
+
+def test_an_od_condition_draws_days_of_the_scenarios_od_model():
+    from deconflict.demand.od import generate_od_schedule, scenario_od_model
+
+    city = load_scenario("dfw-city-v1")
+    (cond,) = parse_mixture(
+        {"condition": [{"scenario": "dfw-city-v1", "capacity": "none", "generator": "od"}]},
+        "m.toml",
+        load_scenario,
+    )
+    seq = np.random.SeedSequence(5)
+    (episode,) = condition_tables(city, cond, "heuristic", seq, 1)
+    child = np.random.SeedSequence(5).spawn(1)[0]
+    day = generate_od_schedule(scenario_od_model("dfw-city-v1"), city, np.random.default_rng(child))
+    assert len(episode.schedule.flight_id) == len(day.flight_id) > 2000
+    assert np.array_equal(episode.schedule.scheduled_departure_s, day.scheduled_departure_s)

@@ -16,7 +16,7 @@ entry with lists stands for every combination, its weight split evenly among the
     scenario = ["icm-paper-v1", "merges-v1", "crossings-v1"]
     capacity = [5, 7, 9, "none"]     # "none": no DCB (departure separation only)
     level = "high"                   # high, medium or low
-    generator = "beta"               # beta, poisson or uniform
+    generator = "beta"               # beta, poisson, uniform, or od (the scenario's OD model)
     weight = 1.0                     # > 0; relative to the other entries
 """
 
@@ -33,6 +33,8 @@ import numpy as np
 
 from deconflict.airspace.union import NetworkUnion
 from deconflict.demand import DEMAND_LEVELS_S, GENERATORS, generate_schedule
+from deconflict.demand.levels import GENERATOR_NAMES, OD_GENERATOR
+from deconflict.demand.od import generate_od_schedule, scenario_od_model, scenario_od_model_path
 from deconflict.demand.schedule import Schedule
 from deconflict.errors import InputError
 from deconflict.sim import Episode
@@ -67,9 +69,9 @@ class Condition:
             raise InputError(
                 f"unknown demand level '{self.level}': use one of {', '.join(DEMAND_LEVELS_S)}"
             )
-        if self.generator not in GENERATORS:
+        if self.generator not in GENERATORS and self.generator != OD_GENERATOR:
             raise InputError(
-                f"unknown generator '{self.generator}': use one of {', '.join(GENERATORS)}"
+                f"unknown generator '{self.generator}': use one of {', '.join(GENERATOR_NAMES)}"
             )
         w = self.weight
         if isinstance(w, bool) or not isinstance(w, int | float) or not math.isfinite(w) or w <= 0:
@@ -112,11 +114,14 @@ def condition_tables(
     lam = DEMAND_LEVELS_S[cond.level]
     method = "separation" if cond.capacity is None else dcb_method
     planner = make_planner(method, StrategicOptions(capacity=cond.capacity))
+    od = scenario_od_model(cond.scenario) if cond.generator == OD_GENERATOR else None
     out = []
     for child in seq.spawn(size):
-        sched = generate_schedule(
-            network, np.random.default_rng(child), generator=cond.generator, interval_s=lam
-        )
+        rng = np.random.default_rng(child)
+        if od is not None:  # a day of the scenario's OD model (the level does not apply)
+            sched = generate_od_schedule(od, network, rng, source=cond.scenario)
+        else:
+            sched = generate_schedule(network, rng, generator=cond.generator, interval_s=lam)
         out.append(Episode(sched, planner(sched, network).release_s))
     return out
 
@@ -232,6 +237,8 @@ def parse_mixture(data: dict[str, Any], source: str, known: Any) -> tuple[Condit
         for scenario, cap, level, gen in combos:
             try:
                 out.append(Condition(scenario, cap, level, gen, float(weight) / len(combos)))
+                if gen == OD_GENERATOR:  # the network must carry an OD model
+                    scenario_od_model_path(scenario)
             except InputError as exc:
                 raise InputError(f"{where}: {exc}", source) from None
         if len(out) > MAX_CONDITIONS:
