@@ -30,6 +30,8 @@ def _tiny(**kw):
         heldout_episodes=0,
         pipeline=False,
     )
+    if "mixture" in kw:  # the mixture's conditions replace the capacity
+        del base["capacity"]
     return TrainConfig(**{**base, **kw})
 
 
@@ -87,3 +89,18 @@ def test_a_model_that_observes_or_decides_differently_is_refused(tmp_path):
             RolloutRunner(_tiny(init_model=str(path)))
     with pytest.raises(InputError, match="--init-model: no such model"):
         RolloutRunner(_tiny(init_model=str(tmp_path / "missing.pt")))
+
+
+def test_a_warm_run_scores_its_start_first_so_best_is_never_worse_than_it(tmp_path):
+    cfg = _tiny(init_model="marl-c7", episodes=4, heldout_episodes=2)
+    for name in ("run", "fresh"):
+        (tmp_path / name).mkdir()
+    trainer = Trainer(cfg, tmp_path / "run")
+    trainer.train()
+    start = json.loads((tmp_path / "run" / "start_eval.json").read_text())
+    assert start == Trainer(cfg, tmp_path / "fresh").evaluate(log=False)  # the initial weights
+    assert trainer.best_score <= start["eval_score"]
+    held = json.loads((tmp_path / "run" / "heldout.json").read_text())
+    assert held["chosen_after_updates"] in (0, 2)  # the start, or the one evaluated update
+    assert held["selection_score"] == trainer.best_score
+    assert not (tmp_path / "fresh" / "start_eval.json").exists()

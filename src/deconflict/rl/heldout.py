@@ -12,20 +12,25 @@ on the default basis (a collision ends both flights), with the scenario's P(MAC|
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
 from deconflict.airspace import Network, load_scenario
 from deconflict.airspace.scenarios import safety_constants_path
 from deconflict.demand import generate_schedule, resolve_interval_s
+from deconflict.folders import atomic_write_text
 from deconflict.metrics import episode_table, event_table, flight_table, risk_ratio, summarize
 from deconflict.metrics.basis import get_basis, resolve_mac_model
 from deconflict.metrics.tables import result_samples
 from deconflict.rl.mixture import condition_tables, mixture_scenarios
-from deconflict.rl.model import MarlPolicy, PolicySpec
+from deconflict.rl.model import MarlPolicy, PolicySpec, load_model
 from deconflict.rl.network import AttentionActorCritic
+from deconflict.rl.stability import stability
 from deconflict.rl.train_config import TrainConfig
 from deconflict.sim import Episode, Simulator
 from deconflict.strategic import StrategicOptions, make_planner
@@ -136,3 +141,23 @@ def _flown(
         mac_est[name] = float(summary["mac_est_per_100k_fh"])
     out["risk_ratio"] = _plain(risk_ratio(mac_est["marl"], mac_est["none"]))
     return out
+
+
+def write_heldout(
+    out: Path, cfg: TrainConfig, network: Network, best_score: float
+) -> dict[str, Any]:
+    """``out/heldout.json``: ``best.pt`` of the run in ``out`` and no intervention on the
+    held-out tables (:func:`heldout_report`), with the update chosen, its selection score
+    and the run's no-collapse summary (:func:`~deconflict.rl.stability.stability`)."""
+    net, spec, extra = load_model(out / "best.pt")
+    chosen = int(extra["update"])
+    report = {
+        "model": "best.pt",
+        "chosen_after_updates": chosen,
+        "chosen_after_episodes": chosen * cfg.episodes_per_update,
+        "selection_score": best_score,
+        "stability": stability(pd.read_csv(out / "log.csv")),
+        **heldout_report(net, spec, cfg, network),
+    }
+    atomic_write_text(out / "heldout.json", json.dumps(report, indent=2) + "\n")
+    return report

@@ -1,10 +1,9 @@
 """Training the shared policy with PPO on DCB-conditioned schedule tables.
 
-One *update*: draw ``episodes_per_update`` tables from the pool (with
-replacement), fly them together in the simulator with the policy sampling
-actions (:class:`~deconflict.rl.rollout.TrainingHook`), compute GAE, run PPO
-epochs, log every reward term, NMAC/LoWC counts, losses, KL and entropy, and
-checkpoint (model, optimiser, both random generators, log position).
+One *update*: draw ``episodes_per_update`` tables from the pool (with replacement), fly
+them together with the policy sampling actions (:class:`~deconflict.rl.rollout.TrainingHook`),
+compute GAE, run PPO epochs, log every reward term, NMAC/LoWC counts, losses, KL and
+entropy, and checkpoint (model, optimiser, both random generators, log position).
 ``resume`` continues exactly where the last checkpoint stopped: an interrupted
 run loses at most the update in progress. Every ``eval_every`` updates the
 greedy policy flies the fixed selection tables; the best one is kept as ``best.pt``.
@@ -12,6 +11,7 @@ At the end, ``best.pt`` flies the held-out tables (:mod:`deconflict.rl.heldout`)
 which took no part in that choice, for the numbers a run reports (``heldout.json``).
 With a mixture (:mod:`deconflict.rl.mixture`), each episode's table comes from a condition
 drawn by weight; ``episodes.csv`` logs it and ``eval.csv`` each evaluation per condition.
+A warm run (``init_model``) scores its initial policy first (:mod:`deconflict.rl.warm_start`).
 """
 
 from __future__ import annotations
@@ -27,18 +27,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 import torch
 
 from deconflict.errors import InputError
-from deconflict.folders import atomic_write_text
-from deconflict.rl.heldout import heldout_report
+from deconflict.rl.heldout import write_heldout
 from deconflict.rl.mixture import condition_eval_rows, draw_picks, episode_rows
 from deconflict.rl.model import (
     MarlPolicy,
     atomic_torch_save,
     check_finite,
-    load_model,
     read_torch_file,
     save_model,
 )
@@ -61,11 +58,11 @@ from deconflict.rl.rollout_worker import (
     _separation_counts,
     rollout_seed,
 )
-from deconflict.rl.stability import stability
 from deconflict.rl.tables import build_pool as build_pool  # re-exported: tests use it here
 from deconflict.rl.tables import run_tables
 from deconflict.rl.train_config import EVAL_COLUMNS, TrainConfig
 from deconflict.rl.train_folder import TIMING_COLUMNS, CsvLog
+from deconflict.rl.warm_start import score_start
 from deconflict.sim import Episode
 from deconflict.tactical.policy import PolicyHook
 
@@ -334,8 +331,9 @@ class Trainer:
         self.update += 1
         return row
 
-    def evaluate(self) -> dict[str, float]:
-        """Greedy policy on the fixed evaluation set: NMAC and LoWC per flight hour, delay."""
+    def evaluate(self, log: bool = True) -> dict[str, float]:
+        """Greedy policy on the fixed evaluation set: NMAC and LoWC per flight hour, delay
+        (a mixture's per-condition rows go to ``eval.csv`` unless ``log`` is False)."""
         hook = PolicyHook(
             MarlPolicy(self.net, self.spec), self.detector, self.network.aircraft, ceiling="max"
         )
@@ -343,7 +341,7 @@ class Trainer:
         result = self.simulator.run(self.eval_set, [hook])
         self.net.train()
         counts = _separation_counts(result, self.network, self.sim_config)
-        if self.cfg.mixture is not None:
+        if self.cfg.mixture is not None and log:
             table = _episode_counts(result, self.network, self.sim_config)
             per = self.cfg.selection_per_condition
             self.eval_log.add_rows(
@@ -366,6 +364,8 @@ class Trainer:
             self.close()
 
     def _train(self, on_update: Callable[[dict[str, float]], None] | None) -> None:
+        if self.update == 0 and self.cfg.init_model is not None:
+            score_start(self)
         while self.update < self.cfg.updates:
             row = self.step()
             row.update(dict.fromkeys(EVAL_COLUMNS, float("nan")))  # same columns every row
@@ -381,19 +381,4 @@ class Trainer:
             if on_update is not None:
                 on_update(row)
         if self.cfg.heldout_episodes > 0:  # again on a resume: the same bytes, or a new best
-            self.write_heldout()
-
-    def write_heldout(self) -> dict[str, Any]:
-        """``heldout.json``: ``best.pt`` and no intervention on the held-out tables."""
-        net, spec, extra = load_model(self.out / "best.pt")
-        chosen = int(extra["update"])
-        report = {
-            "model": "best.pt",
-            "chosen_after_updates": chosen,
-            "chosen_after_episodes": chosen * self.cfg.episodes_per_update,
-            "selection_score": self.best_score,
-            "stability": stability(pd.read_csv(self.out / "log.csv")),
-            **heldout_report(net, spec, self.cfg, self.network),
-        }
-        atomic_write_text(self.out / "heldout.json", json.dumps(report, indent=2) + "\n")
-        return report
+            write_heldout(self.out, self.cfg, self.network, self.best_score)

@@ -14,12 +14,14 @@ run's own random state is unchanged, so two warm runs with one seed are the same
 from __future__ import annotations
 
 import hashlib
+import json
 from pathlib import Path
 from typing import Any
 
 from deconflict.errors import InputError
+from deconflict.folders import atomic_write_text
 from deconflict.rl.inference import resolve_model
-from deconflict.rl.model import PolicySpec, load_model
+from deconflict.rl.model import PolicySpec, load_model, save_model
 
 
 def init_model_file(name: str) -> Path:
@@ -75,3 +77,15 @@ def adopt(spec: PolicySpec, name: str) -> tuple[PolicySpec, dict[str, Any]]:
         decision_interval_s=spec.decision_interval_s,
         dt_s=spec.dt_s,
     ), state
+
+
+def score_start(trainer: Any) -> None:
+    """Score the initial policy of a warm run (a :class:`~deconflict.rl.train.Trainer` at
+    update 0) on its selection tables before any update, and keep it as ``best.pt``, so that
+    ``best.pt`` is never worse there than the policy the run began from; the score goes to
+    ``start_eval.json``. Evaluation is deterministic, so a run killed before its first
+    checkpoint scores it again alike."""
+    start = trainer.evaluate(log=False)
+    trainer.best_score = start["eval_score"]
+    save_model(trainer.out / "best.pt", trainer.net, trainer.spec, trainer._model_extra())
+    atomic_write_text(trainer.out / "start_eval.json", json.dumps(start, indent=2) + "\n")
