@@ -56,12 +56,20 @@ def learning_curves_cmd(
     runs: Annotated[list[Path], typer.Argument(help="Training run directories (with log.csv).")],
     window: Annotated[int, ranged(Range(1, 100_000), "Moving-average window in updates.")] = 10,
     out: Annotated[Path, typer.Option(help="Figure file (PNG, PDF, SVG).")] = Path("lc.png"),
+    selection: Annotated[
+        bool,
+        typer.Option(
+            "--selection",
+            help="Plot the selection evaluations instead (NMAC/fh of each run, its best and "
+            "twice the best: the no-collapse test).",
+        ),
+    ] = False,
 ) -> None:
     """Reward per aircraft by component, one panel per run, plus all totals together
-    (the paper's Figures 6 and 7)."""
+    (the paper's Figures 6 and 7); --selection: the selection evaluations of every run."""
     import pandas as pd
 
-    from deconflict.plots.learning import learning_figure
+    from deconflict.plots.learning import learning_figure, selection_figure
 
     output_path(out, "the figure", IMAGE_FORMATS)
     logs = {}
@@ -73,6 +81,6 @@ def learning_curves_cmd(
                 source=str(run),
             )
         logs[run.name] = pd.read_csv(path)
-    fig = learning_figure(logs, window)
+    fig = selection_figure(logs) if selection else learning_figure(logs, window)
     fig.savefig(out, dpi=130)
     console.print(f"learning curves written to {out}")

@@ -83,3 +83,38 @@ def learning_figure(logs: dict[str, pd.DataFrame], window: int = 10) -> Figure:
     for ax in axes[n:]:
         ax.set_visible(False)
     return fig
+
+
+def selection_figure(logs: dict[str, pd.DataFrame]) -> Figure:
+    """The selection evaluations of each run (NMAC/fh against training episodes, symmetric-log
+    axis so that 0 shows): a marker at the best value where it was first reached and a dashed
+    line at twice it from there on, the bound of the no-collapse test
+    (:func:`deconflict.rl.stability.stability`)."""
+    from deconflict.rl.stability import COLUMN, stability
+
+    fig = Figure(figsize=(7.5, 4.2), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    smallest = []
+    for k, (name, log) in enumerate(logs.items()):
+        if COLUMN not in log:
+            continue
+        evals = log[log[COLUMN].notna()]
+        x, y = evals["episodes"].to_numpy(), evals[COLUMN].to_numpy(dtype=float)
+        test = stability(log)
+        if not test["evaluations"]:
+            continue
+        label = f"{name} ({'breaches 2 x best' if test['collapsed'] else 'within 2 x best'})"
+        ax.plot(x, y, lw=1.4, color=f"C{k}", label=label)
+        at = int(np.flatnonzero(evals["update"].to_numpy() == test["best_at_update"])[0])
+        ax.plot([x[at]], [y[at]], "o", color=f"C{k}")
+        ax.plot([x[at], x[-1]], [2 * y[at]] * 2, ls="--", lw=1, color=f"C{k}")
+        if np.any(y > 0):
+            smallest.append(float(y[y > 0].min()))
+    ax.set_yscale("symlog", linthresh=min(smallest, default=0.01))
+    ax.set_xlabel("training episodes")
+    ax.set_ylabel("selection NMAC / flight hour")
+    ax.set_title("selection evaluations (dot: best; dashed: twice the best)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="upper right")
+    return fig
