@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
@@ -18,6 +20,18 @@ _TERM_LABELS = {
     "time_delay": "delay penalty",
     "action": "speed-change penalty",
 }
+
+
+def _finish(
+    ax: Axes, ylabel: str, title: str, legend: Literal["lower right", "upper right"]
+) -> Axes:
+    """Labels, grid and legend of a panel against training episodes."""
+    ax.set_xlabel("training episodes")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc=legend)
+    return ax
 
 
 def smooth(values: np.ndarray, window: int) -> np.ndarray:
@@ -42,12 +56,7 @@ def plot_learning_curve(log: pd.DataFrame, ax: Axes, title: str = "", window: in
                 color=f"C{k}",
                 label=_TERM_LABELS[term],
             )
-    ax.set_xlabel("training episodes")
-    ax.set_ylabel("reward per aircraft")
-    ax.set_title(title)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
-    return ax
+    return _finish(ax, "reward per aircraft", title, "lower right")
 
 
 def plot_learning_comparison(logs: dict[str, pd.DataFrame], ax: Axes, window: int = 10) -> Axes:
@@ -60,12 +69,7 @@ def plot_learning_comparison(logs: dict[str, pd.DataFrame], ax: Axes, window: in
             color=f"C{k}",
             label=name,
         )
-    ax.set_xlabel("training episodes")
-    ax.set_ylabel("reward per aircraft")
-    ax.set_title("total reward")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
-    return ax
+    return _finish(ax, "reward per aircraft", "total reward", "lower right")
 
 
 def learning_figure(logs: dict[str, pd.DataFrame], window: int = 10) -> Figure:
@@ -112,9 +116,10 @@ def selection_figure(logs: dict[str, pd.DataFrame]) -> Figure:
         if np.any(y > 0):
             smallest.append(float(y[y > 0].min()))
     ax.set_yscale("symlog", linthresh=min(smallest, default=0.01))
-    ax.set_xlabel("training episodes")
-    ax.set_ylabel("selection NMAC / flight hour")
-    ax.set_title("selection evaluations (dot: best; dashed: twice the best)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right")
+    _finish(
+        ax,
+        "selection NMAC / flight hour",
+        "selection evaluations (dot: best; dashed: twice the best)",
+        "upper right",
+    )
     return fig
