@@ -142,3 +142,29 @@ def test_reward_scaling_divides_by_the_std_of_the_discounted_return():
     assert sigma == pytest.approx(np.sqrt(got.var() + 1e-8))
     np.testing.assert_allclose(scaled, rewards / sigma)
     assert rms.count == 6
+
+
+def test_value_warmup_moves_only_the_value_head_and_leaves_the_optimiser_alone_elsewhere():
+    net, batch = net_and_batch(torch.zeros(4))
+    before = {k: v.clone() for k, v in net.state_dict().items()}
+    opt = torch.optim.Adam(net.parameters(), lr=1e-2)
+    cfg = PPOConfig(minibatch_size=4, update_epochs=3, target_kl=None)
+    ppo_update(net, opt, batch, cfg, torch.Generator().manual_seed(0), value_only=True)
+    after = net.state_dict()
+    moved = {k for k in before if not torch.equal(before[k], after[k])}
+    assert moved == {"value_head.weight", "value_head.bias"}
+    assert all(p.requires_grad for p in net.parameters())  # unfrozen again
+    touched = {id(p) for p in opt.state}
+    assert touched == {id(net.value_head.weight), id(net.value_head.bias)}
+    ppo_update(net, opt, batch, cfg, torch.Generator().manual_seed(0))  # then everything learns
+    assert not torch.equal(before["policy_head.weight"], net.state_dict()["policy_head.weight"])
+
+
+def test_value_warmup_is_a_range_checked_option_that_old_configs_do_not_show():
+    from deconflict.rl.train_config import TrainConfig
+
+    with pytest.raises(InputError, match="value_warmup"):
+        PPOConfig(value_warmup=-1)
+    assert "value_warmup" not in TrainConfig().to_json()["ppo"]
+    cfg = TrainConfig(ppo=PPOConfig(value_warmup=5))
+    assert TrainConfig.from_json(cfg.to_json()) == cfg

@@ -31,6 +31,7 @@ PPO_RANGES: dict[str, Range] = {
     "max_grad_norm": Range(0, 1e6, lo_open=True),
     "target_kl": Range(0, 10, lo_open=True),
     "ent_coef_final": Range(0, 10),
+    "value_warmup": Range(0, 1_000_000),
 }
 """Allowed value of each numeric :class:`PPOConfig` field (``target_kl`` and
 ``ent_coef_final`` may also be None)."""
@@ -82,6 +83,10 @@ class PPOConfig:
     ent_coef_final: float | None = None
     """Entropy weight of the last update: the weight falls linearly from ``ent_coef`` at
     update 0 (None = constant ``ent_coef``)."""
+    value_warmup: int = 0
+    """Updates at the start of a run that fit only the value head, leaving the policy and the
+    layers it shares with the value as they are: a warm start's critic first learns the returns
+    of its new conditions, so that the first policy steps follow calibrated advantages."""
 
     def __post_init__(self) -> None:
         for name, allowed in PPO_RANGES.items():
@@ -216,11 +221,14 @@ def ppo_update(
     cfg: PPOConfig,
     generator: torch.Generator,
     ent_coef: float | None = None,
+    value_only: bool = False,
 ) -> dict[str, float]:
     """Clipped-surrogate PPO epochs over ``batch``.
 
     Args:
         ent_coef: entropy weight of this update (None: ``cfg.ent_coef``).
+        value_only: fit only the value head (``value_warmup``): the other parameters get no
+            gradient, so neither they nor their optimiser state move.
 
     Returns:
         Means over the minibatch steps of the policy and value loss, entropy, approximate KL
@@ -228,7 +236,6 @@ def ppo_update(
         ``update_epochs`` when ``target_kl`` stopped them).
     """
     ent_coef = cfg.ent_coef if ent_coef is None else ent_coef
-    n = batch.actions.shape[0]
     stats = {
         "policy_loss": 0.0,
         "value_loss": 0.0,
@@ -236,6 +243,29 @@ def ppo_update(
         "approx_kl": 0.0,
         "clip_frac": 0.0,
     }
+    frozen = [
+        p for name, p in net.named_parameters() if value_only and not name.startswith("value_head.")
+    ]
+    for p in frozen:
+        p.requires_grad_(False)
+    try:
+        return _epochs(net, optimizer, batch, cfg, generator, ent_coef, value_only, stats)
+    finally:
+        for p in frozen:
+            p.requires_grad_(True)
+
+
+def _epochs(
+    net: AttentionActorCritic,
+    optimizer: torch.optim.Optimizer,
+    batch: Batch,
+    cfg: PPOConfig,
+    generator: torch.Generator,
+    ent_coef: float,
+    value_only: bool,
+    stats: dict[str, float],
+) -> dict[str, float]:
+    n = batch.actions.shape[0]
     count = epochs = 0
     for _ in range(cfg.update_epochs):
         if cfg.target_kl is not None and count and stats["approx_kl"] / count > cfg.target_kl:
@@ -267,7 +297,10 @@ def ppo_update(
                 v_clipped = old + torch.clamp(value - old, -cfg.clip_coef, cfg.clip_coef)
                 v_err = torch.max(v_err, (v_clipped - batch.returns[mb]) ** 2)
             v_loss = 0.5 * v_err.mean()
-            loss = pg_loss - ent_coef * entropy + cfg.vf_coef * v_loss
+            if value_only:
+                loss = cfg.vf_coef * v_loss
+            else:
+                loss = pg_loss - ent_coef * entropy + cfg.vf_coef * v_loss
             optimizer.zero_grad()
             loss.backward()
             nn.utils.clip_grad_norm_(net.parameters(), cfg.max_grad_norm)

@@ -306,7 +306,8 @@ class Trainer:
                 group["lr"] = lr
         ent_coef = entropy_coef(ppo, self.update, self.cfg.updates)
         diagnostics = batch_diagnostics(batch)
-        stats = ppo_update(self.net, self.optimizer, batch, ppo, self.torch_gen, ent_coef)
+        warm = self.update < ppo.value_warmup
+        stats = ppo_update(self.net, self.optimizer, batch, ppo, self.torch_gen, ent_coef, warm)
         wall = time.perf_counter() - t0
         row = {
             "update": self.update,

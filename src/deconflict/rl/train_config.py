@@ -168,6 +168,8 @@ class TrainConfig:
         else:  # the mixture replaces them: a config showing them would name values not used
             for name in MIXTURE_REPLACES:
                 del data[name]
+        if self.ppo.value_warmup == 0:  # runs without it read as before the option
+            del data["ppo"]["value_warmup"]
         if self.init_model is None:
             del data["init_model"]
         else:  # which bytes the run started from (not read back: the checkpoint holds them)
