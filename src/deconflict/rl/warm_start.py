@@ -13,6 +13,7 @@ run's own random state is unchanged, so two warm runs with one seed are the same
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from pathlib import Path
@@ -20,7 +21,7 @@ from typing import Any
 
 from deconflict.errors import InputError
 from deconflict.folders import atomic_write_text
-from deconflict.rl.inference import resolve_model
+from deconflict.rl.inference import SHIPPED_MODELS, resolve_model
 from deconflict.rl.model import PolicySpec, load_model, save_model
 
 
@@ -29,8 +30,8 @@ def init_model_file(name: str) -> Path:
     path = resolve_model(name)
     if not path.is_file():
         raise InputError(
-            "--init-model: no such model file or shipped policy (shipped: see `deconflict "
-            "models` or deconflict/rl/models)",
+            "--init-model: no such model file or shipped policy (shipped: "
+            f"{', '.join(SHIPPED_MODELS)})",
             source=str(path),
         )
     return path
@@ -68,15 +69,7 @@ def adopt(spec: PolicySpec, name: str) -> tuple[PolicySpec, dict[str, Any]]:
                 source=str(path),
             )
     state = {k: v.detach().clone() for k, v in net.state_dict().items()}
-    return PolicySpec(
-        detection=spec.detection,
-        range_m=spec.range_m,
-        k_max=spec.k_max,
-        scales=init.scales,
-        network=spec.network,
-        decision_interval_s=spec.decision_interval_s,
-        dt_s=spec.dt_s,
-    ), state
+    return dataclasses.replace(spec, scales=init.scales), state
 
 
 def score_start(trainer: Any) -> None:
