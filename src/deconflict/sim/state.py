@@ -4,7 +4,7 @@ which planners and policies act."""
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Protocol
 
 import numpy as np
@@ -21,6 +21,7 @@ __all__ = [
     "Episode",
     "HookFactory",
     "TrafficState",
+    "pack_airborne",
 ]
 
 
@@ -87,6 +88,40 @@ class TrafficState:
     def shape(self) -> tuple[int, int]:
         """(batch, n_max)."""
         return self.exists.shape  # type: ignore[return-value]
+
+
+def pack_airborne(
+    state: TrafficState, min_width: int = 1
+) -> tuple[TrafficState, np.ndarray, np.ndarray]:
+    """The airborne flights of every row packed to the front, in slot order.
+
+    A decision hook that looks only at airborne aircraft can work on the packed state: with
+    one slot per flight, a city day has some 2,400 slots and about 200 airborne at once, and
+    per-slot work (detection, features, the network) costs by slots. The order of the
+    airborne flights is kept, so slot-index tie breaks and the row-major order of sampled
+    actions are unchanged.
+
+    Args:
+        state: the batch, (batch, n_max).
+        min_width: pack to at least this many columns (never more than n_max), so that
+            consumers whose array shapes follow the width see the shapes they would
+            unpacked (e.g. the ``k_max`` intruders of a detector).
+
+    Returns:
+        (packed state of width w, slot of every packed column (batch, w), column holds an
+        airborne flight (batch, w)). Padding columns hold other, distinct slots of the row,
+        marked ARRIVED and not existing, so they are never airborne.
+    """
+    due = state.airborne
+    count = due.sum(axis=1)
+    width = min(state.shape[1], max(int(count.max(initial=0)), min_width))
+    order = np.argsort(~due, axis=1, kind="stable")[:, :width]
+    valid = np.arange(width) < count[:, None]
+    rows = np.arange(len(order))[:, None]
+    packed = TrafficState(**{f.name: getattr(state, f.name)[rows, order] for f in fields(state)})
+    packed.status = np.where(valid, packed.status, ARRIVED).astype(np.int8)
+    packed.exists = packed.exists & valid
+    return packed, order, valid
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ import numpy as np
 from deconflict.airspace.network import AircraftPerformance
 from deconflict.errors import InputError
 from deconflict.sim.routes import RouteTable
-from deconflict.sim.state import Controls, DecisionHook, Episode, TrafficState
+from deconflict.sim.state import Controls, DecisionHook, Episode, TrafficState, pack_airborne
 from deconflict.tactical.detection import IntruderDetector, Intruders
 
 SPEED_CEILINGS = ("cruise", "max")
@@ -167,22 +167,35 @@ class PolicyHook:
         self.aircraft, self.ceiling = aircraft, ceiling
 
     def __call__(self, t_s: float, state: TrafficState) -> Controls | None:
-        """Advisories for every airborne aircraft, as commanded speeds (NaN = keep)."""
+        """Advisories for every airborne aircraft, as commanded speeds (NaN = keep).
+
+        The policy sees the airborne aircraft packed (:func:`~deconflict.sim.state.
+        pack_airborne`), at least ``k_max + 1`` wide so the intruder arrays keep their shape;
+        the advisories are the same as on every slot, at the cost of the airborne only.
+        """
         if not state.airborne.any():
             return None
-        obs = observe(t_s, state, self.detector.routes, self.detector)
+        k_max = self.detector.k_max
+        packed, slot, valid = pack_airborne(state, state.shape[1] if k_max is None else k_max + 1)
+        obs = observe(t_s, packed, self.detector.routes, self.detector)
         advisories = np.asarray(self.policy.act(obs))
         if advisories.shape != obs.due.shape:
             raise ValueError(
                 f"policy returned advisories of shape {advisories.shape}, expected {obs.due.shape}"
             )
-        targets = advisory_targets(
-            advisories, obs.due, state.target_mps, state.cruise_mps, self.aircraft, self.ceiling
+        packed_targets = advisory_targets(
+            advisories, obs.due, packed.target_mps, packed.cruise_mps, self.aircraft, self.ceiling
         )
+        rows = np.arange(len(slot))[:, None]
+        targets = np.full(state.shape, np.nan)
+        targets[rows, slot] = np.where(valid, packed_targets, np.nan)
         # A policy that issues several commands per decision (the authors' rule) counts them
         # itself; otherwise the simulator counts one per target that differs from the speed.
         count = getattr(self.policy, "commands", None)
-        commands = count(obs, self.aircraft) if count is not None else None
+        commands = None
+        if count is not None:
+            commands = np.zeros(state.shape, dtype=np.int64)
+            commands[rows, slot] = np.where(valid, count(obs, self.aircraft), 0)
         return Controls(target_speed_mps=targets, commands=commands)
 
 
