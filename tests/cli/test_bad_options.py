@@ -118,6 +118,7 @@ BAD_OPTIONS: list[tuple[list[str], str]] = [
     (["train", "--out", f"{T}/t", "--resume", f"{T}"], "--resume"),
     # experiment and reproduce
     (["experiment", "capacity-sweep", "--runs", "0"], "--runs"),
+    (["experiment", "capacity-sweep", "--dcb-method", "separation"], "--dcb-method"),
     (["experiment", "comparison", "--chunk", "0"], "--chunk"),
     (["experiment", "pmac", "--workers", "0"], "--workers"),
     (["experiment", "capacity-sweep", "--pmac-runs", "0"], "--pmac-runs"),

@@ -182,6 +182,24 @@ def test_failed_task_is_named_and_the_rest_kept(tmp_path, capsys, monkeypatch):
     assert len(episodes) == 4 and set(episodes["method"]) == {"DCB C=2", "rule+DCB C=2"}
 
 
+def test_capacity_sweep_with_the_heuristic_planner(tmp_path, capsys):
+    """--dcb-method heuristic plans every point online; the folder records it, so the MILP
+    sweep into the same folder is refused instead of mixed in."""
+    out = tmp_path / "sweep"
+    args = ["experiment", "capacity-sweep", "--capacities", "3", "--tactical", "none"]
+    args += ["--runs", "2", "--workers", "1", "--out", str(out)]
+    res = run_cli([*args, "--dcb-method", "heuristic"], capsys)
+    assert res.code == 0, res.err + res.out
+    assert set(pd.read_csv(out / "episodes.csv")["method"]) == {"DCB-heuristic C=3"}
+    config = json.loads((out / "capacity-sweep.config.json").read_text())
+    assert config["dcb_method"] == "heuristic"
+    assert "heuristic" in (out / "study.toml").read_text()
+    table = pd.read_csv(out / "capacity_sweep.csv")
+    assert list(table["capacity"]) == [3] and list(table["runs"]) == [2]
+    milp = run_cli(args, capsys)
+    assert milp.code == 2, milp.err + milp.out
+
+
 def test_corrupt_model_fails_before_any_simulation(tmp_path, capsys):
     model = tmp_path / "policy.pt"
     model.write_bytes(b"not a model")

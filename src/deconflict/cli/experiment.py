@@ -53,6 +53,9 @@ if TYPE_CHECKING:
     from deconflict.demand.uncertainty import Uncertainty
 
 
+SWEEP_DCB_METHODS = ("milp", "heuristic")
+"""Planners a capacity sweep can use: those that keep a DCB capacity."""
+
 # Studies, tables and figures are imported inside the commands, after the options have parsed,
 # so that --help and argument errors stay fast (see deconflict.cli).
 
@@ -146,6 +149,13 @@ def sweep_cmd(
         "none,rule,marl"
     ),
     level: Annotated[str, typer.Option(help="Demand level.")] = "high",
+    dcb_method: Annotated[
+        str,
+        typer.Option(
+            help="DCB planner of every point: milp (optimal, the paper's) or heuristic "
+            "(online; a city day in 0.1 s instead of about 90 s)."
+        ),
+    ] = "milp",
     shared: GridOptions,
     out: Annotated[
         Path | None, typer.Option(help="Study folder (default runs/capacity-sweep).")
@@ -159,9 +169,18 @@ def sweep_cmd(
 
     caps = parse_capacities(capacities)
     methods = parse_names(tactical, sorted(TACTICAL_METHODS), "tactical method")
+    if dcb_method not in SWEEP_DCB_METHODS:
+        raise InputError(
+            f"--dcb-method '{dcb_method}': use one of {', '.join(SWEEP_DCB_METHODS)} "
+            "(the planners that keep a capacity)"
+        )
     opts = shared
-    study = SweepStudy(tuple(caps), tuple(methods), level=level, **opts.study_fields())
-    params = {"capacities": caps, "tactical": methods, "level": level}
+    study = SweepStudy(
+        tuple(caps), tuple(methods), level=level, strategic=dcb_method, **opts.study_fields()
+    )
+    params: dict[str, Any] = {"capacities": caps, "tactical": methods, "level": level}
+    if dcb_method != "milp":  # older study folders, all MILP, keep resuming
+        params["dcb_method"] = dcb_method
     grid, folder, result = run_study(study, "capacity-sweep", params, opts, ctx)
     if "table" in result:
         _print_sweep(result["table"], result["tls"], opts.scenario == PAPER_SCENARIO)

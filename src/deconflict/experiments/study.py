@@ -107,12 +107,15 @@ class SweepStudy:
     """Built-in scenario name or network file (the paper's values are shown on its own only)."""
     generator: str = "beta"
     """Demand generator of every configuration (``od``: the scenario's OD model, per run)."""
+    strategic: str = "milp"
+    """DCB planner of every point (``milp`` or ``heuristic``)."""
 
     def configs(self) -> list[RunConfig]:
         return sweep_configs(
             self.capacities,
             self.tacticals,
             self.level,
+            strategic=self.strategic,
             detection=self.detection,
             model=self.model,
             on_mac=self.on_mac or self.basis.on_mac,
@@ -138,7 +141,9 @@ class SweepStudy:
             table,
             TLS_MAC_PER_100K_FH,
             ("" if paper else f"{self.scenario}, ")
-            + f"{self.level} demand, {self.runs} runs per point, {self.basis.name} basis, "
+            + ("OD-model days" if self.generator == "od" else f"{self.level} demand")
+            + ("" if self.strategic == "milp" else f", {self.strategic} DCB")
+            + f", {self.runs} runs per point, {self.basis.name} basis, "
             f"P(MAC|NMAC) = {mac.require(self.basis).value:.4g}"
             + ("" if not self.uncertainty.active else f"; {self.uncertainty.label()}"),
             paper=PAPER_SWEEP if paper else None,
