@@ -117,6 +117,7 @@ def test_report_builds_with_every_section_and_figure(reproduction):
     assert "Quick run" in text
     assert "### MARL rows over every shipped policy" in text
     assert "| `marl-c10-s2` |" in text  # the per-policy table names every shipped policy
+    assert "City scale" not in text and "## 8. Figures" in text  # no city study asked for
 
 
 NO_TORCH_PROBE = """
@@ -223,16 +224,21 @@ def test_report_of_a_reproduction_with_failed_tasks_has_no_nan(reproduction, tmp
     assert "no result: its runs failed" in text
 
 
-def test_reproduction_on_the_default_basis_alone_skips_the_paper_basis(tmp_path):
+def test_reproduction_on_the_default_basis_alone_with_the_city(tmp_path):
+    """``--basis default --p-mac 0.1 --city``: no paper basis; the given P(MAC|NMAC); the city
+    sweep (OD days, heuristic DCB) into ``city/`` and a report section of its numbers between
+    the frontier and the figures (one reproduction for both: each costs ~20 s)."""
     spec = dataclasses.replace(
         SPEC,
         runs=1,
         pmac_runs=4,
         capacities=(1,),
-        tacticals=("none",),
+        tacticals=("none", "rule"),
         levels=("low",),
         bases=("default",),
         p_mac="0.1",
+        city=True,
+        city_capacities=(7,),
     )
     ctx = StudyContext(EpisodeStore(tmp_path / "episodes.csv"), SerialBackend(), seed=0, chunk=2)
     meta = run_reproduction(ctx, spec, tmp_path)
@@ -245,6 +251,18 @@ def test_reproduction_on_the_default_basis_alone_skips_the_paper_basis(tmp_path)
     used = json.loads((tmp_path / "p_mac.json").read_text())
     assert used["p_mac_given_nmac"]["encounter"]["value"] == 0.1
     assert "`--p-mac 0.1`" in text
+
+    table = pd.read_csv(tmp_path / "city" / "capacity_sweep.csv")
+    assert list(table["tactical"]) == ["none", "rule"] and set(table["capacity"]) == {7}
+    episodes = pd.read_csv(tmp_path / "episodes.csv")
+    city = episodes[episodes["scenario"] == "dfw-city-v1"]
+    assert set(city["strategic"]) == {"heuristic"} and set(city["generator"]) == {"od"}
+    assert (city["flights"] > 2000).all()
+    assert "## 8. City scale: dfw-city-v1" in text and "## 9. Figures" in text
+    assert (tmp_path / "figures" / "capacity_sweep_city.png").is_file()
+    mac = table.set_index("tactical")["mac_est_per_100k_fh"]
+    ratio = f"{mac['rule'] / mac['none']:.2f}"
+    assert re.search(rf"^\| 7 \| rule-based \| .* \| {re.escape(ratio)} \|", text, re.MULTILINE)
 
 
 def test_reproduce_rejects_an_unknown_basis(tmp_path, capsys):

@@ -84,6 +84,13 @@ def reproduce(
             "a pmac.json from 'experiment pmac'. The paper basis keeps 5.038e-3.",
         ),
     ] = None,
+    city: Annotated[
+        bool,
+        typer.Option(
+            help="Add the city study: none, rule and MARL at C = 4, 7, 11 on dfw-city-v1 "
+            "(heuristic DCB, a day of its OD model per run; about 4 min on 2 cores)."
+        ),
+    ] = False,
     overwrite: OverwriteOpt = False,
     departure_error: DepartureErrorOpt = None,
     speed_factor_sd: SpeedFactorSdOpt = 0.0,
@@ -115,13 +122,21 @@ def reproduce(
         spec = dataclasses.replace(spec, runs=runs)
     checked = model_arg(model, detection)
     spec = dataclasses.replace(
-        spec, detection=detection, model=checked, bases=bases, p_mac=p_mac, uncertainty=noise
+        spec,
+        detection=detection,
+        model=checked,
+        bases=bases,
+        p_mac=p_mac,
+        uncertainty=noise,
+        city=city,
     )
     params = {
         **dataclasses.asdict(spec),
         "seed": seed,
         "training_runs": [str(p.resolve()) for p in logs.values()],
     }
+    if not city:  # folders made before the city study keep resuming
+        del params["city"], params["city_capacities"]
     folder = open_study(out, "reproduce", params, overwrite, ctx)
     t0 = time.perf_counter()
     with study_context(folder, seed, workers, backend, address, chunk) as grid:

@@ -29,6 +29,7 @@ from deconflict.experiments.paper import (
     paper_value,
 )
 from deconflict.experiments.report_bases import bases, load_basis_results
+from deconflict.experiments.report_city import city, load_city
 from deconflict.experiments.report_discussion import discussion
 from deconflict.experiments.report_format import FILTERS, fmt, md_table
 from deconflict.experiments.report_frontier import frontier
@@ -99,6 +100,7 @@ def load_results(folder: Path) -> dict[str, Any]:
             for key in ("frontier", "frontier_best")
         },
         **load_basis_results(folder),
+        **load_city(folder),
     }
 
 
@@ -145,6 +147,7 @@ def context(res: dict[str, Any], folder: Path) -> dict[str, Any]:
         "policies": sections.policies(res),
         "discussion": discussion(res),
         "frontier": frontier(res),
+        "city": city(res),
     }
 
 

@@ -34,6 +34,11 @@ from deconflict.experiments.study import (
 )
 from deconflict.metrics.basis import BASES, MacModel, measured_p_values, parse_p_mac
 
+CITY_SCENARIO = "dfw-city-v1"
+"""The city of ``reproduce --city``."""
+CITY_FOLDER = "city"
+"""Sub-folder of the report folder that the city study saves into."""
+
 
 @dataclass(frozen=True)
 class ReproduceSpec:
@@ -75,6 +80,11 @@ class ReproduceSpec:
     """Demand levels of the strategic frontier."""
     frontier_tacticals: tuple[str, ...] = ("none", "rule")
     """Tactical methods of the strategic frontier."""
+    city: bool = False
+    """Add the city study: the sweep's tactical methods at :attr:`city_capacities` on
+    :data:`CITY_SCENARIO`, each run a day of its OD model, planned by the DCB heuristic."""
+    city_capacities: tuple[int, ...] = (4, 7, 11)
+    """Capacities of the city study."""
     quick: bool = False
 
     @classmethod
@@ -295,7 +305,29 @@ def reproduction_studies(spec: ReproduceSpec, figures: Path) -> list[tuple[str, 
         ),
         ("frontier", frontier_study(spec, figures), ""),
     ]
+    if spec.city:
+        studies.append(("city", city_study(spec, figures), CITY_FOLDER))
     return studies
+
+
+def city_study(spec: ReproduceSpec, figures: Path) -> SweepStudy:
+    """The city study: each run a day of the city's OD model, planned by the DCB heuristic
+    (the MILP takes about 90 s per city day; the heuristic 0.1 s, within 0.5 % of its bound)."""
+    return SweepStudy(
+        spec.city_capacities,
+        spec.tacticals,
+        spec.runs,
+        "high",
+        spec.detection,
+        spec.model,
+        BASES["default"],
+        figure=figures / "capacity_sweep_city.png",
+        name="city sweep",
+        uncertainty=spec.uncertainty,
+        scenario=CITY_SCENARIO,
+        generator="od",
+        strategic="heuristic",
+    )
 
 
 def _run_all(
