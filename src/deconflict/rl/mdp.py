@@ -29,7 +29,7 @@ from deconflict.rl.observations import Features, Scales, build_features
 from deconflict.rl.rewards import RewardWeights, reward_terms, speed_ratio
 from deconflict.sim.routes import RouteTable
 from deconflict.sim.simulator import speed_changed
-from deconflict.sim.state import ARRIVED, Controls, TrafficState
+from deconflict.sim.state import ARRIVED, Controls, TrafficState, pack_airborne
 from deconflict.tactical.detection import IntruderDetector
 from deconflict.tactical.policy import Observation, advisory_targets, observe
 
@@ -58,9 +58,12 @@ class Decision:
     """One decision instant of a batch: what the agents see, and the last actions' outcome."""
 
     observation: Observation
-    """The tactical observation (positions, intruders) of every aircraft."""
+    """The tactical observation (positions, intruders) of the airborne aircraft, packed
+    (:func:`~deconflict.sim.state.pack_airborne`): column j is slot ``slot[:, j]``."""
+    slot: np.ndarray
+    """Slot of every column of ``observation``, (batch, width) [int]."""
     features: Features
-    """Policy inputs of every aircraft (meaningless where not ``due``)."""
+    """Policy inputs of every slot, (batch, n_max, ...): zeros where not airborne."""
     due: np.ndarray
     """Agents that act now: airborne, and not retired past T, (batch, n_max) [bool]."""
     outcome: Outcome
@@ -78,18 +81,37 @@ class Action:
 
 
 def nearest_airborne_m(state: TrafficState) -> np.ndarray:
-    """Distance from every aircraft to the nearest other airborne one, +inf if none, (batch, n).
+    """Distance from every airborne aircraft to the nearest other airborne one, (batch, n);
+    +inf if there is none, and for aircraft not airborne.
 
     The safety reward counts every neighbour, not only the observed (detected) ones: an
     aircraft that slows down into the path of the one behind shares the penalty, so a
     shared policy cannot buy its own safety by pushing conflicts onto its followers.
+    Computed over the airborne aircraft packed: quadratic in those, not in the day's flights.
     """
-    air = state.airborne
-    rel = state.xy_m[:, :, None, :] - state.xy_m[:, None, :, :]
+    packed, slot, valid = pack_airborne(state)
+    xy = packed.xy_m
+    rel = xy[:, :, None, :] - xy[:, None, :, :]
     dist = np.hypot(rel[..., 0], rel[..., 1])
-    both = air[:, :, None] & air[:, None, :]
+    both = valid[:, :, None] & valid[:, None, :]
     np.einsum("bii->bi", both)[...] = False
-    return np.where(both, dist, np.inf).min(axis=-1)
+    out = np.full(state.shape, np.inf)
+    out[np.arange(len(slot))[:, None], slot] = np.where(both, dist, np.inf).min(axis=-1)
+    return out
+
+
+def unpack_features(packed: Features, slot: np.ndarray, valid: np.ndarray, n_max: int) -> Features:
+    """Features of the ``valid`` packed columns back in their slots, zeros (mask False)
+    elsewhere, (batch, n_max, ...)."""
+    rows = np.arange(len(slot))[:, None]
+
+    def put(a: np.ndarray) -> np.ndarray:
+        out = np.zeros((a.shape[0], n_max, *a.shape[2:]), dtype=a.dtype)
+        keep = valid.reshape(valid.shape + (1,) * (a.ndim - 2))
+        out[rows, slot] = np.where(keep, a, np.zeros((), dtype=a.dtype))
+        return out
+
+    return Features(put(packed.own), put(packed.intruders), put(packed.mask))
 
 
 def nominal_time_s(routes: RouteTable, state: TrafficState) -> np.ndarray:
@@ -137,13 +159,21 @@ class DecisionProcess:
         return state.airborne & ~self.overtime if self.retire_overtime else state.airborne
 
     def observe(self, t_s: float, state: TrafficState) -> Decision:
-        """The decision instant ``t_s``: features, due agents, and the last actions' outcome."""
-        obs = observe(t_s, state, self.detector.routes, self.detector)
+        """The decision instant ``t_s``: features, due agents, and the last actions' outcome.
+
+        Detection and features are computed on the airborne aircraft packed (at least
+        ``k_max + 1`` wide, so the intruder arrays keep their shape) and put back in their
+        slots: the same values as on every slot, at the cost of the airborne only.
+        """
+        k_max = self.detector.k_max
+        packed, slot, valid = pack_airborne(state, state.shape[1] if k_max is None else k_max + 1)
+        obs = observe(t_s, packed, self.detector.routes, self.detector)
+        features = unpack_features(build_features(obs, self.scales), slot, valid, state.shape[1])
         # T passes now: the −1 is paid once, at the first decision after it.
-        over = obs.due & ~self.overtime & (t_s - state.depart_s > self.max_time_s)
+        over = state.airborne & ~self.overtime & (t_s - state.depart_s > self.max_time_s)
         outcome = self._outcome(state, nearest_airborne_m(state), over)
         self.overtime |= over
-        return Decision(obs, build_features(obs, self.scales), self.agents(state), outcome)
+        return Decision(obs, slot, features, self.agents(state), outcome)
 
     def act(self, actions: np.ndarray, due: np.ndarray, state: TrafficState) -> Action:
         """Commanded speeds of ``actions`` {0: −Δv, 1: hold, 2: +Δv}, (batch, n_max) [int], for
