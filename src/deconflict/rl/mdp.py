@@ -29,9 +29,15 @@ from deconflict.rl.observations import Features, Scales, build_features
 from deconflict.rl.rewards import RewardWeights, reward_terms, speed_ratio
 from deconflict.sim.routes import RouteTable
 from deconflict.sim.simulator import speed_changed
-from deconflict.sim.state import ARRIVED, Controls, TrafficState, pack_airborne
+from deconflict.sim.state import (
+    ARRIVED,
+    Controls,
+    TrafficState,
+    pack_airborne,
+    unpack_airborne,
+)
 from deconflict.tactical.detection import IntruderDetector
-from deconflict.tactical.policy import Observation, advisory_targets, observe
+from deconflict.tactical.policy import Observation, advisory_targets, observe_airborne
 
 
 @dataclass(frozen=True)
@@ -95,23 +101,17 @@ def nearest_airborne_m(state: TrafficState) -> np.ndarray:
     dist = np.hypot(rel[..., 0], rel[..., 1])
     both = valid[:, :, None] & valid[:, None, :]
     np.einsum("bii->bi", both)[...] = False
-    out = np.full(state.shape, np.inf)
-    out[np.arange(len(slot))[:, None], slot] = np.where(both, dist, np.inf).min(axis=-1)
-    return out
+    nearest = np.where(both, dist, np.inf).min(axis=-1)
+    return unpack_airborne(nearest, slot, valid, state.shape[1], np.inf)
 
 
 def unpack_features(packed: Features, slot: np.ndarray, valid: np.ndarray, n_max: int) -> Features:
     """Features of the ``valid`` packed columns back in their slots, zeros (mask False)
     elsewhere, (batch, n_max, ...)."""
-    rows = np.arange(len(slot))[:, None]
-
-    def put(a: np.ndarray) -> np.ndarray:
-        out = np.zeros((a.shape[0], n_max, *a.shape[2:]), dtype=a.dtype)
-        keep = valid.reshape(valid.shape + (1,) * (a.ndim - 2))
-        out[rows, slot] = np.where(keep, a, np.zeros((), dtype=a.dtype))
-        return out
-
-    return Features(put(packed.own), put(packed.intruders), put(packed.mask))
+    own, intruders, mask = (
+        unpack_airborne(a, slot, valid, n_max) for a in (packed.own, packed.intruders, packed.mask)
+    )
+    return Features(own, intruders, mask)
 
 
 def nominal_time_s(routes: RouteTable, state: TrafficState) -> np.ndarray:
@@ -161,13 +161,11 @@ class DecisionProcess:
     def observe(self, t_s: float, state: TrafficState) -> Decision:
         """The decision instant ``t_s``: features, due agents, and the last actions' outcome.
 
-        Detection and features are computed on the airborne aircraft packed (at least
-        ``k_max + 1`` wide, so the intruder arrays keep their shape) and put back in their
-        slots: the same values as on every slot, at the cost of the airborne only.
+        Detection and features are computed on the airborne aircraft packed
+        (:func:`~deconflict.tactical.policy.observe_airborne`) and put back in their slots:
+        the same values as on every slot, at the cost of the airborne only.
         """
-        k_max = self.detector.k_max
-        packed, slot, valid = pack_airborne(state, state.shape[1] if k_max is None else k_max + 1)
-        obs = observe(t_s, packed, self.detector.routes, self.detector)
+        obs, _, slot, valid = observe_airborne(t_s, state, self.detector)
         features = unpack_features(build_features(obs, self.scales), slot, valid, state.shape[1])
         # T passes now: the −1 is paid once, at the first decision after it.
         over = state.airborne & ~self.overtime & (t_s - state.depart_s > self.max_time_s)

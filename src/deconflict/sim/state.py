@@ -22,6 +22,7 @@ __all__ = [
     "HookFactory",
     "TrafficState",
     "pack_airborne",
+    "unpack_airborne",
 ]
 
 
@@ -122,6 +123,26 @@ def pack_airborne(
     packed.status = np.where(valid, packed.status, ARRIVED).astype(np.int8)
     packed.exists = packed.exists & valid
     return packed, order, valid
+
+
+def unpack_airborne(
+    values: np.ndarray, slot: np.ndarray, valid: np.ndarray, n_max: int, fill: float = 0
+) -> np.ndarray:
+    """Per-column ``values`` of a :func:`pack_airborne` state back in their slots.
+
+    Args:
+        values: (batch, width, ...) for the packed columns.
+        slot, valid: as :func:`pack_airborne` returned them.
+        n_max: slots per row of the unpacked state.
+        fill: value of every slot without a valid column.
+
+    Returns:
+        (batch, n_max, ...), of the dtype of ``values``.
+    """
+    out = np.full((values.shape[0], n_max, *values.shape[2:]), fill, dtype=values.dtype)
+    keep = valid.reshape(valid.shape + (1,) * (values.ndim - 2))
+    out[np.arange(len(slot))[:, None], slot] = np.where(keep, values, out[:, :1])
+    return out
 
 
 @dataclass(frozen=True)

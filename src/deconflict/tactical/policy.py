@@ -20,7 +20,14 @@ import numpy as np
 from deconflict.airspace.network import AircraftPerformance
 from deconflict.errors import InputError
 from deconflict.sim.routes import RouteTable
-from deconflict.sim.state import Controls, DecisionHook, Episode, TrafficState, pack_airborne
+from deconflict.sim.state import (
+    Controls,
+    DecisionHook,
+    Episode,
+    TrafficState,
+    pack_airborne,
+    unpack_airborne,
+)
 from deconflict.tactical.detection import IntruderDetector, Intruders
 
 SPEED_CEILINGS = ("cruise", "max")
@@ -104,6 +111,21 @@ def observe(
     )
 
 
+def observe_airborne(
+    t_s: float, state: TrafficState, detector: IntruderDetector
+) -> tuple[Observation, TrafficState, np.ndarray, np.ndarray]:
+    """:func:`observe` on the airborne aircraft packed (:func:`~deconflict.sim.state.
+    pack_airborne`), at least ``k_max + 1`` wide so that the intruder arrays keep the shape
+    they have on every slot: the same values, at the cost of the airborne aircraft only.
+
+    Returns:
+        (observation, packed state, slot of every column, column is airborne).
+    """
+    width = state.shape[1] if detector.k_max is None else detector.k_max + 1
+    packed, slot, valid = pack_airborne(state, width)
+    return observe(t_s, packed, detector.routes, detector), packed, slot, valid
+
+
 def advisory_targets(
     advisories: np.ndarray,
     due: np.ndarray,
@@ -169,33 +191,28 @@ class PolicyHook:
     def __call__(self, t_s: float, state: TrafficState) -> Controls | None:
         """Advisories for every airborne aircraft, as commanded speeds (NaN = keep).
 
-        The policy sees the airborne aircraft packed (:func:`~deconflict.sim.state.
-        pack_airborne`), at least ``k_max + 1`` wide so the intruder arrays keep their shape;
-        the advisories are the same as on every slot, at the cost of the airborne only.
+        The policy sees the airborne aircraft packed (:func:`observe_airborne`): the
+        advisories are the same as on every slot, at the cost of the airborne only.
         """
         if not state.airborne.any():
             return None
-        k_max = self.detector.k_max
-        packed, slot, valid = pack_airborne(state, state.shape[1] if k_max is None else k_max + 1)
-        obs = observe(t_s, packed, self.detector.routes, self.detector)
+        obs, packed, slot, valid = observe_airborne(t_s, state, self.detector)
         advisories = np.asarray(self.policy.act(obs))
         if advisories.shape != obs.due.shape:
             raise ValueError(
                 f"policy returned advisories of shape {advisories.shape}, expected {obs.due.shape}"
             )
-        packed_targets = advisory_targets(
+        targets = advisory_targets(
             advisories, obs.due, packed.target_mps, packed.cruise_mps, self.aircraft, self.ceiling
         )
-        rows = np.arange(len(slot))[:, None]
-        targets = np.full(state.shape, np.nan)
-        targets[rows, slot] = np.where(valid, packed_targets, np.nan)
         # A policy that issues several commands per decision (the authors' rule) counts them
         # itself; otherwise the simulator counts one per target that differs from the speed.
         count = getattr(self.policy, "commands", None)
-        commands = None
-        if count is not None:
-            commands = np.zeros(state.shape, dtype=np.int64)
-            commands[rows, slot] = np.where(valid, count(obs, self.aircraft), 0)
+        commands = None if count is None else count(obs, self.aircraft)
+        n_max = state.shape[1]
+        if commands is not None:
+            commands = unpack_airborne(np.asarray(commands, np.int64), slot, valid, n_max)
+        targets = unpack_airborne(targets, slot, valid, n_max, np.nan)
         return Controls(target_speed_mps=targets, commands=commands)
 
 
