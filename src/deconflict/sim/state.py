@@ -132,7 +132,8 @@ def unpack_airborne(
 
     Args:
         values: (batch, width, ...) for the packed columns.
-        slot, valid: as :func:`pack_airborne` returned them.
+        slot: the slot of every packed column, as :func:`pack_airborne` returned it.
+        valid: the columns holding an airborne flight, as :func:`pack_airborne` returned them.
         n_max: slots per row of the unpacked state.
         fill: value of every slot without a valid column.
 
