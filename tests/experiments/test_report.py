@@ -117,6 +117,7 @@ def test_report_builds_with_every_section_and_figure(reproduction):
     assert "Quick run" in text
     assert "### MARL rows over every shipped policy" in text
     assert "| `marl-c10-s2` |" in text  # the per-policy table names every shipped policy
+    assert "| `marl-city` | dfw-city-v1 no DCB (od days) from marl-c7, delay term" in text
     assert "City scale" not in text and "## 8. Figures" in text  # no city study asked for
 
 

@@ -264,3 +264,30 @@ def test_shipped_models_load_without_warnings_and_act(tmp_path, capsys, name, re
         ["simulate", "--runs", "3", *regime, "--json", "--out", str(tmp_path / "n")], capsys
     )
     assert summary["nmac_per_fh"] < json.loads(base.out)["nmac_per_fh"]
+
+
+@pytest.mark.parametrize("command", [["simulate"], ["experiment", "capacity-sweep"]])
+def test_model_help_names_every_shipped_policy(capsys, command):
+    """The --model help is static text (no import of the models at start-up): it must keep up
+    with SHIPPED_MODELS."""
+    from deconflict.rl.inference import SHIPPED_MODELS
+
+    res = run_cli([*command, "--help"], capsys)
+    text = " ".join(res.out.replace("│", " ").split())
+    start = text.index("--model")
+    for name in SHIPPED_MODELS:
+        assert name in text[start : start + 400], name
+
+
+def test_city_policy_is_the_recorded_city_run():
+    """marl-city.pt is the recorded city fine-tune: warm from marl-c7, on OD days of the city."""
+    from deconflict.rl.inference import shipped_model_path
+
+    _, spec, extra = load_model(shipped_model_path("marl-city"))
+    cfg = json.loads(extra["train_config"])
+    assert cfg["init_model"] == "marl-c7"
+    assert [(m["scenario"], m["capacity"], m["generator"]) for m in cfg["mixture"]] == [
+        ("dfw-city-v1", None, "od")
+    ]
+    _, c7, _ = load_model(shipped_model_path("marl-c7"))
+    assert spec.scales == c7.scales  # the warm start kept marl-c7's feature scales

@@ -276,9 +276,21 @@ def sensitivity(res: dict[str, Any]) -> list[list[str]]:
 
 
 def trained_on(training: dict[str, Any]) -> str:
-    """``milp C = 7, delay term η_d = 0.05``: a policy's training tables and reward."""
+    """``milp C = 7, delay term η_d = 0.05``: a policy's training tables and reward (a
+    mixture's conditions, e.g. ``dfw-city-v1 no DCB (od days) from marl-c7, ...``)."""
     c = training.get("capacity")
     tables = "no DCB" if c is None else f"{training.get('dcb_method') or '?'} C = {c}"
+    mixture = training.get("mixture")
+    if mixture:
+        method = training.get("dcb_method") or "?"
+        tables = "; ".join(
+            f"{m.get('scenario')} "
+            + ("no DCB" if m.get("capacity") is None else f"{method} C = {m['capacity']}")
+            + ("" if m.get("generator") in (None, "beta") else f" ({m['generator']} days)")
+            for m in mixture
+        )
+    if training.get("init_model"):
+        tables += f" from {training['init_model']}"
     delay = float(training.get("delay_penalty") or 0.0)
     reward = f"delay term η_d = {delay:g}" if delay else "paper's reward"
     return f"{tables}, {reward}"

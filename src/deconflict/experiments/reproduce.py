@@ -204,6 +204,8 @@ def model_training(path: Path) -> dict[str, Any]:
         "episodes_per_update": cfg.get("episodes_per_update"),
         "update": extra.get("update"),
         "delay_penalty": float((cfg.get("reward") or {}).get("delay_penalty") or 0.0),
+        **({"mixture": cfg["mixture"]} if cfg.get("mixture") else {}),
+        **({"init_model": cfg["init_model"]} if cfg.get("init_model") else {}),
     }
 
 

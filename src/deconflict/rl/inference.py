@@ -24,6 +24,7 @@ SHIPPED_MODELS = (
     "marl-c10",
     "marl-c10-s1",
     "marl-c10-s2",
+    "marl-city",
 )
 """Policies shipped inside the package (``deconflict/rl/models/<name>.pt``), the default first;
 ``--model <name>`` picks one of them."""
