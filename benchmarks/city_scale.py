@@ -224,6 +224,8 @@ def main() -> None:
         return
     if args.quick:
         args.airborne, args.repeat = [10, 100, 1000], 1
+    if args.csv_dir:  # before the work: a missing folder must not lose a long run's tables
+        os.makedirs(args.csv_dir, exist_ok=True)
     net = load_scenario("dfw-city-v1")
     tables = {}
     if not args.only_rss:

@@ -50,8 +50,8 @@ DENSE_MAX_FLIGHTS = 64
 """``pairs="auto"`` uses the dense kernels up to this many flights per episode, the sparse
 ones above. Dense pair state is small there (64 flights: 2,016 pairs, 150 kB per episode)
 and the sparse kernels' fixed cost per step does not pay: ``benchmarks/city_scale.py``
-measured them at 0.56× the dense ones with 48 flights on ``dfw-city-v1`` and 1.03× on
-``icm-paper-v1`` (30 flights, batch 64), 7× at 1,000 airborne (4,591 flights)."""
+measured them at 0.56-0.60× the dense ones with 48 flights on ``dfw-city-v1`` and 1.03-1.12× on
+``icm-paper-v1`` (30 flights, batch 64), 7-8× at 1,000 airborne (4,591 flights)."""
 
 
 class Simulator:
