@@ -134,7 +134,7 @@ def execute(cfg: Any, out: Path | None, json_: bool, overwrite: bool = False) ->
 
         try:
             if looks is None:
-                result = run_monte_carlo(spec, on_batch, folder.cached)
+                result = run_monte_carlo(spec, on_batch, folder.cached, keep_tables=False)
                 summary = summarize(result.episodes, mac, chosen)
             else:
                 result, summary = _sequential(
@@ -273,7 +273,7 @@ def _sequential(
     steps = 0
     for look in range(looks):
         chunk = dataclasses.replace(spec, runs=step, first_run=look * step)
-        result = run_monte_carlo(chunk, on_batch, cache)
+        result = run_monte_carlo(chunk, on_batch, cache, keep_tables=False)
         parts.append(result.episodes)
         steps += result.airborne_steps
         summary = summarize(pd.concat(parts, ignore_index=True), mac, basis, alpha=alpha)

@@ -208,23 +208,32 @@ def run_monte_carlo(
     spec: MonteCarloSpec,
     on_batch: Callable[[BatchOutput], None] | None = None,
     cache: BatchCache | None = None,
+    keep_tables: bool = True,
 ) -> MonteCarloResult:
     """Run the whole study; ``on_batch`` sees every batch as it finishes (saving, progress);
-    batches that ``cache`` has are read from it, not simulated."""
+    batches that ``cache`` has are read from it, not simulated.
+
+    ``keep_tables=False`` streams: each batch's flight and event tables (and recorded
+    trajectories) go to ``on_batch`` and are dropped, and the result keeps only the episode
+    rows (its ``flights`` and ``events`` are empty, ``trajectories`` too). A caller that saves
+    the batches and summarises the episodes (``simulate``, the study tasks) then never holds
+    a study's flights and events at once, nor the concatenated copy of them.
+    """
     flights, events, episodes, trajectories = [], [], [], []
     steps = 0
     for out in iter_batches(spec, cache):
         if on_batch is not None:
             on_batch(out)
-        flights.append(out.flights)
-        events.append(out.events)
+        if keep_tables:
+            flights.append(out.flights)
+            events.append(out.events)
         episodes.append(out.episodes)
         steps += out.airborne_steps
-        if out.result is not None and out.result.trajectories is not None:
+        if keep_tables and out.result is not None and out.result.trajectories is not None:
             trajectories.append(out.result.trajectories)
     return MonteCarloResult(
-        flights=pd.concat(flights, ignore_index=True),
-        events=pd.concat(events, ignore_index=True),
+        flights=pd.concat(flights, ignore_index=True) if flights else pd.DataFrame(),
+        events=pd.concat(events, ignore_index=True) if events else pd.DataFrame(),
         episodes=pd.concat(episodes, ignore_index=True),
         airborne_steps=steps,
         trajectories=trajectories,

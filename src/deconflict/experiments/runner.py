@@ -66,7 +66,7 @@ class TaskResult:
 def simulate_task(task: Task) -> pd.DataFrame:
     """Simulate a task; one row per episode, the configuration's fields first."""
     spec = task.config.spec(task.runs, task.seed, first_run=task.first_run)
-    result = run_monte_carlo(spec)
+    result = run_monte_carlo(spec, keep_tables=False)
     table = result.episodes.rename(columns={"episode": "run"})
     cols = task.config.columns()
     for k, (name, value) in enumerate(cols.items()):
