@@ -49,7 +49,12 @@ class Advisory(IntEnum):
 
 @dataclass(frozen=True)
 class Observation:
-    """What a policy sees at a decision instant; per-aircraft arrays have shape (batch, n_max)."""
+    """What a policy sees at a decision instant; per-aircraft arrays have shape (batch, n).
+
+    From :class:`PolicyHook` the n columns are the airborne aircraft of each row packed in slot
+    order (:func:`observe_airborne`), not the simulator's slots; intruder indices are columns
+    of the same observation. A policy answers column by column and the hook puts the answers
+    back in their slots."""
 
     t_s: float
     """Simulated time [s]."""
