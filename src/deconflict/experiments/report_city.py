@@ -17,12 +17,9 @@ from deconflict.experiments.reproduce import CITY_FOLDER, CITY_SCENARIO
 
 
 def load_city(folder: Path) -> dict[str, Any]:
-    """The city study's tables (None where the reproduction has none)."""
-    out: dict[str, Any] = {}
-    for name in ("capacity_sweep", "tls"):
-        path = folder / CITY_FOLDER / f"{name}.csv"
-        out[f"city_{name}"] = pd.read_csv(path) if path.is_file() else None
-    return out
+    """The city study's table (None where the reproduction has none)."""
+    path = folder / CITY_FOLDER / "capacity_sweep.csv"
+    return {"city_capacity_sweep": pd.read_csv(path) if path.is_file() else None}
 
 
 def city(res: dict[str, Any]) -> dict[str, Any] | None:
@@ -54,7 +51,8 @@ def city(res: dict[str, Any]) -> dict[str, Any] | None:
     episodes = res.get("episodes")
     days = None if episodes is None else episodes[episodes["scenario"] == CITY_SCENARIO]
     meets = table[table["tls_verdict"] == "meets"]
-    best = table.loc[table["mac_est_upper95_per_100k_fh"].idxmin()]
+    upper = table["mac_est_upper95_per_100k_fh"].dropna()
+    best = table.loc[upper.idxmin()] if not upper.empty else None
     return {
         "scenario": CITY_SCENARIO,
         "routes": len(network.routes),
@@ -67,8 +65,8 @@ def city(res: dict[str, Any]) -> dict[str, Any] | None:
         "capacities": sorted(int(c) for c in set(table["capacity"])),
         "rows": rows,
         "meets": [_point(r) for _, r in meets.iterrows()],
-        "lowest": sig(best["mac_est_upper95_per_100k_fh"], 3),
-        "lowest_at": _point(best),
+        "lowest": "–" if best is None else sig(best["mac_est_upper95_per_100k_fh"], 3),
+        "lowest_at": "no point has a bound" if best is None else _point(best),
         "timing_s": res["meta"].get("timings_s", {}).get("city"),
     }
 
