@@ -26,6 +26,17 @@ def one_torch_thread():
     torch.set_num_threads(before)
 
 
+def decision_process(runner: RolloutRunner, state) -> DecisionProcess:
+    """The decision problem of a batch started by ``runner``'s simulator, with its reward."""
+    return DecisionProcess(
+        runner.detector,
+        runner.spec.scales,
+        runner.network.aircraft,
+        runner.cfg.reward,
+        nominal_time_s(runner.simulator.routes, state),
+    )
+
+
 def test_changed_commands_are_the_simulators_alerts():
     # Random actions: every command the process reports as changed is one simulator alert,
     # and the next outcome charges exactly those the action penalty.
@@ -33,13 +44,7 @@ def test_changed_commands_are_the_simulators_alerts():
     pool = build_pool(runner.network, runner.cfg, seed=0, size=2)
     batch = runner.simulator.start(pool)
     w = runner.cfg.reward
-    process = DecisionProcess(
-        runner.detector,
-        runner.spec.scales,
-        runner.network.aircraft,
-        w,
-        nominal_time_s(runner.simulator.routes, batch.state),
-    )
+    process = decision_process(runner, batch.state)
     rng = np.random.default_rng(0)
     changed = np.zeros(batch.state.shape, dtype=np.int64)
     last = np.zeros(batch.state.shape, dtype=bool)
@@ -234,13 +239,7 @@ def test_packed_observation_is_every_slots_observation():
     runner = RolloutRunner(TrainConfig(capacity=None, pool_size=2))
     pool = build_pool(runner.network, runner.cfg, seed=1, size=2)
     batch = runner.simulator.start(pool)
-    process = DecisionProcess(
-        runner.detector,
-        runner.spec.scales,
-        runner.network.aircraft,
-        runner.cfg.reward,
-        nominal_time_s(runner.simulator.routes, batch.state),
-    )
+    process = decision_process(runner, batch.state)
     rng = np.random.default_rng(1)
     packed_decisions = 0
     while not batch.done:
