@@ -54,17 +54,21 @@ def atomic_write_text(path: Path, text: str) -> None:
 
 
 def first_difference(old: str, new: str) -> str:
-    """The first line in which two configuration files differ, as 'it has X, this run Y'
-    (comment lines, starting with ``#``, are skipped)."""
-    a = [line for line in old.splitlines() if not line.lstrip().startswith("#")]
-    b = [line for line in new.splitlines() if not line.lstrip().startswith("#")]
-    for x, y in zip(a, b, strict=False):
-        if x != y:
-            return f"it has `{x.strip()}`, this run `{y.strip()}`"
-    if len(a) != len(b):
-        longer, who = (a, "it has") if len(a) > len(b) else (b, "this run has")
-        return f"{who} `{longer[min(len(a), len(b))].strip()}` in addition"
-    return "the files differ in length"
+    """The first place where two configuration files differ: 'it has X, this run Y' for a
+    changed line, 'it has X, this run has not' / 'this run has X in addition' for a line only
+    one of them has (comment lines, starting with ``#``, are skipped)."""
+    import difflib
+
+    a = [line.strip() for line in old.splitlines() if not line.lstrip().startswith("#")]
+    b = [line.strip() for line in new.splitlines() if not line.lstrip().startswith("#")]
+    for tag, i1, i2, j1, j2 in difflib.SequenceMatcher(a=a, b=b, autojunk=False).get_opcodes():
+        if tag == "replace":
+            return f"it has `{a[i1]}`, this run `{b[j1]}`"
+        if tag == "delete":
+            return f"it has `{a[i1]}`, this run has not"
+        if tag == "insert":
+            return f"this run has `{b[j1]}` in addition"
+    return "they differ in spacing only"
 
 
 def resume_command(argv: Sequence[str] | None = None) -> str:

@@ -100,3 +100,27 @@ def test_sigkill_of_a_real_process_then_resume(reference, tmp_path):
     fresh = tmp_path / "fresh"
     subprocess.run([*cmd[:-1], str(fresh)], capture_output=True, check=True, timeout=300)
     assert tables(folder) == tables(fresh)
+
+
+@pytest.mark.parametrize(
+    "old, new, message",
+    [
+        ('{\n"a": 1,\n"b": 2\n}', '{\n"a": 1,\n"b": 3\n}', 'it has `"b": 2`, this run `"b": 3`'),
+        # a key only the folder has: named, not the next line of the other file
+        (
+            '{\n"city": true,\n"quick": true\n}',
+            '{\n"quick": true\n}',
+            '`"city": true,`, this run has not',
+        ),
+        (
+            '{\n"quick": true\n}',
+            '{\n"city": true,\n"quick": true\n}',
+            'this run has `"city": true,` in addition',
+        ),
+        ("# made at 10:00\nx = 1\n", "# made at 11:00\nx = 1 \n", "they differ in spacing only"),
+    ],
+)
+def test_refusal_names_the_first_difference(old, new, message):
+    from deconflict.folders import first_difference
+
+    assert message in first_difference(old, new)
