@@ -61,7 +61,7 @@ def first_difference(old: str, new: str) -> str:
 
     a = [line.strip() for line in old.splitlines() if not line.lstrip().startswith("#")]
     b = [line.strip() for line in new.splitlines() if not line.lstrip().startswith("#")]
-    for tag, i1, i2, j1, j2 in difflib.SequenceMatcher(a=a, b=b, autojunk=False).get_opcodes():
+    for tag, i1, _i2, j1, _j2 in difflib.SequenceMatcher(a=a, b=b, autojunk=False).get_opcodes():
         if tag == "replace":
             return f"it has `{a[i1]}`, this run `{b[j1]}`"
         if tag == "delete":
