@@ -271,3 +271,26 @@ def test_reproduce_rejects_an_unknown_basis(tmp_path, capsys):
     assert res.code == 2 and "use both or default" in res.err
     res = run_cli(["reproduce", "--p-mac", "1.5", "--out", str(tmp_path / "r")], capsys)
     assert res.code == 2 and "1.5" in res.err and not (tmp_path / "r").exists()
+
+
+def test_reproduce_city_flag_reaches_the_spec_and_the_folder_config(tmp_path, capsys, monkeypatch):
+    """``reproduce --city`` (the studies stubbed out): the spec asks for the city study and the
+    folder's configuration records it; without the flag the configuration has no city keys, so
+    folders made before the city study keep resuming, and the two are refused as different."""
+    import deconflict.experiments.report as report
+    import deconflict.experiments.reproduce as reproduce
+
+    specs = []
+    monkeypatch.setattr(
+        reproduce, "run_reproduction", lambda ctx, spec, out, logs: specs.append(spec)
+    )
+    monkeypatch.setattr(report, "build_report", lambda folder: folder / "report.md")
+    with_city, without = tmp_path / "city", tmp_path / "plain"
+    assert run_cli(["reproduce", "--quick", "--city", "--out", str(with_city)], capsys).code == 0
+    assert run_cli(["reproduce", "--quick", "--out", str(without)], capsys).code == 0
+    assert [s.city for s in specs] == [True, False]
+    config = json.loads((with_city / "reproduce.config.json").read_text())
+    assert config["city"] is True and config["city_capacities"] == [4, 7, 11]
+    assert "city" not in json.loads((without / "reproduce.config.json").read_text())
+    refused = run_cli(["reproduce", "--quick", "--out", str(with_city)], capsys)
+    assert refused.code == 2 and '"city": true,`, this run has not' in " ".join(refused.err.split())
