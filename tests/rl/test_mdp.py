@@ -16,6 +16,7 @@ from deconflict.rl.network import AttentionActorCritic, NetworkConfig
 from deconflict.rl.ppo import Batch, PPOConfig, compute_gae, ppo_update
 from deconflict.rl.rewards import RewardWeights
 from deconflict.rl.train import RolloutRunner, TrainConfig, build_pool
+from deconflict.sim.state import pack_airborne
 
 
 @pytest.fixture(autouse=True)
@@ -263,6 +264,10 @@ def test_packed_observation_is_every_slots_observation():
             pair = air[:, :, None] & air[:, None] & ~np.eye(air.shape[1], dtype=bool)
             nearest = np.where(pair, dist, np.inf).min(axis=-1)
             np.testing.assert_array_equal(np.where(air, nearest, np.inf), nearest_airborne_m(state))
+            wide = pack_airborne(state, runner.detector.k_max + 1)  # the decision's own packing
+            np.testing.assert_array_equal(
+                nearest_airborne_m(state, wide), nearest_airborne_m(state)
+            )
             packed_decisions += decision.slot.shape[1] < air.shape[1]
             action = process.act(rng.integers(0, 3, state.shape), decision.due, state)
             batch.apply(action.controls)

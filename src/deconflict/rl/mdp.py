@@ -86,17 +86,20 @@ class Action:
     """Where the action changed the commanded speed, (batch, n_max) [bool]."""
 
 
-def nearest_airborne_m(state: TrafficState) -> np.ndarray:
+def nearest_airborne_m(
+    state: TrafficState, packed: tuple[TrafficState, np.ndarray, np.ndarray] | None = None
+) -> np.ndarray:
     """Distance from every airborne aircraft to the nearest other airborne one, (batch, n);
-    +inf if there is none, and for aircraft not airborne.
+    +inf if there is none, and for aircraft not airborne. ``packed``: :func:`pack_airborne`
+    of ``state`` already made (any width), so a decision packs once.
 
     The safety reward counts every neighbour, not only the observed (detected) ones: an
     aircraft that slows down into the path of the one behind shares the penalty, so a
     shared policy cannot buy its own safety by pushing conflicts onto its followers.
     Computed over the airborne aircraft packed: quadratic in those, not in the day's flights.
     """
-    packed, slot, valid = pack_airborne(state)
-    xy = packed.xy_m
+    packed_state, slot, valid = packed if packed is not None else pack_airborne(state)
+    xy = packed_state.xy_m
     rel = xy[:, :, None, :] - xy[:, None, :, :]
     dist = np.hypot(rel[..., 0], rel[..., 1])
     both = valid[:, :, None] & valid[:, None, :]
@@ -165,11 +168,12 @@ class DecisionProcess:
         (:func:`~deconflict.tactical.policy.observe_airborne`) and put back in their slots:
         the same values as on every slot, at the cost of the airborne only.
         """
-        obs, _, slot, valid = observe_airborne(t_s, state, self.detector)
+        obs, packed, slot, valid = observe_airborne(t_s, state, self.detector)
         features = unpack_features(build_features(obs, self.scales), slot, valid, state.shape[1])
         # T passes now: the −1 is paid once, at the first decision after it.
         over = state.airborne & ~self.overtime & (t_s - state.depart_s > self.max_time_s)
-        outcome = self._outcome(state, nearest_airborne_m(state), over)
+        nearest = nearest_airborne_m(state, (packed, slot, valid))
+        outcome = self._outcome(state, nearest, over)
         self.overtime |= over
         return Decision(obs, slot, features, self.agents(state), outcome)
 
