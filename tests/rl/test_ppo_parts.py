@@ -40,6 +40,41 @@ def test_absent_intruders_never_change_the_output():
     assert torch.isfinite(logits).all()  # a row with no intruder at all is fine
 
 
+def dense_reference(net, own, intr, mask):
+    """The attention written out over every slot (masked softmax, then a weighted sum)."""
+    e_own = torch.relu(net.own_embed(own))
+    e_int = torch.relu(net.intruder_embed(intr))
+    scores = (e_int * net.query(e_own)[:, None, :]).sum(-1) / e_own.shape[-1] ** 0.5
+    weights = torch.softmax(scores.masked_fill(~mask, float("-inf")), dim=-1)
+    weights = torch.where(mask, weights, torch.zeros_like(weights))
+    context = (weights[..., None] * e_int).sum(1)
+    hidden = net.trunk(torch.cat([context, e_own], dim=-1))
+    return net.policy_head(hidden), net.value_head(hidden).squeeze(-1)
+
+
+def test_packed_attention_equals_the_dense_formula_and_its_gradients_are_finite():
+    torch.manual_seed(1)
+    net = AttentionActorCritic(NetworkConfig(own_features=4, intruder_features=5, width=16))
+    own, intr = torch.randn(7, 4), torch.randn(7, 3, 5)
+    mask = torch.tensor(
+        [[1, 1, 0], [1, 0, 0], [0, 0, 0], [1, 1, 1], [0, 1, 0], [1, 0, 1], [0, 0, 0]]
+    ).bool()
+    logits, value = net(own, intr, mask)
+    ref_logits, ref_value = dense_reference(net, own, intr, mask)
+    torch.testing.assert_close(logits, ref_logits)
+    torch.testing.assert_close(value, ref_value)
+    (logits.square().sum() + value.sum()).backward()
+    grads = {name: p.grad.clone() for name, p in net.named_parameters()}
+    assert all(torch.isfinite(g).all() for g in grads.values())
+    net.zero_grad()
+    ref_logits, ref_value = dense_reference(net, own, intr, mask)
+    (ref_logits.square().sum() + ref_value.sum()).backward()
+    for name, p in net.named_parameters():
+        torch.testing.assert_close(grads[name], p.grad, msg=name)
+    no_one = net(own[:2], intr[:2], torch.zeros(2, 3, dtype=torch.bool))  # no intruder anywhere
+    assert all(torch.isfinite(t).all() for t in no_one)
+
+
 def test_present_intruder_does_change_the_output():
     torch.manual_seed(0)
     net = AttentionActorCritic(NetworkConfig(own_features=4, intruder_features=5, width=16))
