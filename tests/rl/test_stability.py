@@ -51,3 +51,15 @@ def test_a_log_without_evaluations_is_no_collapse_and_a_wrong_table_is_refused()
     assert stability(_log([None, None])) == {"evaluations": 0, "collapsed": False}
     with pytest.raises(ValueError, match="not a training log"):
         stability(pd.DataFrame({"update": [0]}))
+
+
+def test_the_queue_episode_is_read_off_the_training_rows():
+    log = _log([None] * 6).assign(
+        action_slow=[0.33, 0.2, 0.55, 0.64, 0.3, 0.15],
+        nmac_per_episode=[200.0, 90.0, 600.0, 950.0, 80.0, 1.0],
+    )
+    got = stability(log)
+    assert (got["peak_slow_share"], got["peak_slow_at_update"]) == (0.64, 3)
+    assert got["queue_updates"] == 2  # 0.55 and 0.64 are above half
+    assert got["peak_train_nmac_per_episode"] == 950.0
+    assert "peak_slow_share" not in stability(_log([1.0]))  # an older log without shares

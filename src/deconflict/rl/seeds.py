@@ -26,9 +26,18 @@ SPREAD_METRICS = (
 MARL verdict is 'meets' (so its median over seeds says whether most seeds meet the TLS)."""
 
 
-STABILITY_METRICS = ("best_nmac_per_fh", "max_after_best", "above_twice_best", "collapsed")
+STABILITY_METRICS = (
+    "best_nmac_per_fh",
+    "max_after_best",
+    "above_twice_best",
+    "collapsed",
+    "peak_slow_share",
+    "queue_updates",
+    "peak_train_nmac_per_episode",
+)
 """Values of each run's no-collapse summary (:func:`deconflict.rl.stability.stability`) in
-the spread (``collapsed`` is 1 where the run breached twice its best)."""
+the spread (``collapsed`` is 1 where the run breached twice its best; the last three describe
+its queue episode, :func:`deconflict.rl.stability.queue_episode`)."""
 
 
 def condition_name(cond: Mapping[str, Any]) -> str:

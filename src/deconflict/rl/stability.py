@@ -5,6 +5,11 @@ its best (lowest) value, it never exceeds twice that value. A best of 0 makes an
 breach, however small, so the summary also gives the largest later value itself and the
 resolution of one evaluation: the NMAC/fh that a single NMAC pair-step on the selection
 tables stands for (which the log gives as the smallest non-zero value seen, if any).
+
+The collapse these runs show is the *queue episode*: over a few updates most sampled actions
+become slow-downs, aircraft queue at 10 kt and the training NMACs multiply. :func:`queue_episode`
+reads it off the training rows (``action_slow``, ``nmac_per_episode``). Across the five seeds of
+the shipped command it marks the seeds that end less safe without DCB.
 """
 
 from __future__ import annotations
@@ -17,6 +22,10 @@ import pandas as pd
 
 COLUMN = "eval_nmac_per_fh"
 """The selection evaluations' NMAC/fh (NaN on updates without one)."""
+
+QUEUE_SHARE = 0.5
+"""A training update *queues* when more than this share of its sampled actions slow down (an
+untrained policy samples each of the three actions a third of the time)."""
 
 
 def stability(log: pd.DataFrame) -> dict[str, Any]:
@@ -35,7 +44,7 @@ def stability(log: pd.DataFrame) -> dict[str, Any]:
     values = evals[COLUMN].to_numpy(dtype=float)
     updates = evals["update"].to_numpy(dtype=int)
     if values.size == 0:
-        return {"evaluations": 0, "collapsed": False}
+        return {"evaluations": 0, "collapsed": False, **queue_episode(log)}
     k = int(np.argmin(values))
     best = float(values[k])
     later = values[k + 1 :]
@@ -58,4 +67,25 @@ def stability(log: pd.DataFrame) -> dict[str, Any]:
         "above_twice_best": above,
         "collapsed": above > 0,
         "smallest_nonzero": float(nonzero.min()) if nonzero.size else math.nan,
+        **queue_episode(log),
+    }
+
+
+def queue_episode(log: pd.DataFrame) -> dict[str, Any]:
+    """The queue episode of a run's training rows (nothing for a log without action shares).
+
+    Returns:
+        ``peak_slow_share`` (largest share of slow-down actions of an update) and
+        ``peak_slow_at_update``; ``queue_updates`` (updates above :data:`QUEUE_SHARE`);
+        ``peak_train_nmac_per_episode`` (largest training NMAC pair-steps per episode).
+    """
+    if "action_slow" not in log or "nmac_per_episode" not in log or log.empty:
+        return {}
+    slow = log["action_slow"].to_numpy(dtype=float)
+    k = int(np.nanargmax(slow))
+    return {
+        "peak_slow_share": float(slow[k]),
+        "peak_slow_at_update": int(log["update"].iloc[k]),
+        "queue_updates": int(np.sum(slow > QUEUE_SHARE)),
+        "peak_train_nmac_per_episode": float(log["nmac_per_episode"].max()),
     }
