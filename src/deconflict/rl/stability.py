@@ -8,8 +8,10 @@ tables stands for (which the log gives as the smallest non-zero value seen, if a
 
 The collapse these runs show is the *queue episode*: over a few updates most sampled actions
 become slow-downs, aircraft queue at 10 kt and the training NMACs multiply. :func:`queue_episode`
-reads it off the training rows (``action_slow``, ``nmac_per_episode``). Across the five seeds of
-the shipped command it marks the seeds that end less safe without DCB.
+reads it off the training rows (``action_slow``, ``nmac_per_episode``). Over ten seeds of the
+shipped command, those with 9 or more queued updates ended with no-DCB risk ratios above 0.2 and
+the others at or below it. A run with no queue episode can still end unsafe, though: one seed
+trained with reward scaling never queued and ended at 0.37.
 """
 
 from __future__ import annotations
