@@ -74,6 +74,7 @@ def test_two_tiny_seeds_train_into_their_folders_and_write_the_spread(tmp_path, 
             cond["marl"]["nmac_per_fh"]
         )
         assert spread.loc["collapsed", f"seed_{k}"] == float(held["stability"]["collapsed"])
+        assert spread.loc["queue_updates", f"seed_{k}"] == held["stability"]["queue_updates"]
     first = (out / "spread.csv").read_bytes()
     res = run_cli([*args, "--out", str(out)], capsys)  # the same command again: nothing new
     assert res.code == 0, res.err

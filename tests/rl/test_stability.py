@@ -63,3 +63,5 @@ def test_the_queue_episode_is_read_off_the_training_rows():
     assert got["queue_updates"] == 2  # 0.55 and 0.64 are above half
     assert got["peak_train_nmac_per_episode"] == 950.0
     assert "peak_slow_share" not in stability(_log([1.0]))  # an older log without shares
+    with_evals = stability(log.assign(eval_nmac_per_fh=[5.0, None, 2.0, None, 3.0, None]))
+    assert with_evals["best_nmac_per_fh"] == 2.0 and with_evals["queue_updates"] == 2
