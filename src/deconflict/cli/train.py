@@ -81,6 +81,29 @@ def train(
             "(e.g. 7,none: C = 7 and no DCB), planned by --dcb-method at --level."
         ),
     ] = "7,none",
+    selection_capacity: Annotated[
+        str | None,
+        typer.Option(
+            help="DCB capacities of the selection tables that choose best.pt (e.g. 7,none): "
+            "--eval-episodes schedules, each planned at every capacity, scored together and "
+            "logged per capacity in eval.csv (default: the training capacity)."
+        ),
+    ] = None,
+    selection_count: Annotated[
+        str,
+        typer.Option(
+            help="NMAC count of the selection score: intervals (decision intervals inside "
+            "150 m, as the reward counts) or encounters (entries into 150 m, the count "
+            "estimated MACs multiply)."
+        ),
+    ] = "intervals",
+    keep_evaluated: Annotated[
+        bool,
+        typer.Option(
+            help="Keep the model of every evaluated update in --out/evaluated/ (to compare "
+            "selection rules after the run)."
+        ),
+    ] = False,
     mixture: Annotated[
         Path | None,
         typer.Option(
@@ -235,6 +258,11 @@ def train(
             eval_episodes=eval_episodes,
             heldout_episodes=heldout_episodes,
             heldout_capacity=parse_capacities(heldout_capacity, "--heldout-capacity"),
+            selection_capacity=None
+            if selection_capacity is None
+            else parse_capacities(selection_capacity, "--selection-capacity"),
+            selection_count=selection_count,
+            keep_evaluated=keep_evaluated,
             pipeline=pipeline,
             retire_overtime=retire_overtime,
             dt_s=dt_s,

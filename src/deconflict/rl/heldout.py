@@ -22,7 +22,6 @@ import pandas as pd
 
 from deconflict.airspace import Network, load_scenario
 from deconflict.airspace.scenarios import safety_constants_path
-from deconflict.demand import generate_schedule, resolve_interval_s
 from deconflict.folders import atomic_write_text
 from deconflict.metrics import episode_table, event_table, flight_table, risk_ratio, summarize
 from deconflict.metrics.basis import get_basis, resolve_mac_model
@@ -31,9 +30,9 @@ from deconflict.rl.mixture import condition_tables, mixture_scenarios
 from deconflict.rl.model import MarlPolicy, PolicySpec, load_model
 from deconflict.rl.network import AttentionActorCritic
 from deconflict.rl.stability import stability
+from deconflict.rl.tables import paired_tables
 from deconflict.rl.train_config import TrainConfig
 from deconflict.sim import Episode, Simulator
-from deconflict.strategic import StrategicOptions, make_planner
 from deconflict.tactical.detection import IntruderDetector
 from deconflict.tactical.policy import PolicyHook
 
@@ -56,14 +55,7 @@ def tables(
     """``size`` schedule tables of the run's demand level from ``root_seed`` (children
     ``SeedSequence(root_seed).spawn(size)``), released by DCB at ``capacity`` with the run's
     planner (None: departure separation Δ only)."""
-    lam = resolve_interval_s(cfg.level, None)
-    method = "separation" if capacity is None else cfg.dcb_method
-    planner = make_planner(method, StrategicOptions(capacity=capacity))
-    out = []
-    for seq in np.random.SeedSequence(root_seed).spawn(size):
-        sched = generate_schedule(network, np.random.default_rng(seq), interval_s=lam)
-        out.append(Episode(sched, planner(sched, network).release_s))
-    return out
+    return paired_tables(network, cfg, root_seed, size, (capacity,))
 
 
 def _plain(value: Any) -> Any:

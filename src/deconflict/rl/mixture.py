@@ -281,7 +281,7 @@ def episode_rows(
 
 
 def condition_eval_rows(
-    update: int, table: Any, conditions: tuple[Condition, ...], per: int
+    update: int, table: Any, names: tuple[str, ...], per: int, encounters: bool = False
 ) -> list[dict[str, Any]]:
     """Rows of ``eval.csv`` for one evaluation: NMAC and LoWC per flight hour and the mean
     airborne delay of each condition's selection tables.
@@ -291,22 +291,24 @@ def condition_eval_rows(
         table: the per-episode table (:func:`~deconflict.metrics.episode_table`) of the
             selection set, ``per`` episodes per condition in condition order, with a
             ``airborne_delay_s`` column of per-episode means.
-        conditions: the mixture.
+        names: each condition's name, in order.
         per: selection tables per condition.
+        encounters: add ``nmac_encounters_per_fh`` (entries into 150 m per flight hour).
     """
     rows = []
-    for k, cond in enumerate(conditions):
+    for k, name in enumerate(names):
         part = table.iloc[k * per : (k + 1) * per]
         fh = float(part["flight_hours"].sum())
-        rows.append(
-            {
-                "update": update,
-                "condition": k,
-                "name": cond.name,
-                "episodes": per,
-                "nmac_per_fh": float(part["nmac_pair_steps"].sum()) / fh,
-                "lowc_per_fh": float(part["lowc_pair_steps"].sum()) / fh,
-                "airborne_delay_s": float(part["airborne_delay_s"].mean()),
-            }
-        )
+        row = {
+            "update": update,
+            "condition": k,
+            "name": name,
+            "episodes": per,
+            "nmac_per_fh": float(part["nmac_pair_steps"].sum()) / fh,
+            "lowc_per_fh": float(part["lowc_pair_steps"].sum()) / fh,
+            "airborne_delay_s": float(part["airborne_delay_s"].mean()),
+        }
+        if encounters:
+            row["nmac_encounters_per_fh"] = float(part["nmac_encounters"].sum()) / fh
+        rows.append(row)
     return rows

@@ -145,6 +145,7 @@ def _separation_counts(result: Any, network: Network, sim: SimConfig) -> dict[st
     return {
         "nmac_pair_steps": float(table["nmac_pair_steps"].sum()),
         "lowc_pair_steps": float(table["lowc_pair_steps"].sum()),
+        "nmac_encounters": float(table["nmac_encounters"].sum()),
         "flight_hours": float(table["flight_hours"].sum()),
         "airborne_delay_s": float(flights["airborne_delay_s"].mean()),
     }

@@ -112,9 +112,12 @@ class Trainer:
         if cfg.mixture is not None:
             self.episode_log = CsvLog(out / "episodes.csv")
             """Mixture runs: the condition and table of every training episode."""
+            self.logs.append(self.episode_log)
+        if cfg.selection_names is not None:
             self.eval_log = CsvLog(out / "eval.csv")
-            """Mixture runs: every selection evaluation, per condition."""
-            self.logs += [self.episode_log, self.eval_log]
+            """Mixture runs and runs with ``selection_capacity``: every selection evaluation,
+            per condition."""
+            self.logs.append(self.eval_log)
 
     # ---- checkpoints -------------------------------------------------------------------------
     def save_checkpoint(self) -> None:
@@ -346,14 +349,17 @@ class Trainer:
         result = self.simulator.run(self.eval_set, [hook])
         self.net.train()
         counts = _separation_counts(result, self.network, self.sim_config)
-        if self.cfg.mixture is not None and log:
+        names = self.cfg.selection_names
+        if names is not None and log:
             table = _episode_counts(result, self.network, self.sim_config)
             per = self.cfg.selection_per_condition
+            encounters = self.cfg.mixture is None  # mixture runs keep their eval.csv columns
             self.eval_log.add_rows(
-                condition_eval_rows(self.update - 1, table, self.cfg.mixture, per)
+                condition_eval_rows(self.update - 1, table, names, per, encounters)
             )
         fh = counts["flight_hours"]
-        score = counts["nmac_pair_steps"] / fh + 1e-3 * counts["lowc_pair_steps"] / fh
+        count = "nmac_pair_steps" if self.cfg.selection_count == "intervals" else "nmac_encounters"
+        score = counts[count] / fh + 1e-3 * counts["lowc_pair_steps"] / fh
         return {
             "eval_nmac_per_fh": counts["nmac_pair_steps"] / fh,
             "eval_lowc_per_fh": counts["lowc_pair_steps"] / fh,
@@ -376,6 +382,10 @@ class Trainer:
             row.update(dict.fromkeys(EVAL_COLUMNS, float("nan")))  # same columns every row
             if self.update % self.cfg.eval_every == 0 or self.update == self.cfg.updates:
                 row.update(self.evaluate())
+                if self.cfg.keep_evaluated:
+                    kept = self.out / "evaluated" / f"update-{self.update - 1:05d}.pt"
+                    kept.parent.mkdir(exist_ok=True)
+                    save_model(kept, self.net, self.spec, self._model_extra())
                 if row["eval_score"] < self.best_score:
                     self.best_score = row["eval_score"]
                     save_model(self.out / "best.pt", self.net, self.spec, self._model_extra())

@@ -40,6 +40,12 @@ EVAL_COLUMNS = ("eval_nmac_per_fh", "eval_lowc_per_fh", "eval_airborne_delay_s",
 """Log columns filled at evaluation updates (NaN elsewhere)."""
 
 
+SELECTION_COUNTS = ("intervals", "encounters")
+"""NMAC counts a selection score can be made of (``--selection-count``): ``intervals``, the
+decision intervals a pair spends inside 150 m (``nmac_pair_steps``, what the reward
+penalises); ``encounters``, the entries into 150 m (``nmac_encounters``, the count that the
+default basis' estimated MACs multiply)."""
+
 MIXTURE_REPLACES = ("scenario", "capacity", "level", "heldout_capacity")
 """Fields a mixture's conditions replace (left at their defaults, and out of its config)."""
 
@@ -83,6 +89,18 @@ class TrainConfig:
     heldout_capacity: tuple[int | None, ...] = (7, None)
     """DCB capacities of the held-out conditions, each its own row of ``heldout.json`` (None =
     no DCB), planned by ``dcb_method`` at the run's demand level."""
+    selection_capacity: tuple[int | None, ...] | None = None
+    """DCB capacities of the selection set (``--selection-capacity``): ``eval_episodes``
+    schedules, each planned at every one of them (paired, as the held-out tables are), so the
+    update kept as ``best.pt`` is the one best over all of them; None: the training
+    capacities, as before the option."""
+    selection_count: str = "intervals"
+    """The NMAC count of the selection score (:data:`SELECTION_COUNTS`): the score is that
+    count per flight hour plus 1e-3 × LoWC intervals per flight hour."""
+    keep_evaluated: bool = False
+    """Keep the model of every evaluated update as ``evaluated/update-<u>.pt``, u its row of
+    ``log.csv`` (to compare selection rules after the run); False: only ``best.pt`` and
+    ``last.pt``."""
     pipeline: bool = True
     """Fly the next update's episodes in a second process while this update learns (both
     cores busy). The episodes of update u are then flown with the weights before update
@@ -118,7 +136,16 @@ class TrainConfig:
             allowed.check(f"--{name.replace('_', '-')}", value)
         if not isinstance(self.heldout_capacity, tuple):
             raise InputError("heldout_capacity must be a tuple of capacities")
-        for cap in (*self.capacities, *self.heldout_capacity):
+        if self.selection_capacity is not None and (
+            not isinstance(self.selection_capacity, tuple) or not self.selection_capacity
+        ):
+            raise InputError("selection_capacity must be a non-empty tuple of capacities or None")
+        if self.selection_count not in SELECTION_COUNTS:
+            raise InputError(
+                f"--selection-count '{self.selection_count}': use one of "
+                f"{', '.join(SELECTION_COUNTS)}"
+            )
+        for cap in (*self.capacities, *self.heldout_capacity, *(self.selection_capacity or ())):
             if cap is not None and (isinstance(cap, bool) or not isinstance(cap, int) or cap < 1):
                 raise InputError(f"--capacity must be an integer >= 1 or none (got {cap!r})")
         if self.dcb_method not in TRAIN_DCB_METHODS:
@@ -137,6 +164,10 @@ class TrainConfig:
                 raise InputError(
                     f"a mixture names the network, capacity and level of every condition and "
                     f"holds out each one: leave {', '.join(given)} at their defaults"
+                )
+            if self.selection_capacity is not None:
+                raise InputError(
+                    "a mixture selects on each of its conditions: leave selection_capacity out"
                 )
         if self.init_model is not None and not isinstance(self.init_model, str):
             raise InputError(f"init_model must be a model name or path (got {self.init_model!r})")
@@ -167,6 +198,9 @@ class TrainConfig:
             del data["mixture"]
         else:  # the mixture replaces them: a config showing them would name values not used
             for name in MIXTURE_REPLACES:
+                del data[name]
+        for name in ("selection_capacity", "selection_count", "keep_evaluated"):
+            if data[name] == _OPTIONAL[name]:  # runs without them read as before the options
                 del data[name]
         if self.ppo.value_warmup == 0:  # runs without it read as before the option
             del data["ppo"]["value_warmup"]
@@ -200,8 +234,9 @@ class TrainConfig:
                 data["mixture"] = tuple(
                     c if isinstance(c, Condition) else Condition(**c) for c in data["mixture"]
                 )
-            if isinstance(data.get("heldout_capacity"), list):
-                data["heldout_capacity"] = tuple(data["heldout_capacity"])
+            for name in ("heldout_capacity", "selection_capacity"):
+                if isinstance(data.get(name), list):
+                    data[name] = tuple(data[name])
             return cls(**data)
         except InputError:
             raise
@@ -227,8 +262,21 @@ class TrainConfig:
 
     @property
     def selection_per_condition(self) -> int:
-        """Selection tables of each mixture condition (``eval_episodes`` shared among them)."""
+        """Selection tables of each mixture condition (``eval_episodes`` shared among them),
+        or of each selection capacity (``eval_episodes`` each)."""
+        if self.selection_capacity is not None:
+            return self.eval_episodes
         return per_condition(self.eval_episodes, len(self.mixture or (None,)))
+
+    @property
+    def selection_names(self) -> tuple[str, ...] | None:
+        """Names of the selection set's conditions, each ``selection_per_condition`` tables in
+        this order, when each is logged on its own (``eval.csv``); None: one set."""
+        if self.mixture is not None:
+            return tuple(c.name for c in self.mixture)
+        if self.selection_capacity is not None:
+            return tuple("no-DCB" if c is None else f"C={c}" for c in self.selection_capacity)
+        return None
 
     def table_sets(self) -> dict[str, dict[str, Any]]:
         """The run's three table sets: each drawn as ``SeedSequence(root_seed).spawn(tables)``,
@@ -245,7 +293,14 @@ class TrainConfig:
             sets["selection"]["tables_per_condition"] = self.selection_per_condition
             sets["heldout"]["tables_per_condition"] = self.heldout_episodes
             return sets
-        return self._single_table_sets()
+        sets = self._single_table_sets()
+        if self.selection_capacity is not None:  # the same schedules at each capacity
+            sets["selection"]["capacities"] = list(self.selection_capacity)
+            sets["selection"]["tables"] = len(self.selection_capacity) * self.eval_episodes
+            sets["selection"]["tables_per_condition"] = self.eval_episodes
+        if self.selection_count != "intervals":
+            sets["selection"]["score"] = f"NMAC {self.selection_count} per fh + 1e-3 LoWC per fh"
+        return sets
 
     def _single_table_sets(self) -> dict[str, dict[str, Any]]:
         return {
@@ -272,3 +327,9 @@ _DEFAULTS = {
     f.name: f.default for f in dataclasses.fields(TrainConfig) if f.name in MIXTURE_REPLACES
 }
 """Defaults of :data:`MIXTURE_REPLACES` (a mixture run keeps them)."""
+_OPTIONAL = {
+    f.name: f.default
+    for f in dataclasses.fields(TrainConfig)
+    if f.name in ("selection_capacity", "selection_count", "keep_evaluated")
+}
+"""Defaults of the selection options, left out of the saved configuration."""
