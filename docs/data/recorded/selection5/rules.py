@@ -1,6 +1,6 @@
 """Which update would each selection rule keep, and how does that update do held out?
 
-    python rules.py RUN_FOLDER > rules.csv
+    python rules.py RUN_FOLDER OUT_PREFIX     # writes OUT_PREFIX.csv and OUT_PREFIX-summary.csv
 
 RUN_FOLDER is a `deconflict train ... --seeds N --selection-capacity 7,none --keep-evaluated`
 folder: each seed-<k>/ holds eval.csv (the selection tables' NMAC intervals, LoWC intervals and
@@ -13,9 +13,10 @@ tables (`deconflict.rl.heldout.heldout_report`: the same tables, basis and verdi
 heldout.json), which took no part in any rule. Rule `C=7 intervals` is the shipped command's
 own rule: its selection tables are this run's C = 7 rows. Rule `last` is the last update.
 
-One row per (rule, seed), then one `all` row per rule: medians, the largest risk ratio without
-DCB, and the counts of seeds with a risk ratio of at most 0.2 and of seeds failing the TLS at
-C = 7. Takes about 20 s per distinct update on one core.
+OUT_PREFIX.csv has one row per (rule, seed); OUT_PREFIX-summary.csv one row per rule: medians,
+the largest upper bound at C = 7 and the largest risk ratio without DCB, and the counts of seeds
+failing the TLS at C = 7 and of seeds with a risk ratio of at most 0.2. Takes about 20 s per
+distinct update on one core.
 """
 
 from __future__ import annotations
@@ -88,7 +89,7 @@ def seed_rows(folder: Path) -> list[dict[str, Any]]:
 
 
 def main() -> None:
-    run = Path(sys.argv[1])
+    run, prefix = Path(sys.argv[1]), sys.argv[2]
     rows: list[dict[str, Any]] = []
     for folder in sorted(run.glob("seed-*"), key=lambda p: int(p.name.split("-")[1])):
         rows += seed_rows(folder)
@@ -100,18 +101,18 @@ def main() -> None:
         summary.append(
             {
                 "rule": rule,
-                "seed": "all",
-                "C7_mac_est": part["C7_mac_est"].median(),
-                "C7_upper95": part["C7_upper95"].max(),
-                "C7_verdict": f"{int((part['C7_verdict'] == 'fails').sum())} of {len(part)} fail",
-                "noDCB_mac_est": part["noDCB_mac_est"].median(),
-                "noDCB_risk_ratio": part["noDCB_risk_ratio"].max(),
-                "noDCB_airborne_delay_s": part["noDCB_airborne_delay_s"].median(),
-                "risk_ratio_le_0.2": f"{int(safe.sum())} of {len(part)}",
+                "seeds": len(part),
+                "C7_mac_est_median": part["C7_mac_est"].median(),
+                "C7_upper95_max": part["C7_upper95"].max(),
+                "C7_fails": int((part["C7_verdict"] == "fails").sum()),
+                "noDCB_risk_ratio_median": part["noDCB_risk_ratio"].median(),
+                "noDCB_risk_ratio_max": part["noDCB_risk_ratio"].max(),
+                "noDCB_risk_ratio_le_0.2": int(safe.sum()),
+                "noDCB_airborne_delay_s_median": part["noDCB_airborne_delay_s"].median(),
             }
         )
-    out = pd.concat([table, pd.DataFrame(summary)], ignore_index=True)
-    out.to_csv(sys.stdout, index=False, float_format="%.4g")
+    table.to_csv(f"{prefix}.csv", index=False, float_format="%.4g")
+    pd.DataFrame(summary).to_csv(f"{prefix}-summary.csv", index=False, float_format="%.4g")
 
 
 if __name__ == "__main__":
