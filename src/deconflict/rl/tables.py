@@ -3,6 +3,8 @@ selection set, for one condition or for a mixture (:mod:`deconflict.rl.mixture`)
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from deconflict.airspace import Network
@@ -14,19 +16,30 @@ from deconflict.sim import Episode
 from deconflict.strategic import StrategicOptions, make_planner
 
 
-def build_pool(network: Network, cfg: TrainConfig, seed: int, size: int) -> list[Episode]:
-    """Schedule tables with cruise speeds, released by the DCB planner (or Δ only)."""
+def schedules(network: Network, cfg: TrainConfig, root_seed: int, size: int) -> list[Any]:
+    """``size`` schedules of the run's demand level, one from each child of
+    ``SeedSequence(root_seed).spawn(size)``."""
     lam = resolve_interval_s(cfg.level, None)
-    planners = [
-        make_planner("separation" if c is None else cfg.dcb_method, StrategicOptions(capacity=c))
-        for c in cfg.capacities
+    return [
+        generate_schedule(network, np.random.default_rng(seq), interval_s=lam)
+        for seq in np.random.SeedSequence(root_seed).spawn(size)
     ]
-    pool = []
-    for k, seq in enumerate(np.random.SeedSequence(seed).spawn(size)):
-        sched = generate_schedule(network, np.random.default_rng(seq), interval_s=lam)
-        planner = planners[k % len(planners)]
-        pool.append(Episode(sched, planner(sched, network).release_s))
-    return pool
+
+
+def planner_of(cfg: TrainConfig, capacity: int | None) -> Any:
+    """The run's DCB planner at ``capacity`` (None: departure separation Δ only)."""
+    method = "separation" if capacity is None else cfg.dcb_method
+    return make_planner(method, StrategicOptions(capacity=capacity))
+
+
+def build_pool(network: Network, cfg: TrainConfig, seed: int, size: int) -> list[Episode]:
+    """Schedule tables with cruise speeds, released by the DCB planner (or Δ only); with
+    mixed training capacities, table k uses capacity k mod their number."""
+    planners = [planner_of(cfg, c) for c in cfg.capacities]
+    return [
+        Episode(sched, planners[k % len(planners)](sched, network).release_s)
+        for k, sched in enumerate(schedules(network, cfg, seed, size))
+    ]
 
 
 def paired_tables(
@@ -36,20 +49,14 @@ def paired_tables(
     size: int,
     capacities: tuple[int | None, ...],
 ) -> list[Episode]:
-    """``size`` schedules of the run's demand level from ``root_seed`` (children
-    ``SeedSequence(root_seed).spawn(size)``), each released by DCB at every one of
-    ``capacities`` with the run's planner (None: departure separation Δ only): capacity k's
-    tables are entries k·size … k·size + size − 1, the same schedules for every capacity."""
-    lam = resolve_interval_s(cfg.level, None)
-    schedules = [
-        generate_schedule(network, np.random.default_rng(seq), interval_s=lam)
-        for seq in np.random.SeedSequence(root_seed).spawn(size)
-    ]
+    """:func:`schedules` from ``root_seed``, each released by the run's planner at every one
+    of ``capacities``: capacity k's tables are entries k·size … k·size + size − 1, the same
+    schedules for every capacity."""
+    days = schedules(network, cfg, root_seed, size)
     out = []
     for capacity in capacities:
-        method = "separation" if capacity is None else cfg.dcb_method
-        planner = make_planner(method, StrategicOptions(capacity=capacity))
-        out += [Episode(sched, planner(sched, network).release_s) for sched in schedules]
+        planner = planner_of(cfg, capacity)
+        out += [Episode(sched, planner(sched, network).release_s) for sched in days]
     return out
 
 
