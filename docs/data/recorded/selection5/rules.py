@@ -36,6 +36,13 @@ from deconflict.rl.train_config import TrainConfig
 LOWC_WEIGHT = 1e-3
 """LoWC intervals' weight in every selection score, as in the trainer."""
 
+C7_CAP = 0.025
+"""Rule `C=7-capped no-DCB encounters`: the most C = 7 selection NMAC encounters per flight
+hour an update may have, about one encounter in the 32 C = 7 selection tables (~58 fh)."""
+
+SMOOTH = 3
+"""Rule `smoothed C=7+no-DCB encounters`: evaluations in its centred moving mean."""
+
 
 def rule_scores(evals: pd.DataFrame, log: pd.DataFrame) -> dict[str, pd.Series]:
     """Each rule's selection score per evaluated update (index: log.csv's update)."""
@@ -44,14 +51,24 @@ def rule_scores(evals: pd.DataFrame, log: pd.DataFrame) -> dict[str, pd.Series]:
     pooled = log.dropna(subset=["eval_score"]).set_index("update")
     last = pd.Series(0.0, index=pooled.index)
     last.iloc[:-1] = 1.0
+    encounters = {name: part["nmac_encounters_per_fh"] for name, part in by.items()}
+    none_score = none["nmac_encounters_per_fh"] + LOWC_WEIGHT * none["lowc_per_fh"]
+    capped = none_score.where(encounters["C=7"] <= C7_CAP)
+    if capped.isna().all():  # no update under the cap: the run's own rule
+        capped = pooled["eval_score"]
     return {
         "C=7 intervals": c7["nmac_per_fh"] + LOWC_WEIGHT * c7["lowc_per_fh"],
         "C=7 encounters": c7["nmac_encounters_per_fh"] + LOWC_WEIGHT * c7["lowc_per_fh"],
-        "no-DCB encounters": none["nmac_encounters_per_fh"] + LOWC_WEIGHT * none["lowc_per_fh"],
+        "no-DCB encounters": none_score,
         "C=7+no-DCB intervals": pooled["eval_nmac_per_fh"]
         + LOWC_WEIGHT * pooled["eval_lowc_per_fh"],
         "C=7+no-DCB encounters": pooled["eval_score"],  # the run's own rule: best.pt
         "last": last,
+        # rules added before the fresh seeds 5-9 were trained (PREREGISTERED.md)
+        "smoothed C=7+no-DCB encounters": pooled["eval_score"]
+        .rolling(SMOOTH, center=True, min_periods=1)
+        .mean(),
+        "C=7-capped no-DCB encounters": capped.fillna(float("inf")),
     }
 
 
