@@ -1,6 +1,6 @@
 """The selection set behind ``best.pt``: several capacities (``--selection-capacity``), the
-NMAC count of its score (``--selection-count``), and every evaluated model kept
-(``--keep-evaluated``)."""
+NMAC count of its score (``--selection-count``), a cap on the first capacity
+(``--selection-cap``), and every evaluated model kept (``--keep-evaluated``)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,10 @@ import pytest
 from deconflict.airspace import load_scenario
 from deconflict.errors import InputError
 from deconflict.rl.mixture import Condition
+from deconflict.rl.model import load_model
 from deconflict.rl.tables import paired_tables
-from deconflict.rl.train import TrainConfig, Trainer, build_pool
+from deconflict.rl.train import TrainConfig, Trainer, build_pool, capped_score
+from deconflict.rl.train_config import CAP_OFFSET
 from tests.cli_helpers import run_cli
 
 
@@ -95,7 +97,8 @@ def test_a_run_keeps_every_evaluated_model_and_records_the_selection(tmp_path, c
 
 def test_a_run_without_the_options_saves_the_config_it_saved_before():
     data = TrainConfig().to_json()
-    assert not {"selection_capacity", "selection_count", "keep_evaluated"} & set(data)
+    optional = {"selection_capacity", "selection_count", "selection_cap", "keep_evaluated"}
+    assert not optional & set(data)
     assert "capacities" not in TrainConfig().table_sets()["selection"]
 
 
@@ -130,3 +133,78 @@ def test_bad_selection_options_exit_2_before_any_run_folder(tmp_path, capsys, ex
     assert res.code == 2
     assert match in " ".join((res.out + res.err).split())
     assert not (tmp_path / "run").exists()
+
+
+def test_capped_score_ranks_updates_under_the_cap_on_the_other_tables_only():
+    table = pd.DataFrame(
+        {
+            "nmac_encounters": [1, 0, 4, 2],
+            "nmac_pair_steps": [3, 0, 9, 5],
+            "lowc_pair_steps": [10, 20, 30, 50],
+            "flight_hours": [1.0, 1.0, 2.0, 2.0],
+        }
+    )
+    # first capacity: 1 encounter in 2 fh = 0.5 per fh; the rest: 6 in 4 fh, 80 LoWC
+    assert capped_score(table, 2, "nmac_encounters", 0.5, 9.0) == pytest.approx(1.5 + 0.02)
+    assert capped_score(table, 2, "nmac_pair_steps", 1.5, 9.0) == pytest.approx(3.5 + 0.02)
+    assert capped_score(table, 2, "nmac_encounters", 0.49, 9.0) == CAP_OFFSET + 9.0
+    assert capped_score(table, 2, "nmac_pair_steps", 1.49, 9.0) == CAP_OFFSET + 9.0
+
+
+def test_a_capped_run_keeps_the_best_update_under_the_cap(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["train", "--capacity", "none", "--episodes", "8", "--episodes-per-update", "2"]
+    args += ["--pool-size", "2", "--eval-every", "1", "--eval-episodes", "2", "--no-pipeline"]
+    args += ["--heldout-episodes", "0", "--selection-capacity", "none,3", "--keep-evaluated"]
+    args += ["--selection-count", "encounters", "--out", str(out)]
+    evals = {}
+    for cap in ("0", "1000"):
+        res = run_cli([*args[:-1], str(out / cap), "--selection-cap", cap], capsys)
+        assert res.code == 0, res.err
+        rows = pd.read_csv(out / cap / "eval.csv")
+        first, rest = (rows[rows["name"] == n].set_index("update") for n in ("no-DCB", "C=3"))
+        log = pd.read_csv(out / cap / "log.csv").dropna(subset=["eval_score"]).set_index("update")
+        assert (first["nmac_encounters_per_fh"] > 0).all()  # untrained, no DCB: encounters
+        evals[cap] = (first, rest, log)
+        config = json.loads((out / cap / "config.json").read_text())
+        assert config["train"]["selection_cap"] == float(cap)
+        assert (
+            f"at most {float(cap):g} NMAC encounters per fh on the no-DCB"
+            in (config["tables"]["selection"]["score"])
+        )
+        _, _, extra = load_model(out / cap / "best.pt")
+        chosen = int(extra["update"]) - 1  # its row of log.csv and eval.csv
+        assert log["eval_score"].idxmin() == chosen
+    # cap 1000: every update is under it and is scored on the C = 3 tables alone
+    _, rest, log = evals["1000"]
+    expected = rest["nmac_encounters_per_fh"] + 1e-3 * rest["lowc_per_fh"]
+    assert np.allclose(log["eval_score"], expected)
+    # cap 0: none is under it; each ranks by its pooled score, so best.pt is the pooled choice
+    first, rest, log = evals["0"]
+    assert (log["eval_score"] >= CAP_OFFSET).all()
+    pooled = log["eval_score"] - CAP_OFFSET
+    assert pooled.between(
+        np.minimum(first["nmac_encounters_per_fh"], rest["nmac_encounters_per_fh"]),
+        np.maximum(first["nmac_encounters_per_fh"], rest["nmac_encounters_per_fh"])
+        + 1e-3 * np.maximum(first["lowc_per_fh"], rest["lowc_per_fh"]),
+    ).all()
+
+
+@pytest.mark.parametrize(
+    ("extra", "match"),
+    [
+        (["--selection-cap", "0.1"], "give --selection-capacity two or more capacities"),
+        (["--selection-capacity", "7", "--selection-cap", "0.1"], "two or more capacities"),
+        (["--selection-capacity", "7,none", "--selection-cap", "-1"], "--selection-cap"),
+    ],
+)
+def test_bad_selection_caps_exit_2_before_any_run_folder(tmp_path, capsys, extra, match):
+    res = run_cli(["train", *extra, "--out", str(tmp_path / "run")], capsys)
+    assert res.code == 2
+    assert match in " ".join((res.out + res.err).split())
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_bad_cap_in_a_config_is_an_input_error():
+    with pytest.raises(InputError, match="--selection-cap must be a number"):
+        TrainConfig(selection_capacity=(7, None), selection_cap=True)

@@ -97,6 +97,16 @@ def train(
             "estimated MACs multiply)."
         ),
     ] = "intervals",
+    selection_cap: Annotated[
+        float | None,
+        typer.Option(
+            help="Keep as best.pt only updates with at most this many NMAC (--selection-count) "
+            "per flight hour on the first --selection-capacity's tables, scored on the other "
+            "capacities' tables (e.g. 0.025 with 7,none: the lowest no-DCB score among the "
+            "updates safe at C = 7); when no update is under it, the pooled score.",
+            min=0.0,
+        ),
+    ] = None,
     keep_evaluated: Annotated[
         bool,
         typer.Option(
@@ -262,6 +272,7 @@ def train(
             if selection_capacity is None
             else parse_capacities(selection_capacity, "--selection-capacity"),
             selection_count=selection_count,
+            selection_cap=selection_cap,
             keep_evaluated=keep_evaluated,
             pipeline=pipeline,
             retire_overtime=retire_overtime,

@@ -60,13 +60,35 @@ from deconflict.rl.rollout_worker import (
 )
 from deconflict.rl.tables import build_pool as build_pool  # re-exported: tests use it here
 from deconflict.rl.tables import run_tables
-from deconflict.rl.train_config import EVAL_COLUMNS, TrainConfig
+from deconflict.rl.train_config import CAP_OFFSET, EVAL_COLUMNS, TrainConfig
 from deconflict.rl.train_folder import TIMING_COLUMNS, CsvLog
 from deconflict.rl.warm_start import score_start
 from deconflict.sim import Episode
 from deconflict.tactical.policy import PolicyHook
 
 log = logging.getLogger(__name__)
+
+
+def capped_score(table: Any, per: int, count: str, cap: float, pooled: float) -> float:
+    """Selection score under ``--selection-cap``.
+
+    Args:
+        table: per-episode table of the selection set (:func:`~deconflict.metrics.episode_table`),
+            ``per`` episodes of each selection capacity in order.
+        per: selection tables per capacity.
+        count: the NMAC column counted (``nmac_pair_steps`` or ``nmac_encounters``).
+        cap: the most ``count`` per flight hour on the first capacity's tables.
+        pooled: the score on all the tables (what an update over the cap is ranked by).
+
+    Returns:
+        ``count`` per fh + 1e-3 LoWC per fh on the tables after the first capacity's when the
+        first capacity's ``count`` per fh is at most ``cap``; else :data:`CAP_OFFSET` + ``pooled``.
+    """
+    first, rest = table.iloc[:per], table.iloc[per:]
+    if float(first[count].sum()) / float(first["flight_hours"].sum()) > cap:
+        return CAP_OFFSET + pooled
+    fh = float(rest["flight_hours"].sum())
+    return float(rest[count].sum()) / fh + 1e-3 * float(rest["lowc_pair_steps"].sum()) / fh
 
 
 class Trainer:
@@ -360,6 +382,11 @@ class Trainer:
         fh = counts["flight_hours"]
         count = "nmac_pair_steps" if self.cfg.selection_count == "intervals" else "nmac_encounters"
         score = counts[count] / fh + 1e-3 * counts["lowc_pair_steps"] / fh
+        if self.cfg.selection_cap is not None:
+            table = _episode_counts(result, self.network, self.sim_config)
+            score = capped_score(
+                table, self.cfg.selection_per_condition, count, self.cfg.selection_cap, score
+            )
         return {
             "eval_nmac_per_fh": counts["nmac_pair_steps"] / fh,
             "eval_lowc_per_fh": counts["lowc_pair_steps"] / fh,

@@ -46,6 +46,13 @@ decision intervals a pair spends inside 150 m (``nmac_pair_steps``, what the rew
 penalises); ``encounters``, the entries into 150 m (``nmac_encounters``, the count that the
 default basis' estimated MACs multiply)."""
 
+CAP_OFFSET = 1e6
+"""With ``selection_cap``: what an update over the cap adds to its pooled score, so that it
+is kept only when no update is under the cap (no selection score comes near it)."""
+
+OPTIONAL_SELECTION = ("selection_capacity", "selection_count", "selection_cap", "keep_evaluated")
+"""Selection options left out of the saved configuration at their defaults."""
+
 MIXTURE_REPLACES = ("scenario", "capacity", "level", "heldout_capacity")
 """Fields a mixture's conditions replace (left at their defaults, and out of its config)."""
 
@@ -97,6 +104,12 @@ class TrainConfig:
     selection_count: str = "intervals"
     """The NMAC count of the selection score (:data:`SELECTION_COUNTS`): the score is that
     count per flight hour plus 1e-3 × LoWC intervals per flight hour."""
+    selection_cap: float | None = None
+    """With two or more ``selection_capacity`` entries (``--selection-cap``): the most NMAC
+    ``selection_count`` per flight hour an update may have on the *first* capacity's selection
+    tables. An update under the cap scores on the other capacities' tables only; one over it
+    scores :data:`CAP_OFFSET` plus its pooled score, so it is kept only when no update is under
+    the cap. None: the pooled score of every capacity."""
     keep_evaluated: bool = False
     """Keep the model of every evaluated update as ``evaluated/update-<u>.pt``, u its row of
     ``log.csv`` (to compare selection rules after the run); False: only ``best.pt`` and
@@ -145,6 +158,8 @@ class TrainConfig:
                 f"--selection-count '{self.selection_count}': use one of "
                 f"{', '.join(SELECTION_COUNTS)}"
             )
+        if self.selection_cap is not None:
+            self._check_cap()
         for cap in (*self.capacities, *self.heldout_capacity, *(self.selection_capacity or ())):
             if cap is not None and (isinstance(cap, bool) or not isinstance(cap, int) or cap < 1):
                 raise InputError(f"--capacity must be an integer >= 1 or none (got {cap!r})")
@@ -175,6 +190,18 @@ class TrainConfig:
             raise InputError("ppo and reward must be a PPOConfig and a RewardWeights")
         self.sim_config()  # the step and the interval fit together
 
+    def _check_cap(self) -> None:
+        cap = self.selection_cap
+        if isinstance(cap, bool) or not isinstance(cap, int | float) or not cap >= 0:
+            raise InputError(
+                f"--selection-cap must be a number of NMACs per flight hour >= 0 (got {cap!r})"
+            )
+        if self.selection_capacity is None or len(self.selection_capacity) < 2:
+            raise InputError(
+                "--selection-cap caps the first --selection-capacity and scores the others: "
+                "give --selection-capacity two or more capacities (e.g. 7,none)"
+            )
+
     def sim_config(self) -> SimConfig:
         """The simulator of training: this run's step and decision interval. Training flies on
         through a MAC, as the shipped policies were trained: removing a collided aircraft
@@ -199,7 +226,7 @@ class TrainConfig:
         else:  # the mixture replaces them: a config showing them would name values not used
             for name in MIXTURE_REPLACES:
                 del data[name]
-        for name in ("selection_capacity", "selection_count", "keep_evaluated"):
+        for name in OPTIONAL_SELECTION:
             if data[name] == _OPTIONAL[name]:  # runs without them read as before the options
                 del data[name]
         if self.ppo.value_warmup == 0:  # runs without it read as before the option
@@ -298,8 +325,16 @@ class TrainConfig:
             sets["selection"]["capacities"] = list(self.selection_capacity)
             sets["selection"]["tables"] = len(self.selection_capacity) * self.eval_episodes
             sets["selection"]["tables_per_condition"] = self.eval_episodes
-        if self.selection_count != "intervals":
-            sets["selection"]["score"] = f"NMAC {self.selection_count} per fh + 1e-3 LoWC per fh"
+        if self.selection_count != "intervals" or self.selection_cap is not None:
+            score = f"NMAC {self.selection_count} per fh + 1e-3 LoWC per fh"
+            if self.selection_cap is not None and self.selection_names is not None:
+                first, rest = self.selection_names[0], ", ".join(self.selection_names[1:])
+                score = (
+                    f"{score} on the {rest} tables, among the updates with at most "
+                    f"{self.selection_cap:g} NMAC {self.selection_count} per fh on the {first} "
+                    f"tables ({CAP_OFFSET:g} + the score on all tables for the others)"
+                )
+            sets["selection"]["score"] = score
         return sets
 
     def _single_table_sets(self) -> dict[str, dict[str, Any]]:
@@ -328,8 +363,6 @@ _DEFAULTS = {
 }
 """Defaults of :data:`MIXTURE_REPLACES` (a mixture run keeps them)."""
 _OPTIONAL = {
-    f.name: f.default
-    for f in dataclasses.fields(TrainConfig)
-    if f.name in ("selection_capacity", "selection_count", "keep_evaluated")
+    f.name: f.default for f in dataclasses.fields(TrainConfig) if f.name in OPTIONAL_SELECTION
 }
 """Defaults of the selection options, left out of the saved configuration."""
