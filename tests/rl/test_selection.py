@@ -195,7 +195,7 @@ def test_a_capped_run_keeps_the_best_update_under_the_cap(tmp_path, capsys):
     [
         (["--selection-cap", "0.1"], "give --selection-capacity two or more capacities"),
         (["--selection-capacity", "7", "--selection-cap", "0.1"], "two or more capacities"),
-        (["--selection-capacity", "7,none", "--selection-cap", "-1"], "--selection-cap"),
+        (["--selection-capacity", "7,none", "--selection-cap=-1"], "--selection-cap must be >= 0"),
     ],
 )
 def test_bad_selection_caps_exit_2_before_any_run_folder(tmp_path, capsys, extra, match):
@@ -205,6 +205,7 @@ def test_bad_selection_caps_exit_2_before_any_run_folder(tmp_path, capsys, extra
     assert not (tmp_path / "run").exists()
 
 
-def test_a_bad_cap_in_a_config_is_an_input_error():
-    with pytest.raises(InputError, match="--selection-cap must be a number"):
-        TrainConfig(selection_capacity=(7, None), selection_cap=True)
+@pytest.mark.parametrize("cap", [True, -0.1, float("inf"), float("nan"), "0.1"])
+def test_a_bad_cap_in_a_config_is_an_input_error(cap):
+    with pytest.raises(InputError, match="--selection-cap must be a finite number"):
+        TrainConfig(selection_capacity=(7, None), selection_cap=cap)

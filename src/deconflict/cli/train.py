@@ -99,12 +99,12 @@ def train(
     ] = "intervals",
     selection_cap: Annotated[
         float | None,
-        typer.Option(
-            help="Keep as best.pt only updates with at most this many NMAC (--selection-count) "
-            "per flight hour on the first --selection-capacity's tables, scored on the other "
+        ranged(
+            Range(0, None, unit="NMACs per flight hour"),
+            "Keep as best.pt only updates with at most this many NMAC (--selection-count) per "
+            "flight hour on the first --selection-capacity's tables, scored on the other "
             "capacities' tables (e.g. 0.025 with 7,none: the lowest no-DCB score among the "
             "updates safe at C = 7); when no update is under it, the pooled score.",
-            min=0.0,
         ),
     ] = None,
     keep_evaluated: Annotated[

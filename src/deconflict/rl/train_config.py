@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -192,9 +193,10 @@ class TrainConfig:
 
     def _check_cap(self) -> None:
         cap = self.selection_cap
-        if isinstance(cap, bool) or not isinstance(cap, int | float) or not cap >= 0:
+        if isinstance(cap, bool) or not isinstance(cap, int | float) or not 0 <= cap < math.inf:
             raise InputError(
-                f"--selection-cap must be a number of NMACs per flight hour >= 0 (got {cap!r})"
+                "--selection-cap must be a finite number of NMACs per flight hour >= 0 "
+                f"(got {cap!r})"
             )
         if self.selection_capacity is None or len(self.selection_capacity) < 2:
             raise InputError(
