@@ -228,6 +228,7 @@ def test_env_pays_the_over_time_penalty_once_per_flight():
         ("marl-c7", []),  # the default (MILP C = 7, delay term): safer than none even without DCB
         ("marl-c7-paper", ["--strategic", "milp", "--capacity", "7"]),  # paper's reward
         ("marl-c10", []),  # trained on loose DCB: safer than no intervention without DCB
+        ("marl-c7-capped", []),  # chosen on no-DCB tables too
     ],
 )
 def test_shipped_models_load_without_warnings_and_act(tmp_path, capsys, name, regime):
@@ -291,3 +292,19 @@ def test_city_policy_is_the_recorded_city_run():
     ]
     _, c7, _ = load_model(shipped_model_path("marl-c7"))
     assert spec.scales == c7.scales  # the warm start kept marl-c7's feature scales
+
+
+def test_capped_policy_is_the_update_its_shipped_log_chose():
+    """marl-c7-capped.pt is the recorded run's best.pt: the capped selection rule, and the
+    update with the lowest eval_score of the shipped log."""
+
+    from deconflict.rl.inference import shipped_model_path
+
+    _, _, extra = load_model(shipped_model_path("marl-c7-capped"))
+    cfg = json.loads(extra["train_config"])
+    assert cfg["selection_capacity"] == [7, None] and cfg["selection_cap"] == 0.025
+    assert (cfg["episodes"], cfg["seed"], cfg["selection_count"]) == (14080, 0, "encounters")
+    log = pd.read_csv(shipped_model_path("marl-c7-capped").with_suffix(".log.csv"))
+    scored = log.dropna(subset=["eval_score"])
+    assert int(extra["update"]) == int(scored.loc[scored["eval_score"].idxmin(), "update"]) + 1
+    assert scored["eval_score"].min() < 1e6  # an update under the cap was kept

@@ -21,6 +21,7 @@ from deconflict.tactical.policy import PolicyHookFactory
 SHIPPED_MODELS = (
     "marl-c7",
     "marl-c7-paper",
+    "marl-c7-capped",
     "marl-c10",
     "marl-c10-s1",
     "marl-c10-s2",
