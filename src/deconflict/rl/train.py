@@ -372,9 +372,10 @@ class Trainer:
         self.net.train()
         counts = _separation_counts(result, self.network, self.sim_config)
         names = self.cfg.selection_names
-        if names is not None and log:
-            table = _episode_counts(result, self.network, self.sim_config)
-            per = self.cfg.selection_per_condition
+        per = self.cfg.selection_per_condition
+        # per condition (None: one set; a cap needs several selection capacities, so a table)
+        table = None if names is None else _episode_counts(result, self.network, self.sim_config)
+        if table is not None and names is not None and log:
             encounters = self.cfg.mixture is None  # mixture runs keep their eval.csv columns
             self.eval_log.add_rows(
                 condition_eval_rows(self.update - 1, table, names, per, encounters)
@@ -382,11 +383,8 @@ class Trainer:
         fh = counts["flight_hours"]
         count = "nmac_pair_steps" if self.cfg.selection_count == "intervals" else "nmac_encounters"
         score = counts[count] / fh + 1e-3 * counts["lowc_pair_steps"] / fh
-        if self.cfg.selection_cap is not None:
-            table = _episode_counts(result, self.network, self.sim_config)
-            score = capped_score(
-                table, self.cfg.selection_per_condition, count, self.cfg.selection_cap, score
-            )
+        if self.cfg.selection_cap is not None and table is not None:
+            score = capped_score(table, per, count, self.cfg.selection_cap, score)
         return {
             "eval_nmac_per_fh": counts["nmac_pair_steps"] / fh,
             "eval_lowc_per_fh": counts["lowc_pair_steps"] / fh,
