@@ -60,7 +60,7 @@ from deconflict.rl.rollout_worker import (
 )
 from deconflict.rl.tables import build_pool as build_pool  # re-exported: tests use it here
 from deconflict.rl.tables import run_tables
-from deconflict.rl.train_config import CAP_OFFSET, EVAL_COLUMNS, TrainConfig
+from deconflict.rl.train_config import CAP_OFFSET, EVAL_COLUMNS, LOWC_WEIGHT, TrainConfig
 from deconflict.rl.train_folder import TIMING_COLUMNS, CsvLog
 from deconflict.rl.warm_start import score_start
 from deconflict.sim import Episode
@@ -88,7 +88,8 @@ def capped_score(table: Any, per: int, count: str, cap: float, pooled: float) ->
     if float(first[count].sum()) / float(first["flight_hours"].sum()) > cap:
         return CAP_OFFSET + pooled
     fh = float(rest["flight_hours"].sum())
-    return float(rest[count].sum()) / fh + 1e-3 * float(rest["lowc_pair_steps"].sum()) / fh
+    lowc = float(rest["lowc_pair_steps"].sum())
+    return float(rest[count].sum()) / fh + LOWC_WEIGHT * lowc / fh
 
 
 class Trainer:
@@ -382,7 +383,7 @@ class Trainer:
             )
         fh = counts["flight_hours"]
         count = "nmac_pair_steps" if self.cfg.selection_count == "intervals" else "nmac_encounters"
-        score = counts[count] / fh + 1e-3 * counts["lowc_pair_steps"] / fh
+        score = counts[count] / fh + LOWC_WEIGHT * counts["lowc_pair_steps"] / fh
         if self.cfg.selection_cap is not None and table is not None:
             score = capped_score(table, per, count, self.cfg.selection_cap, score)
         return {

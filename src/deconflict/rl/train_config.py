@@ -47,6 +47,9 @@ decision intervals a pair spends inside 150 m (``nmac_pair_steps``, what the rew
 penalises); ``encounters``, the entries into 150 m (``nmac_encounters``, the count that the
 default basis' estimated MACs multiply)."""
 
+LOWC_WEIGHT = 1e-3
+"""Weight of LoWC intervals per flight hour in every selection score (a tie-break: NMACs first)."""
+
 CAP_OFFSET = 1e6
 """With ``selection_cap``: what an update over the cap adds to its pooled score, so that it
 is kept only when no update is under the cap (no selection score comes near it)."""
