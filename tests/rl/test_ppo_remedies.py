@@ -168,3 +168,55 @@ def test_value_warmup_is_a_range_checked_option_that_old_configs_do_not_show():
     assert "value_warmup" not in TrainConfig().to_json()["ppo"]
     cfg = TrainConfig(ppo=PPOConfig(value_warmup=5))
     assert TrainConfig.from_json(cfg.to_json()) == cfg
+
+
+def _critic_net(separate: bool) -> tuple[AttentionActorCritic, Batch]:
+    torch.manual_seed(0)
+    config = NetworkConfig(own_features=3, intruder_features=2, width=8, separate_critic=separate)
+    mask = torch.tensor([[True, False], [True, True], [False, False], [False, True]])
+    batch = hand_batch(own=torch.randn(4, 3), intruders=torch.randn(4, 2, 2), mask=mask)
+    return AttentionActorCritic(config), batch
+
+
+def test_a_separate_critic_keeps_value_gradients_out_of_the_policy_encoder():
+    shared, batch = _critic_net(separate=False)
+    net, _ = _critic_net(separate=True)
+    # The shared network is the one every model file before the option holds: same keys.
+    policy_keys = set(shared.state_dict())
+    assert policy_keys < set(net.state_dict())
+    assert {k for k in net.state_dict() if k not in policy_keys} == {
+        f"critic.{k}" for k in shared.state_dict() if not k.startswith(("policy_", "value_"))
+    }
+    for model in (shared, net):
+        logits, _ = model(batch.own, batch.intruders, batch.mask)
+        assert torch.equal(model.logits(batch.own, batch.intruders, batch.mask), logits)
+    _, value = net(batch.own, batch.intruders, batch.mask)
+    value.sum().backward()
+    grads = {name: p.grad for name, p in net.named_parameters()}
+    assert all(grads[k] is None for k in policy_keys if not k.startswith("value_head."))
+    assert all(grads[k] is not None for k in grads if k.startswith("critic."))
+    assert float(grads["critic.own_embed.weight"].abs().sum()) > 0
+    shared_value = shared(batch.own, batch.intruders, batch.mask)[1]
+    shared_value.sum().backward()  # the shared encoder, by contrast, takes the value's gradient
+    assert shared.own_embed.weight.grad is not None
+    assert shared.own_embed.weight.grad.abs().sum() > 0
+
+
+def test_value_warmup_with_a_separate_critic_moves_only_the_critic():
+    net, batch = _critic_net(separate=True)
+    before = {k: v.clone() for k, v in net.state_dict().items()}
+    opt = torch.optim.Adam(net.parameters(), lr=1e-2)
+    cfg = PPOConfig(minibatch_size=4, update_epochs=3, target_kl=None)
+    ppo_update(net, opt, batch, cfg, torch.Generator().manual_seed(0), value_only=True)
+    moved = {k for k, v in net.state_dict().items() if not torch.equal(before[k], v)}
+    assert moved and all(k.startswith(("critic.", "value_head.")) for k in moved)
+    assert "critic.own_embed.weight" in moved
+
+
+def test_separate_critic_is_a_ppo_option_that_reaches_the_model_and_old_configs_do_not_show():
+    from deconflict.rl.train_config import TrainConfig
+
+    assert "separate_critic" not in TrainConfig().to_json()["ppo"]
+    cfg = TrainConfig(ppo=PPOConfig(separate_critic=True))
+    assert cfg.to_json()["ppo"]["separate_critic"] is True
+    assert TrainConfig.from_json(cfg.to_json()) == cfg

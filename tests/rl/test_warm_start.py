@@ -104,3 +104,19 @@ def test_a_warm_run_scores_its_start_first_so_best_is_never_worse_than_it(tmp_pa
     assert held["chosen_after_updates"] in (0, 2)  # the start, or the one evaluated update
     assert held["selection_score"] == trainer.best_score
     assert not (tmp_path / "fresh" / "start_eval.json").exists()
+
+
+def test_a_separate_critic_run_cannot_start_from_a_shared_one_and_its_models_load(tmp_path):
+    from deconflict.rl.network import AttentionActorCritic
+    from deconflict.rl.ppo import PPOConfig
+
+    separate = _tiny(ppo=PPOConfig(separate_critic=True))
+    with pytest.raises(InputError, match="network.*separate_critic=False.*--ppo separate_critic"):
+        RolloutRunner(dataclasses.replace(separate, init_model="marl-c7"))
+    runner = RolloutRunner(separate)
+    assert runner.spec.network.separate_critic
+    net = AttentionActorCritic(runner.spec.network)
+    save_model(tmp_path / "critic.pt", net, runner.spec)
+    loaded, spec, _ = load_model(tmp_path / "critic.pt")
+    assert spec == runner.spec and loaded.critic is not None
+    assert _same(loaded.state_dict(), net.state_dict())

@@ -217,7 +217,7 @@ class MarlPolicy:
         feats = build_features(observation, self.spec.scales)
         due = observation.due
         with torch.no_grad():
-            logits, _ = self.net(
+            logits = self.net.logits(
                 torch.from_numpy(feats.own[due]),
                 torch.from_numpy(feats.intruders[due]),
                 torch.from_numpy(feats.mask[due]),

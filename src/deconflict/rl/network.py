@@ -6,7 +6,8 @@ is the dot product of its embedding with a projection of the ownship embedding
 at the cost of one projection per ownship instead of one per intruder);
 softmax over the *present* intruders (a mask, not zero padding) weights their
 embeddings into a context vector; context ⊕ ownship embedding go through two
-dense layers to the policy logits and the value. An absent intruder never
+dense layers to the policy logits and the value (or, with ``separate_critic``, the
+value reads a second encoder of the same form). An absent intruder never
 changes the output, whatever its (padding) features hold.
 
 Only present intruders are embedded at all: the (owner, slot) pairs of the mask
@@ -36,34 +37,26 @@ class NetworkConfig:
     """Embedding and hidden width."""
     n_actions: int = 3
     """Discrete actions (−Δv, hold, +Δv)."""
+    separate_critic: bool = False
+    """The value has its own encoder instead of sharing the policy's (False in every model
+    file written before the option, which read as before)."""
 
 
-class AttentionActorCritic(nn.Module):
-    """π(a | s) and V(s) for one agent, batched over agents."""
+class AttentionEncoder(nn.Module):
+    """Ownship ⊕ attention context over the present intruders → a hidden vector (m, width)."""
 
     def __init__(self, config: NetworkConfig) -> None:
         super().__init__()
-        self.config = config
         w = config.width
         self.own_embed = nn.Linear(config.own_features, w)
         self.intruder_embed = nn.Linear(config.intruder_features, w)
         self.query = nn.Linear(w, w, bias=False)
         self.trunk = nn.Sequential(nn.Linear(2 * w, w), nn.ReLU(), nn.Linear(w, w), nn.ReLU())
-        self.policy_head = nn.Linear(w, config.n_actions)
-        self.value_head = nn.Linear(w, 1)
-        nn.init.orthogonal_(self.policy_head.weight, gain=0.01)
-        nn.init.zeros_(self.policy_head.bias)
 
-    def forward(
+    def encode(
         self, own: torch.Tensor, intruders: torch.Tensor, mask: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """Policy logits (m, n_actions) and values (m,).
-
-        Args:
-            own: ownship features, (m, own_features).
-            intruders: intruder features, (m, k, intruder_features); rows past the mask are ignored.
-            mask: intruder present, (m, k) [bool].
-        """
+    ) -> torch.Tensor:
+        """Hidden vectors (m, width); the arguments as :meth:`AttentionActorCritic.forward`'s."""
         e_own = torch.relu(self.own_embed(own))  # (m, w)
         query = self.query(e_own)  # (m, w)
         # Only the present intruders are embedded: P (owner, slot) pairs, packed.
@@ -77,5 +70,48 @@ class AttentionActorCritic(nn.Module):
         scores = torch.full(mask.shape, lowest, dtype=score.dtype).index_put((rows, cols), score)
         weights = torch.softmax(scores, dim=-1)[rows, cols]  # (P,)
         context = torch.zeros_like(e_own).index_add(0, rows, weights[:, None] * e_int)  # (m, w)
-        hidden = self.trunk(torch.cat([context, e_own], dim=-1))
-        return self.policy_head(hidden), self.value_head(hidden).squeeze(-1)
+        hidden: torch.Tensor = self.trunk(torch.cat([context, e_own], dim=-1))
+        return hidden
+
+
+class AttentionActorCritic(AttentionEncoder):
+    """π(a | s) and V(s) for one agent, batched over agents.
+
+    Its own encoder layers are the policy's. With ``separate_critic`` the value has an
+    encoder of its own (``critic``), so value-loss gradients never move the features the
+    policy reads; otherwise the value head reads the policy's hidden vector.
+    """
+
+    def __init__(self, config: NetworkConfig) -> None:
+        super().__init__(config)
+        self.config = config
+        self.policy_head = nn.Linear(config.width, config.n_actions)
+        self.value_head = nn.Linear(config.width, 1)
+        self.critic = AttentionEncoder(config) if config.separate_critic else None
+        nn.init.orthogonal_(self.policy_head.weight, gain=0.01)
+        nn.init.zeros_(self.policy_head.bias)
+
+    def forward(
+        self, own: torch.Tensor, intruders: torch.Tensor, mask: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Policy logits (m, n_actions) and values (m,).
+
+        Args:
+            own: ownship features, (m, own_features).
+            intruders: intruder features, (m, k, intruder_features); rows past the mask are ignored.
+            mask: intruder present, (m, k) [bool].
+        """
+        hidden = self.encode(own, intruders, mask)
+        critic = hidden if self.critic is None else self.critic.encode(own, intruders, mask)
+        return self.policy_head(hidden), self.value_head(critic).squeeze(-1)
+
+    def logits(
+        self, own: torch.Tensor, intruders: torch.Tensor, mask: torch.Tensor
+    ) -> torch.Tensor:
+        """Policy logits alone (what acting needs; the same numbers as :meth:`forward`'s)."""
+        logits: torch.Tensor = self.policy_head(self.encode(own, intruders, mask))
+        return logits
+
+    def value_parameter_prefixes(self) -> tuple[str, ...]:
+        """Names' prefixes of the parameters that only the value uses."""
+        return ("value_head.",) if self.critic is None else ("value_head.", "critic.")

@@ -84,9 +84,15 @@ class PPOConfig:
     """Entropy weight of the last update: the weight falls linearly from ``ent_coef`` at
     update 0 (None = constant ``ent_coef``)."""
     value_warmup: int = 0
-    """Updates at the start of a run that fit only the value head, leaving the policy and the
-    layers it shares with the value as they are: a warm start's critic first learns the returns
-    of its new conditions, so that the first policy steps follow calibrated advantages."""
+    """Updates at the start of a run that fit only the value head (and the value's encoder
+    with ``separate_critic``), leaving the policy and the layers it shares with the value as
+    they are: a warm start's critic first learns the returns of its new conditions, so that the
+    first policy steps follow calibrated advantages."""
+    separate_critic: bool = False
+    """Give the value an encoder of its own (:class:`~deconflict.rl.network.NetworkConfig`),
+    so that fitting the returns never moves the features the policy reads: with one shared
+    encoder the value-loss gradient, which grows as the returns run ahead of the values,
+    drifts the policy's features too."""
 
     def __post_init__(self) -> None:
         for name, allowed in PPO_RANGES.items():
@@ -227,8 +233,9 @@ def ppo_update(
 
     Args:
         ent_coef: entropy weight of this update (None: ``cfg.ent_coef``).
-        value_only: fit only the value head (``value_warmup``): the other parameters get no
-            gradient, so neither they nor their optimiser state move.
+        value_only: fit only the value's own parameters (``value_warmup``: its head, and its
+            encoder with ``separate_critic``): the other parameters get no gradient, so neither
+            they nor their optimiser state move.
 
     Returns:
         Means over the minibatch steps of the policy and value loss, entropy, approximate KL
@@ -243,8 +250,9 @@ def ppo_update(
         "approx_kl": 0.0,
         "clip_frac": 0.0,
     }
+    value_names = net.value_parameter_prefixes()
     frozen = [
-        p for name, p in net.named_parameters() if value_only and not name.startswith("value_head.")
+        p for name, p in net.named_parameters() if value_only and not name.startswith(value_names)
     ]
     for p in frozen:
         p.requires_grad_(False)

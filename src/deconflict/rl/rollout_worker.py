@@ -36,7 +36,12 @@ def policy_spec(network: Network, cfg: TrainConfig, sim: SimConfig) -> PolicySpe
         range_m=cfg.range_m,
         k_max=cfg.k_max,
         scales=Scales.of(longest, cfg.range_m, sim.nmac_m, network.aircraft),
-        network=NetworkConfig(len(OWN_FEATURES), len(INTRUDER_FEATURES), cfg.width),
+        network=NetworkConfig(
+            len(OWN_FEATURES),
+            len(INTRUDER_FEATURES),
+            cfg.width,
+            separate_critic=cfg.ppo.separate_critic,
+        ),
         decision_interval_s=sim.decision_interval_s,
         dt_s=sim.dt_s,
     )

@@ -234,8 +234,9 @@ class TrainConfig:
         for name in OPTIONAL_SELECTION:
             if data[name] == _OPTIONAL[name]:  # runs without them read as before the options
                 del data[name]
-        if self.ppo.value_warmup == 0:  # runs without it read as before the option
-            del data["ppo"]["value_warmup"]
+        for name in ("value_warmup", "separate_critic"):  # runs without them read as before
+            if not getattr(self.ppo, name):
+                del data["ppo"][name]
         if self.init_model is None:
             del data["init_model"]
         else:  # which bytes the run started from (not read back: the checkpoint holds them)

@@ -58,7 +58,7 @@ def adopt(spec: PolicySpec, name: str) -> tuple[PolicySpec, dict[str, Any]]:
         ("decision interval [s]", init.decision_interval_s, spec.decision_interval_s,
          "--decision-interval"),
         ("integration step [s]", init.dt_s, spec.dt_s, "--dt"),
-        ("network", init.network, spec.network, "width"),
+        ("network", init.network, spec.network, "width and --ppo separate_critic"),
     )  # fmt: skip
     for what, theirs, ours, option in checks:
         if theirs != ours:
