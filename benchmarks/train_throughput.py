@@ -6,7 +6,8 @@ second process during the update) in the same run, and prints episodes/s and
 agent-decisions/s against the sequential baseline and the paper's reference of
 about 10 episodes/s (150,000 episodes in 4 hours on two RTX 3090 GPUs with Ray).
 
-    .venv/bin/python benchmarks/train_throughput.py [--updates 5] [--threads 1]
+    .venv/bin/python benchmarks/train_throughput.py [--updates 5] [--threads 1] [--mixture]
+        [--separate-critic]
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import torch  # noqa: E402
 
 from deconflict.rl.mixture import Condition  # noqa: E402
+from deconflict.rl.ppo import PPOConfig  # noqa: E402
 from deconflict.rl.train import TrainConfig, Trainer  # noqa: E402
 
 PAPER_EPISODES_PER_S = 150_000 / (4 * 3600)
@@ -31,7 +33,9 @@ PAPER_EPISODES_PER_S = 150_000 / (4 * 3600)
 NETWORKS = ("icm-paper-v1", "merges-v1", "crossings-v1")
 
 
-def measure(pipeline: bool, updates: int, mixture: bool = False) -> tuple[float, float, float]:
+def measure(
+    pipeline: bool, updates: int, mixture: bool = False, separate_critic: bool = False
+) -> tuple[float, float, float]:
     """(episodes/s, agent-decisions/s, rollout seconds per update) of ``updates`` updates."""
     mix = tuple(Condition(name, None) for name in NETWORKS) if mixture else None
     cfg = TrainConfig(
@@ -42,6 +46,7 @@ def measure(pipeline: bool, updates: int, mixture: bool = False) -> tuple[float,
         eval_every=10**9,
         pipeline=pipeline,
         mixture=mix,
+        ppo=PPOConfig(separate_critic=separate_critic),
     )
     trainer = Trainer(cfg, Path(tempfile.mkdtemp()))
     try:
@@ -61,16 +66,22 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=5)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--mixture", action="store_true", help="also the 3-network mixture")
+    parser.add_argument(
+        "--separate-critic", action="store_true", help="also --ppo separate_critic=true"
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     print(f"{args.updates} updates x 32 episodes, torch threads {args.threads}")
     base = None
-    runs = [(False, False), (True, False)] + ([(True, True)] if args.mixture else [])
-    for pipeline, mixture in runs:
-        eps, dps, roll = measure(pipeline, args.updates, mixture)
+    runs = [(False, False, False), (True, False, False)]
+    runs += [(True, True, False)] if args.mixture else []
+    runs += [(True, False, True)] if args.separate_critic else []
+    for pipeline, mixture, critic in runs:
+        eps, dps, roll = measure(pipeline, args.updates, mixture, critic)
         base = base or eps
         name = "pipelined (2 processes)" if pipeline else "sequential (1 process)"
         name = "mixture of 3, pipelined" if mixture else name
+        name = "separate critic, pipelined" if critic else name
         print(
             f"{name:<26} episodes/s {eps:5.1f} (x{eps / base:.2f} sequential, "
             f"x{eps / PAPER_EPISODES_PER_S:.1f} the paper's ~{PAPER_EPISODES_PER_S:.0f})  "
