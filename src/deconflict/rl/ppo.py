@@ -90,9 +90,10 @@ class PPOConfig:
     first policy steps follow calibrated advantages."""
     separate_critic: bool = False
     """Give the value an encoder of its own (:class:`~deconflict.rl.network.NetworkConfig`),
-    so that fitting the returns never moves the features the policy reads: with one shared
-    encoder the value-loss gradient, which grows as the returns run ahead of the values,
-    drifts the policy's features too."""
+    so that fitting the returns never moves the features the policy reads. On the shipped
+    command (5 seeds) it removes the queue episode, which that gradient drives, but the policy's
+    features then learn C = 7 safety more slowly; ``vf_coef=0.1`` removes the episode and keeps
+    C = 7 (``docs/commands/train.md``)."""
 
     def __post_init__(self) -> None:
         for name, allowed in PPO_RANGES.items():
