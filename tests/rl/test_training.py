@@ -229,6 +229,7 @@ def test_env_pays_the_over_time_penalty_once_per_flight():
         ("marl-c7-paper", ["--strategic", "milp", "--capacity", "7"]),  # paper's reward
         ("marl-c10", []),  # trained on loose DCB: safer than no intervention without DCB
         ("marl-c7-capped", []),  # chosen on no-DCB tables too
+        ("marl-c7-capped-vf", []),  # the same with a fifth of the value loss
     ],
 )
 def test_shipped_models_load_without_warnings_and_act(tmp_path, capsys, name, regime):
@@ -294,17 +295,19 @@ def test_city_policy_is_the_recorded_city_run():
     assert spec.scales == c7.scales  # the warm start kept marl-c7's feature scales
 
 
-def test_capped_policy_is_the_update_its_shipped_log_chose():
-    """marl-c7-capped.pt is the recorded run's best.pt: the capped selection rule, and the
-    update with the lowest eval_score of the shipped log."""
+@pytest.mark.parametrize(("name", "vf_coef"), [("marl-c7-capped", 0.5), ("marl-c7-capped-vf", 0.1)])
+def test_capped_policy_is_the_update_its_shipped_log_chose(name, vf_coef):
+    """The capped policies are their recorded runs' best.pt: the capped selection rule, and
+    the update with the lowest eval_score of the shipped log."""
 
     from deconflict.rl.inference import shipped_model_path
 
-    _, _, extra = load_model(shipped_model_path("marl-c7-capped"))
+    _, _, extra = load_model(shipped_model_path(name))
     cfg = json.loads(extra["train_config"])
     assert cfg["selection_capacity"] == [7, None] and cfg["selection_cap"] == 0.025
     assert (cfg["episodes"], cfg["seed"], cfg["selection_count"]) == (14080, 0, "encounters")
-    log = pd.read_csv(shipped_model_path("marl-c7-capped").with_suffix(".log.csv"))
+    assert cfg["ppo"]["vf_coef"] == vf_coef
+    log = pd.read_csv(shipped_model_path(name).with_suffix(".log.csv"))
     scored = log.dropna(subset=["eval_score"])
     assert int(extra["update"]) == int(scored.loc[scored["eval_score"].idxmin(), "update"]) + 1
     assert scored["eval_score"].min() < 1e6  # an update under the cap was kept

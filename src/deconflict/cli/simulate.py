@@ -129,7 +129,8 @@ def simulate(
         Path | None,
         typer.Option(
             help="Learned policy for --tactical marl: a model file or a shipped policy "
-            "(marl-c7, the default; marl-c7-paper; marl-c7-capped; marl-c10, marl-c10-s1, "
+            "(marl-c7, the default; marl-c7-paper; marl-c7-capped; marl-c7-capped-vf; "
+            "marl-c10, marl-c10-s1, "
             "marl-c10-s2; marl-city)."
         ),
     ] = None,

@@ -22,6 +22,7 @@ SHIPPED_MODELS = (
     "marl-c7",
     "marl-c7-paper",
     "marl-c7-capped",
+    "marl-c7-capped-vf",
     "marl-c10",
     "marl-c10-s1",
     "marl-c10-s2",
