@@ -35,6 +35,10 @@ def test_reward_and_ppo_overrides_convert_to_each_field_type():
     assert got == {"update_epochs": 8, "norm_adv": False, "target_kl": None}
     assert isinstance(got["update_epochs"], int)
     assert parse_overrides(PPOConfig, ["target_kl=0.05"], "--ppo") == {"target_kl": 0.05}
+    critic = parse_overrides(PPOConfig, ["separate_critic=true"], "--ppo")
+    assert critic == {"separate_critic": True}
+    with pytest.raises(InputError, match="separate_critic"):
+        parse_overrides(PPOConfig, ["separate_critic=maybe"], "--ppo")
     for bad, match in (
         (["nmac=2"], "NAME one of nmac_penalty"),
         (["nmac_penalty"], "NAME=VALUE"),
