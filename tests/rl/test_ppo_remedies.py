@@ -213,7 +213,7 @@ def test_value_warmup_with_a_separate_critic_moves_only_the_critic():
     assert "critic.own_embed.weight" in moved
 
 
-def test_separate_critic_is_a_ppo_option_that_reaches_the_model_and_old_configs_do_not_show():
+def test_separate_critic_is_a_ppo_option_that_round_trips_and_old_configs_do_not_show():
     from deconflict.rl.train_config import TrainConfig
 
     assert "separate_critic" not in TrainConfig().to_json()["ppo"]
