@@ -220,3 +220,87 @@ def test_separate_critic_is_a_ppo_option_that_round_trips_and_old_configs_do_not
     cfg = TrainConfig(ppo=PPOConfig(separate_critic=True))
     assert cfg.to_json()["ppo"]["separate_critic"] is True
     assert TrainConfig.from_json(cfg.to_json()) == cfg
+
+
+def test_update_ema_moves_each_weight_by_one_minus_the_decay():
+    from deconflict.rl.ppo import update_ema
+
+    net, _ = _critic_net(separate=False)
+    ema, _ = _critic_net(separate=False)
+    with torch.no_grad():
+        for p in ema.parameters():
+            p.add_(1.0)  # every averaged weight one above the trained one
+    before = {k: v.clone() for k, v in ema.state_dict().items()}
+    update_ema(ema, net, 0.9)
+    for k, v in ema.state_dict().items():
+        assert torch.allclose(v, 0.9 * before[k] + 0.1 * net.state_dict()[k]), k
+        assert torch.allclose(v - net.state_dict()[k], torch.full_like(v, 0.9)), k
+    update_ema(ema, net, 0.0)  # decay 0: the average is the weights
+    assert all(torch.equal(v, net.state_dict()[k]) for k, v in ema.state_dict().items())
+
+
+def test_ema_decay_is_a_range_checked_option_that_old_configs_do_not_show():
+    from deconflict.cli.train_parse import parse_overrides
+    from deconflict.rl.train_config import TrainConfig
+
+    for bad in (-0.1, 1.0):
+        with pytest.raises(InputError, match="ema_decay"):
+            PPOConfig(ema_decay=bad)
+    assert parse_overrides(PPOConfig, ["ema_decay=0.9"], "--ppo") == {"ema_decay": 0.9}
+    assert "ema_decay" not in TrainConfig().to_json()["ppo"]
+    cfg = TrainConfig(ppo=PPOConfig(ema_decay=0.9))
+    assert cfg.to_json()["ppo"]["ema_decay"] == 0.9
+    assert TrainConfig.from_json(cfg.to_json()) == cfg
+
+
+def test_with_ema_selection_flies_and_best_pt_keeps_the_average_and_a_resume_restores_it(
+    tmp_path,
+):
+    from deconflict.rl.model import load_model
+    from deconflict.rl.train import TrainConfig, Trainer
+
+    cfg = TrainConfig(
+        capacity=None,
+        episodes=6,
+        episodes_per_update=2,
+        pool_size=2,
+        eval_every=1,
+        eval_episodes=1,
+        heldout_episodes=0,
+        pipeline=False,
+        ppo=PPOConfig(ema_decay=0.5, learning_rate=1e-2),
+    )
+    (tmp_path / "a").mkdir()
+    straight = Trainer(cfg, tmp_path / "a")
+    seen: list[tuple[float, dict[str, torch.Tensor]]] = []
+
+    def record(row: dict[str, Any]) -> None:
+        assert straight.ema is not None
+        seen.append(
+            (row["eval_score"], {k: v.clone() for k, v in straight.ema.state_dict().items()})
+        )
+
+    straight.train(record)
+    assert straight.ema is not None and straight.selected is straight.ema
+    trained, average = straight.net.state_dict(), straight.ema.state_dict()
+    assert any(not torch.equal(trained[k], average[k]) for k in trained)  # they differ
+    best = min(range(len(seen)), key=lambda i: seen[i][0])  # first of the lowest, as kept
+    kept, _, _ = load_model(tmp_path / "a" / "best.pt")
+    assert all(torch.equal(kept.state_dict()[k], v) for k, v in seen[best][1].items())
+    last, _, _ = load_model(tmp_path / "a" / "last.pt")  # last.pt: the trained weights
+    assert all(torch.equal(last.state_dict()[k], v) for k, v in trained.items())
+
+    (tmp_path / "b").mkdir()
+    first = Trainer(cfg, tmp_path / "b")
+
+    def stop(row: dict[str, Any]) -> None:  # killed after the first update's checkpoint
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        first.train(stop)
+    rest = Trainer(cfg, tmp_path / "b")
+    rest.load_checkpoint()
+    rest.train()
+    assert rest.ema is not None
+    assert all(torch.equal(rest.ema.state_dict()[k], v) for k, v in average.items())
+    assert (tmp_path / "a" / "log.csv").read_bytes() == (tmp_path / "b" / "log.csv").read_bytes()

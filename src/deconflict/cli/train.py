@@ -170,7 +170,8 @@ def train(
             "lists them all). Range: learning_rate in (0, 1], gamma and gae_lambda in [0, 1], "
             "clip_coef in (0, 10], ent_coef in [0, 10], vf_coef in [0, 100], update_epochs in "
             "[1, 1000], minibatch_size >= 1, max_grad_norm > 0, target_kl in (0, 10] or none, "
-            "ent_coef_final in [0, 10] or none, value_warmup (updates) >= 0; norm_adv, "
+            "ent_coef_final in [0, 10] or none, value_warmup (updates) >= 0, ema_decay in "
+            "[0, 1) (selection flies a moving average of the weights); norm_adv, "
             "norm_reward, clip_vloss, separate_critic and anneal_lr are true or false."
         ),
     ] = None,

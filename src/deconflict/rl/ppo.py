@@ -32,6 +32,7 @@ PPO_RANGES: dict[str, Range] = {
     "target_kl": Range(0, 10, lo_open=True),
     "ent_coef_final": Range(0, 10),
     "value_warmup": Range(0, 1_000_000),
+    "ema_decay": Range(0, 1, hi_open=True),
 }
 """Allowed value of each numeric :class:`PPOConfig` field (``target_kl`` and
 ``ent_coef_final`` may also be None)."""
@@ -94,6 +95,12 @@ class PPOConfig:
     command (5 seeds) it removes the queue episode, which that gradient drives, but the policy's
     features then learn C = 7 safety more slowly; ``vf_coef=0.1`` removes the episode and keeps
     C = 7 (``docs/commands/train.md``)."""
+    ema_decay: float = 0.0
+    """Selection flies an exponential moving average of the weights instead of the weights
+    themselves: after every update ``ema ← decay · ema + (1 − decay) · weights`` (0 = off).
+    ``best.pt`` and ``--keep-evaluated`` keep the average; rollouts, ``last.pt`` and the
+    checkpoint's network are the trained weights. 0.9 averages about the 10 updates between
+    two selection evaluations, against the update-to-update swings of the greedy policy."""
 
     def __post_init__(self) -> None:
         for name, allowed in PPO_RANGES.items():
@@ -219,6 +226,16 @@ def batch_diagnostics(batch: Batch, n_actions: int = len(ACTION_NAMES)) -> dict[
         "adv_std": float(adv.std()) if adv.numel() > 1 else float("nan"),
         **{f"action_{name}": float(share[k]) for k, name in enumerate(ACTION_NAMES)},
     }
+
+
+@torch.no_grad()
+def update_ema(ema: torch.nn.Module, net: torch.nn.Module, decay: float) -> None:
+    """Move every weight of ``ema`` towards ``net``'s: ``ema ← decay · ema + (1 − decay) · net``
+    (``--ppo ema_decay``; the two have the same architecture)."""
+    for (name, e), p in zip(ema.state_dict().items(), net.state_dict().values(), strict=True):
+        if not e.is_floating_point():
+            raise ValueError(f"cannot average the non-float tensor {name!r}")
+        e.lerp_(p, 1.0 - decay)
 
 
 def ppo_update(

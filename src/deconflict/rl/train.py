@@ -17,6 +17,7 @@ A warm run (``init_model``) scores its initial policy first (:mod:`deconflict.rl
 from __future__ import annotations
 
 import contextlib
+import copy
 import json
 import logging
 import multiprocessing as mp
@@ -48,6 +49,7 @@ from deconflict.rl.ppo import (
     entropy_coef,
     ppo_update,
     scale_rewards,
+    update_ema,
 )
 from deconflict.rl.rewards import REWARD_TERMS
 from deconflict.rl.rollout_worker import (
@@ -109,6 +111,10 @@ class Trainer:
             self.net.load_state_dict(self.runner.init_state)
         # fused: one kernel for every parameter, a quarter of the default loop's time per step
         # (a checkpoint records the flag, so a run from before it resumes on the loop it began)
+        self.ema: AttentionActorCritic | None = None
+        """``--ppo ema_decay``: the moving average of the weights that selection flies."""
+        if cfg.ppo.ema_decay > 0:
+            self.ema = copy.deepcopy(self.net).requires_grad_(False)
         self.optimizer = torch.optim.Adam(
             self.net.parameters(), lr=cfg.ppo.learning_rate, eps=1e-5, fused=True
         )
@@ -149,6 +155,7 @@ class Trainer:
             "update": self.update,
             "best_score": self.best_score,
             "net": self.net.state_dict(),
+            **({} if self.ema is None else {"ema": self.ema.state_dict()}),
             "optimizer": self.optimizer.state_dict(),
             "rng": json.dumps(self.rng.bit_generator.state),
             "torch_gen": self.torch_gen.get_state(),
@@ -187,6 +194,9 @@ class Trainer:
             self.update = int(data["update"])
             self.best_score = float(data["best_score"])
             self.net.load_state_dict(data["net"])
+            if self.ema is not None:
+                check_finite(data["ema"], path)
+                self.ema.load_state_dict(data["ema"])
             self.optimizer.load_state_dict(data["optimizer"])
             self.rng.bit_generator.state = json.loads(data["rng"])
             self.torch_gen.set_state(data["torch_gen"])
@@ -211,6 +221,12 @@ class Trainer:
         self.saved_update = self.update
         for one in self.logs:  # drop rows of an update that did not reach its checkpoint
             one.load(self.update)
+
+    @property
+    def selected(self) -> AttentionActorCritic:
+        """The network that selection flies and ``best.pt`` keeps: the moving average of the
+        weights with ``--ppo ema_decay``, else the trained weights."""
+        return self.net if self.ema is None else self.ema
 
     def _model_extra(self) -> dict[str, Any]:
         return {"train_config": json.dumps(self.cfg.to_json()), "update": self.update}
@@ -338,6 +354,8 @@ class Trainer:
         diagnostics = batch_diagnostics(batch)
         warm = self.update < ppo.value_warmup
         stats = ppo_update(self.net, self.optimizer, batch, ppo, self.torch_gen, ent_coef, warm)
+        if self.ema is not None:
+            update_ema(self.ema, self.net, ppo.ema_decay)
         wall = time.perf_counter() - t0
         row = {
             "update": self.update,
@@ -365,12 +383,13 @@ class Trainer:
     def evaluate(self, log: bool = True) -> dict[str, float]:
         """Greedy policy on the fixed evaluation set: NMAC and LoWC per flight hour, delay
         (a mixture's per-condition rows go to ``eval.csv`` unless ``log`` is False)."""
+        net = self.selected
         hook = PolicyHook(
-            MarlPolicy(self.net, self.spec), self.detector, self.network.aircraft, ceiling="max"
+            MarlPolicy(net, self.spec), self.detector, self.network.aircraft, ceiling="max"
         )
-        self.net.eval()
+        net.eval()
         result = self.simulator.run(self.eval_set, [hook])
-        self.net.train()
+        net.train()
         counts = _separation_counts(result, self.network, self.sim_config)
         names = self.cfg.selection_names
         per = self.cfg.selection_per_condition
@@ -411,10 +430,10 @@ class Trainer:
                 if self.cfg.keep_evaluated:
                     kept = self.out / "evaluated" / f"update-{self.update - 1:05d}.pt"
                     kept.parent.mkdir(exist_ok=True)
-                    save_model(kept, self.net, self.spec, self._model_extra())
+                    save_model(kept, self.selected, self.spec, self._model_extra())
                 if row["eval_score"] < self.best_score:
                     self.best_score = row["eval_score"]
-                    save_model(self.out / "best.pt", self.net, self.spec, self._model_extra())
+                    save_model(self.out / "best.pt", self.selected, self.spec, self._model_extra())
             row["best_score"] = self.best_score
             self.log.add({k: v for k, v in row.items() if k not in TIMING_COLUMNS})
             self.timing.add({"update": row["update"], **{k: row[k] for k in TIMING_COLUMNS}})

@@ -234,7 +234,7 @@ class TrainConfig:
         for name in OPTIONAL_SELECTION:
             if data[name] == _OPTIONAL[name]:  # runs without them read as before the options
                 del data[name]
-        for name in ("value_warmup", "separate_critic"):  # runs without them read as before
+        for name in ("value_warmup", "separate_critic", "ema_decay"):  # read as before them
             if not getattr(self.ppo, name):
                 del data["ppo"][name]
         if self.init_model is None:

@@ -80,5 +80,5 @@ def score_start(trainer: Any) -> None:
     checkpoint scores it again alike."""
     start = trainer.evaluate(log=False)
     trainer.best_score = start["eval_score"]
-    save_model(trainer.out / "best.pt", trainer.net, trainer.spec, trainer._model_extra())
+    save_model(trainer.out / "best.pt", trainer.selected, trainer.spec, trainer._model_extra())
     atomic_write_text(trainer.out / "start_eval.json", json.dumps(start, indent=2) + "\n")
