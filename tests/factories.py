@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from deconflict.airspace import Network, parse_network
 from deconflict.demand import Schedule
 from deconflict.sim import Episode
+
+if TYPE_CHECKING:  # training imports torch: only the helper below needs it
+    from deconflict.rl.train import TrainConfig, Trainer
 
 AIRCRAFT = {
     "cruise_speeds_kt": [64, 66, 68, 70],
@@ -74,3 +79,23 @@ R2 = ["B", "M", "Z"]
 [resources]
 M = {{ capacity = 3 }}
 """
+
+
+def resumed_after_first_update(cfg: TrainConfig, out: Path) -> tuple[Trainer, Trainer]:
+    """A training run in the new folder ``out`` killed right after its first update's checkpoint,
+    then resumed by a new trainer: (the killed trainer, the resumed one, not yet trained on)."""
+    import pytest
+
+    from deconflict.rl.train import Trainer
+
+    out.mkdir()
+    first = Trainer(cfg, out)
+
+    def stop(row: dict[str, float]) -> None:
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        first.train(stop)
+    rest = Trainer(cfg, out)
+    rest.load_checkpoint()
+    return first, rest

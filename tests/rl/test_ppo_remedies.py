@@ -23,6 +23,7 @@ from deconflict.rl.ppo import (
     ppo_update,
     scale_rewards,
 )
+from tests.factories import resumed_after_first_update
 
 torch.set_num_threads(1)
 
@@ -290,16 +291,7 @@ def test_with_ema_selection_flies_and_best_pt_keeps_the_average_and_a_resume_res
     last, _, _ = load_model(tmp_path / "a" / "last.pt")  # last.pt: the trained weights
     assert all(torch.equal(last.state_dict()[k], v) for k, v in trained.items())
 
-    (tmp_path / "b").mkdir()
-    first = Trainer(cfg, tmp_path / "b")
-
-    def stop(row: dict[str, Any]) -> None:  # killed after the first update's checkpoint
-        raise KeyboardInterrupt
-
-    with pytest.raises(KeyboardInterrupt):
-        first.train(stop)
-    rest = Trainer(cfg, tmp_path / "b")
-    rest.load_checkpoint()
+    _, rest = resumed_after_first_update(cfg, tmp_path / "b")
     rest.train()
     assert rest.ema is not None
     assert all(torch.equal(rest.ema.state_dict()[k], v) for k, v in average.items())

@@ -11,6 +11,7 @@ from deconflict.errors import InputError
 from deconflict.rl.ppo import PPOConfig
 from deconflict.rl.rewards import RewardWeights
 from deconflict.rl.train import TrainConfig, Trainer, build_pool, rollout_seed
+from tests.factories import resumed_after_first_update
 
 
 def test_capacity_option_parses_one_value_or_a_mix():
@@ -191,16 +192,7 @@ def test_remedies_resume_exactly_and_log_their_diagnostics(tmp_path):
     straight = Trainer(cfg, tmp_path / "a")
     (tmp_path / "a").mkdir()
     straight.train()
-    (tmp_path / "b").mkdir()
-    first = Trainer(cfg, tmp_path / "b")
-
-    def stop(row: dict[str, float]) -> None:  # killed after the first update's checkpoint
-        raise KeyboardInterrupt
-
-    with pytest.raises(KeyboardInterrupt):
-        first.train(stop)
-    rest = Trainer(cfg, tmp_path / "b")
-    rest.load_checkpoint()
+    first, rest = resumed_after_first_update(cfg, tmp_path / "b")
     assert rest.reward_rms == first.reward_rms and rest.reward_rms.count > 0
     rest.train()
     a, b = straight.net.state_dict(), rest.net.state_dict()
