@@ -109,12 +109,12 @@ class Trainer:
         self.net = AttentionActorCritic(self.spec.network)
         if self.runner.init_state is not None:  # warm start; a resumed checkpoint overrides
             self.net.load_state_dict(self.runner.init_state)
-        # fused: one kernel for every parameter, a quarter of the default loop's time per step
-        # (a checkpoint records the flag, so a run from before it resumes on the loop it began)
         self.ema: AttentionActorCritic | None = None
         """``--ppo ema_decay``: the moving average of the weights that selection flies."""
         if cfg.ppo.ema_decay > 0:
             self.ema = copy.deepcopy(self.net).requires_grad_(False)
+        # fused: one kernel for every parameter, a quarter of the default loop's time per step
+        # (a checkpoint records the flag, so a run from before it resumes on the loop it began)
         self.optimizer = torch.optim.Adam(
             self.net.parameters(), lr=cfg.ppo.learning_rate, eps=1e-5, fused=True
         )
