@@ -232,9 +232,7 @@ def batch_diagnostics(batch: Batch, n_actions: int = len(ACTION_NAMES)) -> dict[
 def update_ema(ema: torch.nn.Module, net: torch.nn.Module, decay: float) -> None:
     """Move every weight of ``ema`` towards ``net``'s: ``ema ← decay · ema + (1 − decay) · net``
     (``--ppo ema_decay``; the two have the same architecture)."""
-    for (name, e), p in zip(ema.state_dict().items(), net.state_dict().values(), strict=True):
-        if not e.is_floating_point():
-            raise ValueError(f"cannot average the non-float tensor {name!r}")
+    for e, p in zip(ema.state_dict().values(), net.state_dict().values(), strict=True):
         e.lerp_(p, 1.0 - decay)
 
 
