@@ -99,8 +99,10 @@ class PPOConfig:
     """Selection flies an exponential moving average of the weights instead of the weights
     themselves: after every update ``ema ← decay · ema + (1 − decay) · weights`` (0 = off).
     ``best.pt`` and ``--keep-evaluated`` keep the average; rollouts, ``last.pt`` and the
-    checkpoint's network are the trained weights. 0.9 averages about the 10 updates between
-    two selection evaluations, against the update-to-update swings of the greedy policy."""
+    checkpoint's network are the trained weights. Tested on 5 seeds of the capped command
+    against the swings of the selection evaluations: 0.9 (about 10 updates) leaves them as they
+    were, and 0.98 (about 50) steadies them but picks policies less safe held out
+    (``docs/commands/train.md``)."""
 
     def __post_init__(self) -> None:
         for name, allowed in PPO_RANGES.items():
