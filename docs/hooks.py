@@ -34,12 +34,20 @@ VERDICT_LETTER = {"meets": "m", "fails": "f", "undecided": "u"}
 COMPARISON_METHODS = {
     "no intervention": "no intervention",
     "rule": "rule-based",
-    "MARL": "MARL (`marl-c7`)",
+    "MARL": "MARL (`{default}`)",
     "DCB C=1": "DCB C=1",
     "rule+DCB C=4": "rule + DCB C=4",
     "MARL+DCB C=7": "MARL + DCB C=7",
 }
-"""Method name in the saved tables -> its label on the page, in the paper's order."""
+"""Method name in the saved tables -> its label on the page (``{default}``: the default shipped
+policy), in the paper's order."""
+
+
+def default_policy() -> str:
+    """Name of the default shipped policy: the one a saved row without a model name flew."""
+    from deconflict.rl.inference import SHIPPED_MODELS
+
+    return SHIPPED_MODELS[0]
 
 
 # -- MkDocs entry point --------------------------------------------------------------------
@@ -202,7 +210,7 @@ def table_both_bases() -> str:
     paper = _paper("mac_est_per_100k_fh")
     rows = [
         [
-            label,
+            label.format(default=default_policy()),
             _levels(default, method, "mac_est_per_100k_fh"),
             _levels(paper_basis, method, "mac_est_per_100k_fh"),
             " / ".join(fmt(paper[(method, level)]) for level in LEVELS),
@@ -227,7 +235,7 @@ def table_comparison(basis: str = "default") -> str:
     for method, label in COMPARISON_METHODS.items():
         for level in LEVELS:
             row = summary[(method, level)]
-            cells = [label, level]
+            cells = [label.format(default=default_policy()), level]
             for metric in metrics:
                 ours = f"{fmt(row[metric])} ± {fmt(row[metric + '_ci95'])}"
                 cells.append(f"{ours} ({fmt(papers[metric].get((method, level)))})")
@@ -286,7 +294,7 @@ def table_marl_policies() -> str:
     for method, basis in columns:
         for r in read_csv(BASES[basis] / "marl_policies.csv"):
             if r["method"] == method and r["level"] == "high":
-                model = r["model"] or "marl-c7"
+                model = r["model"] or default_policy()
                 verdict = VERDICT_LETTER[r["tls_verdict"]]
                 cells.setdefault(model, {})[(method, basis)] = (
                     f"{fmt(r['mac_est_per_100k_fh'])} {verdict}"

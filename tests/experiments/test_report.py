@@ -151,7 +151,11 @@ def test_report_only_loads_no_model(reproduction, tmp_path):
     text = (copy / "report.md").read_text(encoding="utf-8")
     # the shipped policies' training, from reproduce.json
     assert "| `marl-c10` | heuristic C = 10, paper's reward |" in text
-    assert "| `marl-c7` (default) | milp C = 7, delay term η_d = 0.05 |" in text
+    assert "| `marl-c7` | milp C = 7, delay term η_d = 0.05 |" in text
+    wide = "| `marl-wide` (default) | icm-paper-v1 milp C = 1, 3, 5, 7, 9, 11, no DCB (low, medium,"
+    assert wide in text and "merges-v1 milp C = 7, no DCB; crossings-v1" in text
+    flat = " ".join(text.split())  # the discussion's sentences wrap
+    assert "trained on a mixture of conditions (icm-paper-v1 milp C = 1, 3, 5" in flat
 
 
 def test_report_names_the_runs_manifest_not_the_checkout(reproduction, tmp_path):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import warnings
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -225,7 +226,8 @@ def test_env_pays_the_over_time_penalty_once_per_flight():
 @pytest.mark.parametrize(
     ("name", "regime"),
     [
-        ("marl-c7", []),  # the default (MILP C = 7, delay term): safer than none even without DCB
+        ("marl-wide", []),  # the default (27 conditions from scratch): safer than none without DCB
+        ("marl-c7", []),  # MILP C = 7, delay term: safer than none even without DCB
         ("marl-c7-paper", ["--strategic", "milp", "--capacity", "7"]),  # paper's reward
         ("marl-c10", []),  # trained on loose DCB: safer than no intervention without DCB
         ("marl-c7-capped", []),  # chosen on no-DCB tables too
@@ -235,7 +237,7 @@ def test_env_pays_the_over_time_penalty_once_per_flight():
 def test_shipped_models_load_without_warnings_and_act(tmp_path, capsys, name, regime):
     from deconflict.rl.inference import SHIPPED_MODELS, resolve_model, shipped_model_path
 
-    assert SHIPPED_MODELS[0] == "marl-c7"
+    assert SHIPPED_MODELS[0] == "marl-wide"
     path = resolve_model(name)
     assert path == shipped_model_path(name) and path.is_file()
     assert path.stat().st_size < 2 * 1024 * 1024
@@ -311,3 +313,26 @@ def test_capped_policy_is_the_update_its_shipped_log_chose(name, vf_coef):
     scored = log.dropna(subset=["eval_score"])
     assert int(extra["update"]) == int(scored.loc[scored["eval_score"].idxmin(), "update"]) + 1
     assert scored["eval_score"].min() < 1e6  # an update under the cap was kept
+
+
+def test_default_policy_is_the_recorded_wide_mixture_run():
+    """marl-wide.pt is the pre-registered run's best.pt (docs/data/recorded/wide-mixture/): from
+    scratch over wide.toml's 27 conditions with vf_coef 0.1, the lowest eval_score of its log."""
+    from deconflict.airspace.scenarios import load_scenario
+    from deconflict.rl.inference import shipped_model_path
+    from deconflict.rl.mixture import load_mixture
+
+    recorded = Path(__file__).parents[2] / "docs" / "data" / "recorded" / "wide-mixture"
+    _, _, extra = load_model(shipped_model_path("marl-wide"))
+    cfg = json.loads(extra["train_config"])
+    assert "init_model" not in cfg and cfg["ppo"]["vf_coef"] == 0.1
+    assert (cfg["episodes"], cfg["seed"], cfg["dcb_method"]) == (10560, 0, "milp")
+    wide = load_mixture(recorded / "wide.toml", load_scenario)
+    assert [(m["scenario"], m["capacity"], m["level"], m["generator"]) for m in cfg["mixture"]] == [
+        (c.scenario, c.capacity, c.level, c.generator) for c in wide
+    ]
+    assert [m["weight"] for m in cfg["mixture"]] == pytest.approx([c.weight for c in wide])
+    log = pd.read_csv(shipped_model_path("marl-wide").with_suffix(".log.csv"))
+    assert log.equals(pd.read_csv(recorded / "marl-wide" / "log.csv"))
+    scored = log.dropna(subset=["eval_score"])
+    assert int(extra["update"]) == int(scored.loc[scored["eval_score"].idxmin(), "update"]) + 1

@@ -45,7 +45,7 @@ CapacityOpt = Annotated[
 ]
 ModelOpt = Annotated[
     Path | None,
-    typer.Option(help="Learned policy for --tactical marl (default: the shipped marl-c7)."),
+    typer.Option(help="Learned policy for --tactical marl (default: the shipped marl-wide)."),
 ]
 OriginOpt = Annotated[
     str | None,

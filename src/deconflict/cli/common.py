@@ -251,6 +251,15 @@ def limit_threads() -> None:
     threads.limit_threads()
 
 
+SHIPPED_POLICIES_HELP = (
+    "marl-wide, the default; marl-c7; marl-c7-paper; marl-c7-capped; marl-c7-capped-vf; "
+    "marl-c10, marl-c10-s1, marl-c10-s2; marl-city"
+)
+"""The shipped policies for ``--model`` help, as static text: naming them from
+``deconflict.rl.inference.SHIPPED_MODELS`` would import it at start-up (a test keeps the two
+in step)."""
+
+
 IMAGE_FORMATS = (".png", ".pdf", ".svg", ".svgz", ".eps", ".ps", ".jpg", ".jpeg", ".tif")
 """Figure file suffixes that matplotlib writes without extra backends."""
 

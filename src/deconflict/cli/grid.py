@@ -12,7 +12,13 @@ from typing import TYPE_CHECKING, Annotated, Any
 import typer
 
 from deconflict.checks import POSITIVE_INT, SEED
-from deconflict.cli.common import console, limit_threads, output_dir, ranged
+from deconflict.cli.common import (
+    SHIPPED_POLICIES_HELP,
+    console,
+    limit_threads,
+    output_dir,
+    ranged,
+)
 from deconflict.errors import InputError
 from deconflict.experiments.paper import PAPER_SCENARIO
 from deconflict.metrics.basis import Basis, MacModel
@@ -57,10 +63,7 @@ PMacRunsOpt = Annotated[
 ModelOpt = Annotated[
     Path | None,
     typer.Option(
-        help="Learned policy for MARL: a model file or a shipped policy "
-        "(marl-c7, the default; marl-c7-paper; marl-c7-capped; marl-c7-capped-vf; "
-        "marl-c10, marl-c10-s1, "
-        "marl-c10-s2; marl-city)."
+        help=f"Learned policy for MARL: a model file or a shipped policy ({SHIPPED_POLICIES_HELP})."
     ),
 ]
 DetectionOpt = Annotated[str, typer.Option(help="Intruder detection: forward or all.")]

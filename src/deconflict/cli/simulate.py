@@ -10,6 +10,7 @@ import typer
 from deconflict.checks import BETA, POSITIVE_INT
 from deconflict.cli import app
 from deconflict.cli.common import (
+    SHIPPED_POLICIES_HELP,
     BasisOpt,
     DepartureErrorOpt,
     EtaModelOpt,
@@ -129,9 +130,7 @@ def simulate(
         Path | None,
         typer.Option(
             help="Learned policy for --tactical marl: a model file or a shipped policy "
-            "(marl-c7, the default; marl-c7-paper; marl-c7-capped; marl-c7-capped-vf; "
-            "marl-c10, marl-c10-s1, "
-            "marl-c10-s2; marl-city)."
+            f"({SHIPPED_POLICIES_HELP})."
         ),
     ] = None,
     dt_s: Annotated[float, ranged(DT_S, "Integration step (s).", "--dt")] = 1.0,

@@ -21,7 +21,7 @@ from deconflict.experiments.paper import (
     paper_risk_ratio,
     paper_sweep,
 )
-from deconflict.experiments.report_sections import cell, paper
+from deconflict.experiments.report_sections import cell, mixture_tables, paper
 
 DCB_ROWS = ("DCB C=1", "rule+DCB C=4", "MARL+DCB C=7")
 """The comparison's rows with MILP DCB at C = 1, 4, 7."""
@@ -95,6 +95,11 @@ def _marl(res: dict[str, Any]) -> dict[str, Any]:
     return {
         "capacity": train.get("capacity"),
         "capacities": _capacities(train.get("capacity")),
+        "mixture": (
+            mixture_tables(train["mixture"], train.get("dcb_method") or "?")
+            if train.get("mixture")
+            else None
+        ),
         "dcb_method": train.get("dcb_method") or "?",
         "episodes": train.get("episodes"),
         "kept_after": None if update is None else update * (train.get("episodes_per_update") or 32),

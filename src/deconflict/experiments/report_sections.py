@@ -275,6 +275,30 @@ def sensitivity(res: dict[str, Any]) -> list[list[str]]:
     return rows
 
 
+def mixture_tables(mixture: list[dict[str, Any]], method: str) -> str:
+    """A mixture's conditions, one clause per network in the mixture's order: its capacities
+    (``no DCB`` for none), then its demand levels and day generators where it has more than one
+    or another than the beta model, e.g. ``icm-paper-v1 milp C = 1, 7, no DCB (low, high
+    demand; beta, poisson days); dfw-city-v1 no DCB (od days)``."""
+    clauses = []
+    for scenario in dict.fromkeys(str(m.get("scenario")) for m in mixture):
+        rows = [m for m in mixture if str(m.get("scenario")) == scenario]
+        caps = list(dict.fromkeys(m.get("capacity") for m in rows))
+        numbers = ", ".join(str(c) for c in caps if c is not None)
+        text = f"{method} C = {numbers}" if numbers else ""
+        if None in caps:
+            text = f"{text}, no DCB" if text else "no DCB"
+        levels = list(dict.fromkeys(str(m.get("level")) for m in rows if m.get("level")))
+        gens = list(dict.fromkeys(str(m.get("generator") or "beta") for m in rows))
+        notes = []
+        if len(levels) > 1:
+            notes.append(f"{', '.join(levels)} demand")
+        if gens != ["beta"]:
+            notes.append(f"{', '.join(gens)} days")
+        clauses.append(f"{scenario} {text}" + (f" ({'; '.join(notes)})" if notes else ""))
+    return "; ".join(clauses)
+
+
 def trained_on(training: dict[str, Any]) -> str:
     """``milp C = 7, delay term η_d = 0.05``: a policy's training tables and reward (a
     mixture's conditions, e.g. ``dfw-city-v1 no DCB (od days) from marl-c7, ...``)."""
@@ -282,13 +306,7 @@ def trained_on(training: dict[str, Any]) -> str:
     tables = "no DCB" if c is None else f"{training.get('dcb_method') or '?'} C = {c}"
     mixture = training.get("mixture")
     if mixture:
-        method = training.get("dcb_method") or "?"
-        tables = "; ".join(
-            f"{m.get('scenario')} "
-            + ("no DCB" if m.get("capacity") is None else f"{method} C = {m['capacity']}")
-            + ("" if m.get("generator") in (None, "beta") else f" ({m['generator']} days)")
-            for m in mixture
-        )
+        tables = mixture_tables(mixture, training.get("dcb_method") or "?")
     if training.get("init_model"):
         tables += f" from {training['init_model']}"
     delay = float(training.get("delay_penalty") or 0.0)

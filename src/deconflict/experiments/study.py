@@ -263,10 +263,12 @@ def _shipped() -> tuple[str, ...]:
     return tuple(SHIPPED_MODELS)
 
 
-def marl_spread(summary: pd.DataFrame, default_model: str = "marl-c7") -> pd.DataFrame:
+def marl_spread(summary: pd.DataFrame, default_model: str | None = None) -> pd.DataFrame:
     """Per (level, method): the number of policies, min / median / max of each metric of
     :data:`SPREAD_METRICS` over them, and how many policies meet, fail or leave undecided the
-    TLS."""
+    TLS. Rows without a model name flew ``default_model`` (the default shipped policy unless
+    given)."""
+    default_model = default_model or _shipped()[0]
     rows = []
     for (level, method), group in summary.groupby(["level", "method"], sort=False):
         row: dict[str, Any] = {

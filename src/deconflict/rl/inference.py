@@ -19,6 +19,7 @@ from deconflict.tactical.options import TacticalOptions
 from deconflict.tactical.policy import PolicyHookFactory
 
 SHIPPED_MODELS = (
+    "marl-wide",
     "marl-c7",
     "marl-c7-paper",
     "marl-c7-capped",
