@@ -26,7 +26,8 @@ CONFIGS = {
     "rule": RunConfig(level="medium", tactical="rule"),
     "milp C=4": RunConfig(strategic="milp", capacity=4),
     "rule+heuristic C=6": RunConfig(strategic="heuristic", capacity=6, tactical="rule"),
-    "marl+milp C=7": RunConfig(strategic="milp", capacity=7, tactical="marl"),
+    # marl-c7 by name: it was the default when the golden file was written
+    "marl+milp C=7": RunConfig(strategic="milp", capacity=7, tactical="marl", model="marl-c7"),
     "rule, paper preset, follower deleted": RunConfig(
         tactical="rule", rule_preset="paper", on_mac="remove-follower"
     ),

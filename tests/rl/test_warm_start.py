@@ -87,7 +87,8 @@ def test_a_model_that_observes_or_decides_differently_is_refused(tmp_path):
         save_model(path, net, changed)
         with pytest.raises(InputError, match=f"--init-model was trained with {what}"):
             RolloutRunner(_tiny(init_model=str(path)))
-    with pytest.raises(InputError, match="--init-model: no such model.*shipped: marl-c7, "):
+    missing = "--init-model: no such model.*shipped: marl-wide, marl-c7, "
+    with pytest.raises(InputError, match=missing):
         RolloutRunner(_tiny(init_model=str(tmp_path / "missing.pt")))
 
 
