@@ -298,3 +298,29 @@ def test_reproduce_city_flag_reaches_the_spec_and_the_folder_config(tmp_path, ca
     assert "city" not in json.loads((without / "reproduce.config.json").read_text())
     refused = run_cli(["reproduce", "--quick", "--out", str(with_city)], capsys)
     assert refused.code == 2 and '"city": true,`, this run has not' in " ".join(refused.err.split())
+
+
+def test_a_mixture_policy_is_described_one_network_at_a_time():
+    from deconflict.experiments.report_sections import mixture_tables, trained_on
+
+    def cond(scenario, capacity, level="high", generator="beta"):
+        return {"scenario": scenario, "capacity": capacity, "level": level, "generator": generator}
+
+    mixture = [
+        cond("icm-paper-v1", 1, "low"),
+        cond("icm-paper-v1", 7, "high"),
+        cond("icm-paper-v1", None, "high", "poisson"),
+        cond("merges-v1", 7),
+        cond("merges-v1", None),
+        cond("crossings-v1", 3, "low"),
+        cond("dfw-city-v1", None, "high", "od"),
+    ]
+    assert mixture_tables(mixture, "milp") == (
+        "icm-paper-v1 milp C = 1, 7, no DCB (low, high demand; beta, poisson days); "
+        "merges-v1 milp C = 7, no DCB; crossings-v1 milp C = 3 (low demand); "
+        "dfw-city-v1 no DCB (od days)"
+    )
+    training = {"capacity": 10, "dcb_method": "heuristic", "mixture": mixture[-1:]}
+    training |= {"init_model": "marl-c7", "delay_penalty": 0.05}
+    city = "dfw-city-v1 no DCB (od days) from marl-c7, delay term η_d = 0.05"
+    assert trained_on(training) == city

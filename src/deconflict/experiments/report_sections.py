@@ -277,9 +277,9 @@ def sensitivity(res: dict[str, Any]) -> list[list[str]]:
 
 def mixture_tables(mixture: list[dict[str, Any]], method: str) -> str:
     """A mixture's conditions, one clause per network in the mixture's order: its capacities
-    (``no DCB`` for none), then its demand levels and day generators where it has more than one
-    or another than the beta model, e.g. ``icm-paper-v1 milp C = 1, 7, no DCB (low, high
-    demand; beta, poisson days); dfw-city-v1 no DCB (od days)``."""
+    (``no DCB`` for none), then its demand levels and day generators where they are not just
+    the defaults (high demand, the beta model), e.g. ``icm-paper-v1 milp C = 1, 7, no DCB (low,
+    high demand; beta, poisson days); dfw-city-v1 no DCB (od days)``."""
     clauses = []
     for scenario in dict.fromkeys(str(m.get("scenario")) for m in mixture):
         rows = [m for m in mixture if str(m.get("scenario")) == scenario]
@@ -291,7 +291,7 @@ def mixture_tables(mixture: list[dict[str, Any]], method: str) -> str:
         levels = list(dict.fromkeys(str(m.get("level")) for m in rows if m.get("level")))
         gens = list(dict.fromkeys(str(m.get("generator") or "beta") for m in rows))
         notes = []
-        if len(levels) > 1:
+        if levels not in ([], ["high"]):
             notes.append(f"{', '.join(levels)} demand")
         if gens != ["beta"]:
             notes.append(f"{', '.join(gens)} days")
