@@ -39,15 +39,15 @@ COMPARISON_METHODS = {
     "rule+DCB C=4": "rule + DCB C=4",
     "MARL+DCB C=7": "MARL + DCB C=7",
 }
-"""Method name in the saved tables -> its label on the page (``{default}``: the default shipped
-policy), in the paper's order."""
+"""Method name in the saved tables -> its label on the page (``{default}``: the saved
+reproduction's default policy, :func:`default_policy`), in the paper's order."""
 
 
 def default_policy() -> str:
-    """Name of the default shipped policy: the one a saved row without a model name flew."""
-    from deconflict.rl.inference import SHIPPED_MODELS
-
-    return SHIPPED_MODELS[0]
+    """The policy a saved row without a model name flew: the default of the saved reproduction
+    (the first of ``reproduce.json``'s shipped policies), whatever the code's default is now."""
+    saved = json.loads((REPRODUCE / "reproduce.json").read_text(encoding="utf-8"))
+    return str(saved["shipped_policies"][0]["name"])
 
 
 # -- MkDocs entry point --------------------------------------------------------------------
