@@ -107,6 +107,11 @@ BAD_OPTIONS: list[tuple[list[str], str]] = [
     (["train", "--out", f"{T}/t", "--reward", "alpha=-1"], "--reward alpha"),
     (["train", "--out", f"{T}/t", "--reward", "nmac_m=0"], "--reward nmac_m"),
     (["train", "--out", f"{T}/t", "--reward", "nmac_m=600"], "--reward nmac_m"),
+    (["train", "--out", f"{T}/t", "--reward", "nmac_interval=maybe"], "--reward nmac_interval"),
+    (
+        ["train", "--out", f"{T}/t", "--reward", "nmac_interval=true", "--reward", "nmac_m=200"],
+        "--reward nmac_m",
+    ),
     (["train", "--out", f"{T}/t", "--eval-every", "0"], "--eval-every"),
     (["train", "--out", f"{T}/t", "--episodes", "0"], "--episodes"),
     (["train", "--out", f"{T}/t", "--episodes-per-update", "0"], "--episodes-per-update"),

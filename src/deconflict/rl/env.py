@@ -29,9 +29,14 @@ from pettingzoo import ParallelEnv
 
 from deconflict.airspace import load_scenario
 from deconflict.demand import generate_schedule, resolve_interval_s
-from deconflict.rl.mdp import Decision, DecisionProcess, nominal_time_s
+from deconflict.rl.mdp import (
+    Decision,
+    DecisionProcess,
+    interval_passes,
+    nominal_time_s,
+)
 from deconflict.rl.observations import INTRUDER_FEATURES, OWN_FEATURES, Scales
-from deconflict.rl.rewards import RewardWeights
+from deconflict.rl.rewards import RewardWeights, check_interval_threshold
 from deconflict.sim import ARRIVED, WAITING, Episode, SimConfig, Simulator
 from deconflict.strategic import StrategicOptions, make_planner
 from deconflict.tactical.detection import IntruderDetector
@@ -83,6 +88,7 @@ class DeconflictParallelEnv(ParallelEnv):  # type: ignore[misc]
             longest, range_m, self.simulator.config.nmac_m, self.network.aircraft
         )
         self.weights = reward or RewardWeights()
+        check_interval_threshold(self.weights, self.simulator.config.nmac_m)
         n = flights_per_route * len(self.network.routes)
         self.possible_agents = [f"flight_{k:02d}" for k in range(n)]
         self.agents: list[str] = []
@@ -134,7 +140,8 @@ class DeconflictParallelEnv(ParallelEnv):  # type: ignore[misc]
             retire_overtime=self.retire_overtime,
         )
         self._advance_to_traffic(self._process)
-        self._decision = self._process.observe(self._batch.t_s, self._batch.state)
+        passed = interval_passes(self._batch, self.weights)  # before the first decision: none
+        self._decision = self._process.observe(self._batch.t_s, self._batch.state, passed)
         self.agents = self._names(self._decision.due[0])
         return self._agent_obs(self.agents), {a: {} for a in self.agents}
 
@@ -149,7 +156,8 @@ class DeconflictParallelEnv(ParallelEnv):  # type: ignore[misc]
         self._batch.apply(process.act(codes, decision.due, state).controls)
         self._batch.step_to_next_decision()
         self._advance_to_traffic(process)
-        self._decision = process.observe(self._batch.t_s, self._batch.state)
+        passed = interval_passes(self._batch, self.weights)
+        self._decision = process.observe(self._batch.t_s, self._batch.state, passed)
         outcome = self._decision.outcome
         total, ends = outcome.total[0], outcome.ends[0]
         now = self._names(self._decision.due[0])

@@ -27,7 +27,9 @@ import numpy as np
 from deconflict.airspace.network import AircraftPerformance
 from deconflict.rl.observations import Features, Scales, build_features
 from deconflict.rl.rewards import RewardWeights, reward_terms, speed_ratio
+from deconflict.sim.batch import RunningBatch
 from deconflict.sim.routes import RouteTable
+from deconflict.sim.separation import LEVELS
 from deconflict.sim.simulator import speed_changed
 from deconflict.sim.state import (
     ARRIVED,
@@ -108,6 +110,17 @@ def nearest_airborne_m(
     return unpack_airborne(nearest, slot, valid, state.shape[1], np.inf)
 
 
+def interval_passes(batch: RunningBatch, weights: RewardWeights) -> np.ndarray | None:
+    """What :meth:`DecisionProcess.observe` charges besides the instant's distance: with
+    ``weights.nmac_interval``, the slots of ``batch`` whose NMAC encounter ended since the last
+    call (called at every decision instant: inside 150 m at some time of the interval just
+    flown, outside now); None without it (the paper's reward).
+    """
+    if not weights.nmac_interval:
+        return None
+    return batch.ended_encounters(LEVELS.index("nmac"))
+
+
 def unpack_features(packed: Features, slot: np.ndarray, valid: np.ndarray, n_max: int) -> Features:
     """Features of the ``valid`` packed columns back in their slots, zeros (mask False)
     elsewhere, (batch, n_max, ...)."""
@@ -161,19 +174,24 @@ class DecisionProcess:
         """Aircraft that are agents now: airborne and not retired, (batch, n_max) [bool]."""
         return state.airborne & ~self.overtime if self.retire_overtime else state.airborne
 
-    def observe(self, t_s: float, state: TrafficState) -> Decision:
+    def observe(
+        self, t_s: float, state: TrafficState, passed: np.ndarray | None = None
+    ) -> Decision:
         """The decision instant ``t_s``: features, due agents, and the last actions' outcome.
 
         Detection and features are computed on the airborne aircraft packed
         (:func:`~deconflict.tactical.policy.observe_airborne`) and put back in their slots:
-        the same values as on every slot, at the cost of the airborne only.
+        the same values as on every slot, at the cost of the airborne only. ``passed``: the
+        slots whose NMAC encounter ended in the interval just flown
+        (:meth:`~deconflict.sim.batch.RunningBatch.ended_encounters`), charged the NMAC
+        penalty with ``weights.nmac_interval`` (:func:`interval_passes`).
         """
         obs, packed, slot, valid = observe_airborne(t_s, state, self.detector)
         features = unpack_features(build_features(obs, self.scales), slot, valid, state.shape[1])
         # T passes now: the −1 is paid once, at the first decision after it.
         over = state.airborne & ~self.overtime & (t_s - state.depart_s > self.max_time_s)
         nearest = nearest_airborne_m(state, (packed, slot, valid))
-        outcome = self._outcome(state, nearest, over)
+        outcome = self._outcome(state, nearest, over, passed)
         self.overtime |= over
         return Decision(obs, slot, features, self.agents(state), outcome)
 
@@ -186,14 +204,23 @@ class DecisionProcess:
         self.changed = due & speed_changed(targets, state.target_mps)
         return Action(Controls(target_speed_mps=targets), self.changed)
 
-    def close(self, state: TrafficState) -> Outcome:
+    def close(self, state: TrafficState, passed: np.ndarray | None = None) -> Outcome:
         """Outcome of the last actions when the batch ends (every flight arrived, or the time
-        limit): no T passes any more and no neighbour is counted, as training always had it."""
+        limit): no T passes any more and no neighbour is counted at the instant, as training
+        always had it (``passed`` as in :meth:`observe`)."""
         inf = np.full(state.shape, np.inf)
-        return self._outcome(state, inf, np.zeros(state.shape, dtype=bool))
+        return self._outcome(state, inf, np.zeros(state.shape, dtype=bool), passed)
 
-    def _outcome(self, state: TrafficState, nearest_m: np.ndarray, over: np.ndarray) -> Outcome:
+    def _outcome(
+        self,
+        state: TrafficState,
+        nearest_m: np.ndarray,
+        over: np.ndarray,
+        passed: np.ndarray | None,
+    ) -> Outcome:
         arrived = state.status == ARRIVED
         near = np.where(arrived, np.inf, nearest_m)
-        terms = reward_terms(near, self.changed, over, self.weights, speed_ratio(state))
+        if not self.weights.nmac_interval:
+            passed = None
+        terms = reward_terms(near, self.changed, over, self.weights, speed_ratio(state), passed)
         return Outcome(terms, arrived | over if self.retire_overtime else arrived)

@@ -59,10 +59,21 @@ class RewardWeights:
     """d_NMAC [m]."""
     lowc_m: float = 500.0
     """d_LoWC [m]."""
+    nmac_interval: bool = False
+    """The NMAC penalty also charges an agent whose pair was inside d_NMAC at any time of the
+    interval just flown, not only at the decision instant (beyond the paper): the interval
+    count of the NMAC metric. The paper's reward (False) measures distance at the instant
+    only, so a pass inside 150 m between two decisions (1–3 s at crossing speeds) costs
+    nothing. It counts the simulator's NMAC encounters, so ``nmac_m`` must be the
+    simulator's NMAC threshold."""
 
     def __post_init__(self) -> None:
         for name, allowed in REWARD_RANGES.items():
             allowed.check(f"--reward {name}", getattr(self, name))
+        if not isinstance(self.nmac_interval, bool):
+            raise InputError(
+                f"--reward nmac_interval must be true or false (got {self.nmac_interval!r})"
+            )
         if not self.nmac_m < self.lowc_m:
             raise InputError(
                 f"--reward nmac_m ({self.nmac_m:g} m) must be smaller than lowc_m "
@@ -75,23 +86,38 @@ class RewardWeights:
         return self.alpha / self.lowc_m
 
 
+def check_interval_threshold(weights: RewardWeights, nmac_m: float) -> None:
+    """``--reward nmac_interval`` counts the simulator's NMAC encounters: its d_NMAC must be
+    the simulator's ``nmac_m``."""
+    if weights.nmac_interval and weights.nmac_m != nmac_m:
+        raise InputError(
+            f"--reward nmac_interval=true charges the simulator's NMAC encounters "
+            f"({nmac_m:g} m): leave --reward nmac_m at {nmac_m:g} (got {weights.nmac_m:g})"
+        )
+
+
 def reward_terms(
     nearest_m: np.ndarray,
     changed: np.ndarray,
     overtime: np.ndarray,
     w: RewardWeights,
     speed_ratio: np.ndarray | None = None,
+    passed: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """Every reward term per agent (arrays of one shape).
 
     Args:
-        nearest_m: distance to the nearest observed intruder (+inf if none) [m].
+        nearest_m: distance to the nearest airborne neighbour (+inf if none) [m].
         changed: the agent's action changed its commanded speed [bool].
         overtime: the agent's flight time passed T at this step [bool].
         w: weights.
         speed_ratio: v / v_cruise of each agent at this step (None or NaN: no delay term).
+        passed: the agent was inside d_NMAC of a neighbour during the interval and is not
+            now (``w.nmac_interval``; None: nobody) [bool].
     """
     inside = nearest_m < w.nmac_m
+    if passed is not None:
+        inside = inside | passed
     band = ~inside & (nearest_m <= w.lowc_m)
     return {
         "safety_nmac": np.where(inside, -w.nmac_penalty, 0.0),

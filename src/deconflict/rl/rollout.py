@@ -70,8 +70,11 @@ class TrainingHook:
         self.terms = dict.fromkeys(REWARD_TERMS, 0.0)
         self.acted = np.zeros(m, dtype=bool)
 
-    def __call__(self, t_s: float, state: TrafficState) -> Controls:
-        decision = self.process.observe(t_s, state)
+    def __call__(
+        self, t_s: float, state: TrafficState, passed: np.ndarray | None = None
+    ) -> Controls:
+        """The decision at ``t_s`` (``passed``: see :meth:`DecisionProcess.observe`)."""
+        decision = self.process.observe(t_s, state, passed)
         self._close_previous(decision.outcome)
         valid = decision.due.reshape(-1)
         values = np.zeros(valid.size)
@@ -117,9 +120,9 @@ class TrainingHook:
         self._cols["rewards"].append(total)
         self._cols["dones"].append((prev & outcome.ends.reshape(-1)).astype(np.float64))
 
-    def finish(self, state: TrafficState) -> Rollout:
+    def finish(self, state: TrafficState, passed: np.ndarray | None = None) -> Rollout:
         """Close the last decision (every flight has arrived or the time limit hit)."""
-        self._close_previous(self.process.close(state))
+        self._close_previous(self.process.close(state, passed))
         # Flights still airborne at the time limit are cut: treat them as ended.
         self._cols["dones"][-1] = self.prev_valid.astype(np.float64)
         cols = {k: np.stack(v) for k, v in self._cols.items()}

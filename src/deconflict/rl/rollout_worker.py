@@ -15,7 +15,7 @@ import torch
 from deconflict.airspace import Network, load_scenario
 from deconflict.airspace.union import NetworkUnion, side_by_side
 from deconflict.metrics import episode_table, event_table, flight_table
-from deconflict.rl.mdp import DecisionProcess, nominal_time_s
+from deconflict.rl.mdp import DecisionProcess, interval_passes, nominal_time_s
 from deconflict.rl.mixture import mixture_scenarios
 from deconflict.rl.model import PolicySpec
 from deconflict.rl.network import AttentionActorCritic, NetworkConfig
@@ -79,11 +79,12 @@ class RolloutRunner:
             retire_overtime=self.cfg.retire_overtime,
         )
         hook = TrainingHook(net, process, generator)
+        weights = self.cfg.reward
         while not batch.done:
             if batch.at_decision:
-                batch.apply(hook(batch.t_s, batch.state))
+                batch.apply(hook(batch.t_s, batch.state, interval_passes(batch, weights)))
             batch.step()
-        roll = hook.finish(batch.state)
+        roll = hook.finish(batch.state, interval_passes(batch, weights))
         return roll, _separation_counts(batch.finish(), self.network, self.sim_config)
 
 

@@ -11,7 +11,7 @@ from deconflict.checks import POSITIVE_INT, SEED, Range
 from deconflict.errors import InputError
 from deconflict.rl.mixture import Condition, per_condition
 from deconflict.rl.ppo import PPOConfig
-from deconflict.rl.rewards import RewardWeights
+from deconflict.rl.rewards import RewardWeights, check_interval_threshold
 from deconflict.sim.config import DECISION_INTERVAL_S, DT_S, SimConfig
 
 TRAIN_RANGES: dict[str, Range] = {
@@ -192,7 +192,7 @@ class TrainConfig:
             raise InputError(f"init_model must be a model name or path (got {self.init_model!r})")
         if not isinstance(self.ppo, PPOConfig) or not isinstance(self.reward, RewardWeights):
             raise InputError("ppo and reward must be a PPOConfig and a RewardWeights")
-        self.sim_config()  # the step and the interval fit together
+        check_interval_threshold(self.reward, self.sim_config().nmac_m)  # also: step, interval
 
     def _check_cap(self) -> None:
         cap = self.selection_cap
@@ -237,6 +237,8 @@ class TrainConfig:
         for name in ("value_warmup", "separate_critic", "ema_decay"):  # read as before them
             if not getattr(self.ppo, name):
                 del data["ppo"][name]
+        if not self.reward.nmac_interval:  # runs without it read as before the option
+            del data["reward"]["nmac_interval"]
         if self.init_model is None:
             del data["init_model"]
         else:  # which bytes the run started from (not read back: the checkpoint holds them)

@@ -162,6 +162,18 @@ class RunningBatch:
         """Every flight has arrived, or the time limit is reached."""
         return self._remaining == 0 or self.steps >= self._max_steps
 
+    def ended_encounters(self, level: int) -> np.ndarray:
+        """Flights with an encounter at ``level`` (an index of the thresholds: 0 LoWC, 1 NMAC,
+        2 MAC) that ended since the last call, (batch, n_flights) [bool]: without reused slots
+        (every batch with hooks), the state's own shape. With one call per decision instant,
+        these are the flights that were inside the threshold at some time in the interval
+        just flown and are outside it now."""
+        b, i, j = self.monitor.take_ended(level)
+        out = np.zeros(self._ledger.shape, dtype=bool)
+        out[b, i] = True
+        out[b, j] = True
+        return out
+
     def apply(self, controls: Controls) -> None:
         """Apply a decision's controls (speed targets, releases) to the state."""
         self.simulator._apply(controls, self.state)

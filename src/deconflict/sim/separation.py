@@ -163,8 +163,21 @@ class DenseSeparationMonitor:
         self._min_d = np.full(shape, np.inf)  # [m]
         self._t_min = np.zeros(shape)  # [s]
         self._rows: list[dict[str, np.ndarray]] = []
+        self._taken = 0  # rows handed out by take_ended
         self.pairs_examined = 0
         """Pairs that passed the broad phase, over the whole run (diagnostics)."""
+
+    def take_ended(self, level: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(episode, flight_a, flight_b) of the encounters at ``level`` (an index of
+        ``thresholds_m``) that ended since the last call (since the start, at the first)."""
+        rows, self._taken = self._rows[self._taken :], len(self._rows)
+        if not rows:
+            return _NO_PAIRS
+        at = np.concatenate([r["level"] for r in rows]) == level
+        b, i, j = (
+            np.concatenate([r[k] for r in rows])[at] for k in ("episode", "flight_a", "flight_b")
+        )
+        return b, i, j
 
     def update(
         self, step: int, t0_s: float, paths: StepPaths, flight: np.ndarray | None = None
@@ -229,6 +242,9 @@ class DenseSeparationMonitor:
             }
         return {k: np.concatenate([r[k] for r in self._rows]) for k in EVENT_COLUMNS}
 
+
+_NO_PAIRS = (np.zeros(0, dtype=np.int64),) * 3
+"""No encounter: the empty (episode, flight_a, flight_b) of ``take_ended``."""
 
 _EMPTY_EVENTS = {
     k: np.zeros(0, dtype=float if k.endswith(("_s", "_m")) else np.int64) for k in EVENT_COLUMNS
@@ -309,8 +325,18 @@ class SeparationMonitor:
         self._min_d = np.zeros((0, levels))  # [m]
         self._t_min = np.zeros((0, levels))  # [s]
         self.log = EventLog()
+        self._taken = 0  # log rows handed out by take_ended
         self.pairs_examined = 0
         """Pairs that passed the broad phase, over the whole run (diagnostics)."""
+
+    def take_ended(self, level: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(episode, flight_a, flight_b) of the encounters at ``level`` (an index of
+        ``thresholds_m``) that ended since the last call (since the start, at the first)."""
+        cols = self.log.columns()
+        start, self._taken = self._taken, len(self.log)
+        at = cols["level"][start:] == level
+        b, i, j = (cols[k][start:][at] for k in ("episode", "flight_a", "flight_b"))
+        return b, i, j
 
     def candidates(self, paths: StepPaths) -> np.ndarray:
         """Slot pairs (episode, i, j) of the step that the grid finds near, shape (k, 3)."""
