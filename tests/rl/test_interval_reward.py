@@ -5,19 +5,18 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 
 from deconflict.errors import InputError
 from deconflict.rl.env import DeconflictParallelEnv
 from deconflict.rl.mdp import DecisionProcess, interval_passes, nearest_airborne_m, nominal_time_s
-from deconflict.rl.network import AttentionActorCritic
 from deconflict.rl.observations import Scales
 from deconflict.rl.rewards import RewardWeights, reward_terms
-from deconflict.rl.train import RolloutRunner, TrainConfig
+from deconflict.rl.train import TrainConfig
 from deconflict.sim import SimConfig, Simulator
 from deconflict.sim.separation import LEVELS
 from deconflict.tactical.detection import IntruderDetector
 from tests.factories import episode, xy_network
+from tests.rl.constant_policy import constant_rollout, env_returns
 
 V = 30.0  # both flights' speed [m/s]
 GAP_S = 5.657  # crossing times apart: closest approach V * GAP_S / sqrt(2) = 120 m
@@ -110,22 +109,11 @@ def test_env_and_training_hook_agree_with_the_interval_reward():
     # holds its speed on a busy no-DCB episode, the returns match flight by flight.
     weights = RewardWeights(nmac_interval=True)
     env = DeconflictParallelEnv(reward=weights, retire_overtime=True)
-    env.reset(seed=4)
-    returns: dict[str, float] = {}
-    while env.agents:
-        acting = list(env.agents)
-        _, rew, _, _, _ = env.step(dict.fromkeys(acting, 1))
-        for name in acting:
-            returns[name] = returns.get(name, 0.0) + rew[name]
-    torch.set_num_threads(1)
-    rolls = {}
-    for w in (weights, RewardWeights()):
-        runner = RolloutRunner(TrainConfig(capacity=None, reward=w))
-        net = AttentionActorCritic(runner.spec.network)
-        with torch.no_grad():
-            net.policy_head.weight.zero_()
-            net.policy_head.bias.copy_(torch.tensor([-1e4, 0.0, -1e4]))  # always hold
-        rolls[w.nmac_interval], _ = runner.run(net, [env.episode], torch.Generator().manual_seed(0))
+    returns, _ = env_returns(env, seed=4, action=1)
+    rolls = {
+        w.nmac_interval: constant_rollout(TrainConfig(capacity=None, reward=w), env.episode, 1)
+        for w in (weights, RewardWeights())
+    }
     names = env.possible_agents
     np.testing.assert_allclose(
         rolls[True].rewards.sum(axis=0), [returns[a] for a in names], rtol=1e-12

@@ -17,6 +17,7 @@ from deconflict.rl.ppo import Batch, PPOConfig, compute_gae, ppo_update
 from deconflict.rl.rewards import RewardWeights
 from deconflict.rl.train import RolloutRunner, TrainConfig, build_pool
 from deconflict.sim.state import pack_airborne
+from tests.rl.constant_policy import constant_rollout, env_returns
 
 
 @pytest.fixture(autouse=True)
@@ -69,22 +70,9 @@ def test_env_and_training_hook_fly_the_same_mdp(retire):
     # Everyone slows down and T = 1.2 × nominal: speed changes, delay and over-time terms.
     weights = RewardWeights(max_time_factor=1.2)
     env = DeconflictParallelEnv(reward=weights, retire_overtime=retire)
-    obs, _ = env.reset(seed=4)
-    returns: dict[str, float] = {}
-    decisions: dict[str, int] = {}
-    while env.agents:
-        acting = list(env.agents)
-        obs, rew, term, trunc, _ = env.step(dict.fromkeys(acting, 0))
-        for name in acting:
-            returns[name] = returns.get(name, 0.0) + rew[name]
-            decisions[name] = decisions.get(name, 0) + 1
+    returns, decisions = env_returns(env, seed=4, action=0)
     cfg = TrainConfig(capacity=None, reward=weights, retire_overtime=retire)
-    runner = RolloutRunner(cfg)
-    net = AttentionActorCritic(runner.spec.network)
-    with torch.no_grad():
-        net.policy_head.weight.zero_()
-        net.policy_head.bias.copy_(torch.tensor([0.0, -1e4, -1e4]))  # always −Δv
-    roll, _ = runner.run(net, [env.episode], torch.Generator().manual_seed(0))
+    roll = constant_rollout(cfg, env.episode, action=0)  # always −Δv
     names = env.possible_agents
     assert roll.terms["time_over"] < 0 and roll.terms["action"] < 0  # T passes, speeds change
     assert roll.valid.sum(axis=0).tolist() == [decisions[a] for a in names]
