@@ -4,6 +4,7 @@ side by side, every bad input, and a tiny mixture run end to end."""
 from __future__ import annotations
 
 import json
+import os
 import re
 from pathlib import Path
 
@@ -22,6 +23,7 @@ from deconflict.rl.mixture import (
     draw_conditions,
     draw_picks,
     load_mixture,
+    mixture_tables,
     moved,
     parse_mixture,
 )
@@ -270,3 +272,21 @@ def test_an_od_condition_draws_days_of_the_scenarios_od_model():
     day = generate_od_schedule(scenario_od_model("dfw-city-v1"), city, np.random.default_rng(child))
     assert len(episode.schedule.flight_id) == len(day.flight_id) > 2000
     assert np.array_equal(episode.schedule.scheduled_departure_s, day.scheduled_departure_s)
+
+
+def test_tables_planned_in_two_processes_are_the_ones_planned_in_one():
+    """Each condition has its own seed, so the worker count does not change a table; a pool
+    large enough is built in two processes, a small one (every test run's) in this one."""
+    from deconflict.rl.tables import PARALLEL_TABLES, table_workers
+
+    conditions = tuple(Condition(name, c, "low") for name in NETWORKS[:2] for c in (3, None))
+    union = side_by_side([load_scenario(name) for name in NETWORKS[:2]])
+    one = mixture_tables(union, conditions, "milp", 11, 2)
+    two = mixture_tables(union, conditions, "milp", 11, 2, workers=2)
+    assert len(one) == len(two) == 8
+    for a, b in zip(one, two, strict=True):
+        assert np.array_equal(a.release_s, b.release_s)
+        for field in ("flight_id", "route", "scheduled_departure_s", "cruise_speed_mps"):
+            assert np.array_equal(getattr(a.schedule, field), getattr(b.schedule, field))
+    assert table_workers(PARALLEL_TABLES - 1) == 1
+    assert table_workers(PARALLEL_TABLES) == min(2, os.cpu_count() or 1)

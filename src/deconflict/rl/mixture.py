@@ -25,7 +25,9 @@ from __future__ import annotations
 import itertools
 import math
 import tomllib
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -39,6 +41,7 @@ from deconflict.demand.schedule import Schedule
 from deconflict.errors import InputError
 from deconflict.sim import Episode
 from deconflict.strategic import StrategicOptions, make_planner
+from deconflict.threads import limit_threads
 
 MIXTURE_KEYS = ("scenario", "capacity", "level", "generator", "weight")
 """Keys of a ``[[condition]]`` entry (``scenario`` is required, the rest have defaults)."""
@@ -141,22 +144,40 @@ def mixture_scenarios(conditions: tuple[Condition, ...]) -> list[str]:
     return list(dict.fromkeys(c.scenario for c in conditions))
 
 
+def _condition_job(job: tuple[Any, Condition, str, np.random.SeedSequence, int]) -> list[Episode]:
+    """:func:`condition_tables` of one job (a worker process's task)."""
+    return condition_tables(*job)
+
+
 def mixture_tables(
     union: NetworkUnion,
     conditions: tuple[Condition, ...],
     dcb_method: str,
     root_seed: int,
     per: int,
+    workers: int = 1,
 ) -> list[Episode]:
     """``per`` tables of every condition, condition after condition, on ``union``'s routes:
-    condition k draws ``SeedSequence(root_seed).spawn(len(conditions))[k].spawn(per)``."""
+    condition k draws ``SeedSequence(root_seed).spawn(len(conditions))[k].spawn(per)``.
+
+    ``workers`` > 1 plans the conditions in that many worker processes: each condition has
+    its own seed, so the tables are the same for any number of workers."""
     parts = mixture_scenarios(conditions)
-    out: list[Episode] = []
     seqs = np.random.SeedSequence(root_seed).spawn(len(conditions))
-    for cond, seq in zip(conditions, seqs, strict=True):
-        k = parts.index(cond.scenario)
-        tables = condition_tables(union.parts[k], cond, dcb_method, seq, per)
-        out.extend(moved(e, union.route_offset[k]) for e in tables)
+    jobs = [
+        (union.parts[parts.index(cond.scenario)], cond, dcb_method, seq, per)
+        for cond, seq in zip(conditions, seqs, strict=True)
+    ]
+    if workers > 1:
+        ctx = get_context("spawn")
+        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=limit_threads) as pool:
+            planned = list(pool.map(_condition_job, jobs))
+    else:
+        planned = [_condition_job(job) for job in jobs]
+    out: list[Episode] = []
+    for cond, tables in zip(conditions, planned, strict=True):
+        offset = union.route_offset[parts.index(cond.scenario)]
+        out.extend(moved(e, offset) for e in tables)
     return out
 
 

@@ -3,6 +3,7 @@ selection set, for one condition or for a mixture (:mod:`deconflict.rl.mixture`)
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 import numpy as np
@@ -72,7 +73,29 @@ def run_tables(cfg: TrainConfig, union: NetworkUnion) -> tuple[list[Episode], li
         caps = cfg.selection_capacity
         return pool, paired_tables(union.network, cfg, cfg.selection_seed, cfg.eval_episodes, caps)
     mix, method = cfg.mixture, cfg.dcb_method
+    with_dcb = sum(c.capacity is not None for c in mix)
+    per, per_selection = cfg.pool_per_condition, cfg.selection_per_condition
     return (
-        mixture_tables(union, mix, method, cfg.seed, cfg.pool_per_condition),
-        mixture_tables(union, mix, method, cfg.selection_seed, cfg.selection_per_condition),
+        mixture_tables(union, mix, method, cfg.seed, per, table_workers(with_dcb * per)),
+        mixture_tables(
+            union,
+            mix,
+            method,
+            cfg.selection_seed,
+            per_selection,
+            table_workers(with_dcb * per_selection),
+        ),
     )
+
+
+PARALLEL_TABLES = 200
+"""A mixture's pool (or selection set) with at least this many tables to plan with DCB is
+built in two worker processes (``marl-wide``'s pool plans 400, in about a minute alone);
+smaller sets are planned in this process, where starting workers would cost more than they
+save."""
+
+
+def table_workers(planned: int) -> int:
+    """Processes that build a mixture's tables when ``planned`` of them need a DCB plan: two
+    when there are at least :data:`PARALLEL_TABLES` and two CPUs, else one."""
+    return min(2, os.cpu_count() or 1) if planned >= PARALLEL_TABLES else 1
