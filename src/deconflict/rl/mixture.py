@@ -24,8 +24,8 @@ from __future__ import annotations
 
 import itertools
 import math
+import signal
 import tomllib
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
@@ -149,6 +149,12 @@ def _condition_job(job: tuple[Any, Condition, str, np.random.SeedSequence, int])
     return condition_tables(*job)
 
 
+def _table_worker() -> None:
+    """A table worker's start: one thread, and Ctrl-C left to the parent, which stops it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    limit_threads()
+
+
 def mixture_tables(
     union: NetworkUnion,
     conditions: tuple[Condition, ...],
@@ -168,10 +174,9 @@ def mixture_tables(
         (union.parts[parts.index(cond.scenario)], cond, dcb_method, seq, per)
         for cond, seq in zip(conditions, seqs, strict=True)
     ]
-    if workers > 1:
-        ctx = get_context("spawn")
-        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=limit_threads) as pool:
-            planned = list(pool.map(_condition_job, jobs))
+    if workers > 1:  # leaving the block (Ctrl-C too) terminates the workers at once
+        with get_context("spawn").Pool(workers, initializer=_table_worker) as pool:
+            planned = pool.map(_condition_job, jobs, chunksize=1)
     else:
         planned = [_condition_job(job) for job in jobs]
     out: list[Episode] = []
