@@ -72,19 +72,15 @@ def run_tables(cfg: TrainConfig, union: NetworkUnion) -> tuple[list[Episode], li
             return pool, build_pool(union.network, cfg, cfg.selection_seed, cfg.eval_episodes)
         caps = cfg.selection_capacity
         return pool, paired_tables(union.network, cfg, cfg.selection_seed, cfg.eval_episodes, caps)
-    mix, method = cfg.mixture, cfg.dcb_method
+    mix = cfg.mixture
     with_dcb = sum(c.capacity is not None for c in mix)
-    per, per_selection = cfg.pool_per_condition, cfg.selection_per_condition
-    return (
-        mixture_tables(union, mix, method, cfg.seed, per, table_workers(with_dcb * per)),
-        mixture_tables(
-            union,
-            mix,
-            method,
-            cfg.selection_seed,
-            per_selection,
-            table_workers(with_dcb * per_selection),
-        ),
+
+    def tables(seed: int, per: int) -> list[Episode]:
+        workers = table_workers(with_dcb * per)
+        return mixture_tables(union, mix, cfg.dcb_method, seed, per, workers)
+
+    return tables(cfg.seed, cfg.pool_per_condition), tables(
+        cfg.selection_seed, cfg.selection_per_condition
     )
 
 
