@@ -8,7 +8,8 @@ import pytest
 
 from deconflict.errors import InputError
 from deconflict.rl.env import DeconflictParallelEnv
-from deconflict.rl.mdp import DecisionProcess, interval_passes, nearest_airborne_m, nominal_time_s
+from deconflict.rl.inputs import nearest_airborne_m
+from deconflict.rl.mdp import DecisionProcess, interval_passes, nominal_time_s
 from deconflict.rl.observations import Scales
 from deconflict.rl.rewards import RewardWeights, reward_terms
 from deconflict.rl.train import TrainConfig

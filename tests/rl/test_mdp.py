@@ -11,12 +11,11 @@ import pytest
 import torch
 
 from deconflict.rl.env import STATE_FEATURES, DeconflictParallelEnv
-from deconflict.rl.mdp import DecisionProcess, nearest_airborne_m, nominal_time_s
+from deconflict.rl.mdp import DecisionProcess, nominal_time_s
 from deconflict.rl.network import AttentionActorCritic, NetworkConfig
 from deconflict.rl.ppo import Batch, PPOConfig, compute_gae, ppo_update
 from deconflict.rl.rewards import RewardWeights
 from deconflict.rl.train import RolloutRunner, TrainConfig, build_pool
-from deconflict.sim.state import pack_airborne
 from tests.rl.constant_policy import constant_rollout, env_returns
 
 
@@ -216,48 +215,3 @@ def test_an_external_ppo_loop_learns_through_the_env():
         assert np.isfinite(list(stats.values())).all()
     assert held[0] == pytest.approx(1 / 3, abs=0.05)  # an untrained policy is uniform
     assert held == sorted(held) and held[-1] > 0.8, held
-
-
-def test_packed_observation_is_every_slots_observation():
-    """The process observes the airborne aircraft packed: the features and the nearest-neighbour
-    distances of every airborne slot are those computed on all slots (zeros and +inf on the
-    others), at every decision of two episodes flown with random actions."""
-    from deconflict.rl.observations import build_features
-    from deconflict.tactical.policy import observe
-
-    runner = RolloutRunner(TrainConfig(capacity=None, pool_size=2))
-    pool = build_pool(runner.network, runner.cfg, seed=1, size=2)
-    batch = runner.simulator.start(pool)
-    process = decision_process(runner, batch.state)
-    rng = np.random.default_rng(1)
-    packed_decisions = 0
-    while not batch.done:
-        if batch.at_decision:
-            state = batch.state
-            decision = process.observe(batch.t_s, state)
-            full = build_features(
-                observe(batch.t_s, state, runner.detector.routes, runner.detector),
-                runner.spec.scales,
-            )
-            air = state.airborne
-            for got, want in zip(
-                (decision.features.own, decision.features.intruders, decision.features.mask),
-                (full.own, full.intruders, full.mask),
-                strict=True,
-            ):
-                np.testing.assert_array_equal(got[air], want[air])
-                assert not got[~air].any()
-            xy = state.xy_m
-            dist = np.hypot(*np.moveaxis(xy[:, :, None] - xy[:, None], -1, 0))
-            pair = air[:, :, None] & air[:, None] & ~np.eye(air.shape[1], dtype=bool)
-            nearest = np.where(pair, dist, np.inf).min(axis=-1)
-            np.testing.assert_array_equal(np.where(air, nearest, np.inf), nearest_airborne_m(state))
-            wide = pack_airborne(state, runner.detector.k_max + 1)  # the decision's own packing
-            np.testing.assert_array_equal(
-                nearest_airborne_m(state, wide), nearest_airborne_m(state)
-            )
-            packed_decisions += decision.slot.shape[1] < air.shape[1]
-            action = process.act(rng.integers(0, 3, state.shape), decision.due, state)
-            batch.apply(action.controls)
-        batch.step()
-    assert packed_decisions > 10

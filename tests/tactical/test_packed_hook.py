@@ -8,6 +8,7 @@ import pytest
 from deconflict.airspace import Network
 from deconflict.experiments.montecarlo import MonteCarloSpec, build_episode, episode_seeds
 from deconflict.methods import make_hook_factory
+from deconflict.rl.model import MarlHook
 from deconflict.sim import Simulator, TrafficState
 from deconflict.sim.state import AIRBORNE, ARRIVED, WAITING, Controls, pack_airborne
 from deconflict.tactical import TacticalOptions
@@ -38,7 +39,7 @@ def test_pack_airborne_keeps_slot_order_and_pads_with_grounded_slots(paper_net: 
 class Checked:
     """Runs a policy hook and checks its controls against the same policy on every slot."""
 
-    def __init__(self, hook: PolicyHook) -> None:
+    def __init__(self, hook: PolicyHook | MarlHook) -> None:
         self.hook, self.decisions, self.packed = hook, 0, 0
 
     def __call__(self, t_s: float, state: TrafficState) -> Controls | None:
@@ -68,13 +69,14 @@ class Checked:
 @pytest.mark.parametrize("method", ["rule", "marl"])
 def test_packed_hook_gives_the_controls_of_every_slot(paper_net: Network, method: str) -> None:
     """Three high-demand episodes with the rule and the shipped policy: at every decision the
-    packed hook's targets and command counts equal the policy's on all 30 slots."""
+    hook's targets and command counts (the rule's packed hook, the learned policy's compiled
+    one) equal the policy's on all 30 slots."""
     spec = MonteCarloSpec(network=paper_net, runs=3)
     seeds = episode_seeds(0, 3)
     episodes = [build_episode(spec, s) for s in seeds]
     factory = make_hook_factory(method, TacticalOptions(), paper_net, spec.sim)
     assert factory is not None
-    hooks = [Checked(h) for h in factory(episodes, seeds) if isinstance(h, PolicyHook)]
+    hooks = [Checked(h) for h in factory(episodes, seeds) if isinstance(h, (PolicyHook, MarlHook))]
     assert len(hooks) == 1
     Simulator(paper_net, spec.sim).run(episodes, hooks)
     assert hooks[0].decisions > 50

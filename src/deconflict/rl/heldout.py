@@ -27,14 +27,13 @@ from deconflict.metrics import episode_table, event_table, flight_table, risk_ra
 from deconflict.metrics.basis import get_basis, resolve_mac_model
 from deconflict.metrics.tables import result_samples
 from deconflict.rl.mixture import condition_tables, mixture_scenarios
-from deconflict.rl.model import MarlPolicy, PolicySpec, load_model
+from deconflict.rl.model import MarlHook, MarlPolicy, PolicySpec, load_model
 from deconflict.rl.network import AttentionActorCritic
 from deconflict.rl.stability import stability
 from deconflict.rl.tables import paired_tables
 from deconflict.rl.train_config import TrainConfig
 from deconflict.sim import Episode, Simulator
 from deconflict.tactical.detection import IntruderDetector
-from deconflict.tactical.policy import PolicyHook
 
 REPORTED = (
     "mac_est_per_100k_fh",
@@ -117,7 +116,7 @@ def _flown(
     detector = IntruderDetector(network, spec.detection, spec.range_m, spec.k_max)
     mac_est = {}
     for name, hooks in (
-        ("marl", [PolicyHook(MarlPolicy(net, spec), detector, network.aircraft, "max")]),
+        ("marl", [MarlHook(MarlPolicy(net, spec), detector, network.aircraft, "max")]),
         ("none", []),
     ):
         result = simulator.run(episodes, hooks)

@@ -16,7 +16,6 @@ from deconflict.sim.simulator import SimConfig
 from deconflict.sim.state import HookFactory
 from deconflict.tactical.detection import IntruderDetector
 from deconflict.tactical.options import TacticalOptions
-from deconflict.tactical.policy import PolicyHookFactory
 
 SHIPPED_MODELS = (
     "marl-wide",
@@ -56,7 +55,7 @@ def build_marl(options: TacticalOptions, network: Network, sim: SimConfig) -> Ho
     """Hook factory of the learned policy (the default shipped one unless ``options.model``)."""
     # torch loads here, not at import: a plain ``simulate`` imports this module (through
     # deconflict.methods) and never builds a learned policy
-    from deconflict.rl.model import MarlPolicy, load_model
+    from deconflict.rl.model import MarlHookFactory, MarlPolicy, load_model
 
     path = resolve_model(options.model)
     net, spec, _ = load_model(path)
@@ -83,4 +82,4 @@ def build_marl(options: TacticalOptions, network: Network, sim: SimConfig) -> Ho
             source=str(path),
         )
     detector = IntruderDetector(network, spec.detection, spec.range_m, spec.k_max)
-    return PolicyHookFactory(MarlPolicy(net, spec), detector, network.aircraft, ceiling="max")
+    return MarlHookFactory(MarlPolicy(net, spec), detector, network.aircraft, ceiling="max")

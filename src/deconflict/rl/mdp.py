@@ -21,11 +21,13 @@ per-episode memory the reward needs: the flights whose maximum flying time T has
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from deconflict.airspace.network import AircraftPerformance
-from deconflict.rl.observations import Features, Scales, build_features
+from deconflict.rl.inputs import AgentInputs, InputBuilder
+from deconflict.rl.observations import Features, Scales
 from deconflict.rl.rewards import RewardWeights, reward_terms, speed_ratio
 from deconflict.sim.batch import RunningBatch
 from deconflict.sim.routes import RouteTable
@@ -35,11 +37,9 @@ from deconflict.sim.state import (
     ARRIVED,
     Controls,
     TrafficState,
-    pack_airborne,
-    unpack_airborne,
 )
 from deconflict.tactical.detection import IntruderDetector
-from deconflict.tactical.policy import Observation, advisory_targets, observe_airborne
+from deconflict.tactical.policy import advisory_targets
 
 
 @dataclass(frozen=True)
@@ -65,17 +65,26 @@ class Outcome:
 class Decision:
     """One decision instant of a batch: what the agents see, and the last actions' outcome."""
 
-    observation: Observation
-    """The tactical observation (positions, intruders) of the airborne aircraft, packed
-    (:func:`~deconflict.sim.state.pack_airborne`): column j is slot ``slot[:, j]``."""
-    slot: np.ndarray
-    """Slot of every column of ``observation``, (batch, width) [int]."""
-    features: Features
-    """Policy inputs of every slot, (batch, n_max, ...): zeros where not airborne."""
+    inputs: AgentInputs
+    """Policy inputs of the airborne aircraft, row-major, and their nearest-neighbour
+    distances (:class:`~deconflict.rl.inputs.AgentInputs`)."""
     due: np.ndarray
     """Agents that act now: airborne, and not retired past T, (batch, n_max) [bool]."""
     outcome: Outcome
     """Reward and ends of the previous decision's actions (meaningless at the first one)."""
+
+    @cached_property
+    def features(self) -> Features:
+        """Policy inputs of every slot, (batch, n_max, ...): zeros where not airborne."""
+        return self.inputs.unpacked()
+
+    def due_features(self) -> Features:
+        """Policy inputs of the due agents, row-major over (row, slot): the network's batch."""
+        f = self.inputs.features
+        pick = self.due[self.inputs.airborne]
+        if pick.all():
+            return f
+        return Features(f.own[pick], f.intruders[pick], f.mask[pick])
 
 
 @dataclass(frozen=True)
@@ -88,28 +97,6 @@ class Action:
     """Where the action changed the commanded speed, (batch, n_max) [bool]."""
 
 
-def nearest_airborne_m(
-    state: TrafficState, packed: tuple[TrafficState, np.ndarray, np.ndarray] | None = None
-) -> np.ndarray:
-    """Distance from every airborne aircraft to the nearest other airborne one, (batch, n);
-    +inf if there is none, and for aircraft not airborne. ``packed``: :func:`pack_airborne`
-    of ``state`` already made (any width), so a decision packs once.
-
-    The safety reward counts every neighbour, not only the observed (detected) ones: an
-    aircraft that slows down into the path of the one behind shares the penalty, so a
-    shared policy cannot buy its own safety by pushing conflicts onto its followers.
-    Computed over the airborne aircraft packed: quadratic in those, not in the day's flights.
-    """
-    packed_state, slot, valid = packed if packed is not None else pack_airborne(state)
-    xy = packed_state.xy_m
-    rel = xy[:, :, None, :] - xy[:, None, :, :]
-    dist = np.hypot(rel[..., 0], rel[..., 1])
-    both = valid[:, :, None] & valid[:, None, :]
-    np.einsum("bii->bi", both)[...] = False
-    nearest = np.where(both, dist, np.inf).min(axis=-1)
-    return unpack_airborne(nearest, slot, valid, state.shape[1], np.inf)
-
-
 def interval_passes(batch: RunningBatch, weights: RewardWeights) -> np.ndarray | None:
     """What :meth:`DecisionProcess.observe` charges besides the instant's distance: with
     ``weights.nmac_interval``, the slots of ``batch`` whose NMAC encounter ended since the last
@@ -119,15 +106,6 @@ def interval_passes(batch: RunningBatch, weights: RewardWeights) -> np.ndarray |
     if not weights.nmac_interval:
         return None
     return batch.ended_encounters(LEVELS.index("nmac"))
-
-
-def unpack_features(packed: Features, slot: np.ndarray, valid: np.ndarray, n_max: int) -> Features:
-    """Features of the ``valid`` packed columns back in their slots, zeros (mask False)
-    elsewhere, (batch, n_max, ...)."""
-    own, intruders, mask = (
-        unpack_airborne(a, slot, valid, n_max) for a in (packed.own, packed.intruders, packed.mask)
-    )
-    return Features(own, intruders, mask)
 
 
 def nominal_time_s(routes: RouteTable, state: TrafficState) -> np.ndarray:
@@ -163,6 +141,7 @@ class DecisionProcess:
                 an agent; it flies on at its last speed), else it pays −1 once and stays one.
         """
         self.detector, self.scales, self.aircraft = detector, scales, aircraft
+        self.inputs = InputBuilder(detector, scales)
         self.weights, self.ceiling, self.retire_overtime = weights, ceiling, retire_overtime
         self.max_time_s = weights.max_time_factor * nominal_s  # (batch, n_max) [s]
         self.overtime = np.zeros(nominal_s.shape, dtype=bool)
@@ -179,21 +158,19 @@ class DecisionProcess:
     ) -> Decision:
         """The decision instant ``t_s``: features, due agents, and the last actions' outcome.
 
-        Detection and features are computed on the airborne aircraft packed
-        (:func:`~deconflict.tactical.policy.observe_airborne`) and put back in their slots:
-        the same values as on every slot, at the cost of the airborne only. ``passed``: the
-        slots whose NMAC encounter ended in the interval just flown
-        (:meth:`~deconflict.sim.batch.RunningBatch.ended_encounters`), charged the NMAC
-        penalty with ``weights.nmac_interval`` (:func:`interval_passes`).
+        Detection, features and nearest-neighbour distances come from one compiled pass over
+        the airborne aircraft (:class:`~deconflict.rl.inputs.InputBuilder`), the numbers of
+        their definitions in array operations (:class:`~deconflict.rl.inputs.NumpyInputs`) at
+        a fraction of their cost. ``passed``: the slots whose NMAC encounter ended in the
+        interval just flown (:meth:`~deconflict.sim.batch.RunningBatch.ended_encounters`),
+        charged the NMAC penalty with ``weights.nmac_interval`` (:func:`interval_passes`).
         """
-        obs, packed, slot, valid = observe_airborne(t_s, state, self.detector)
-        features = unpack_features(build_features(obs, self.scales), slot, valid, state.shape[1])
+        inputs = self.inputs(state)
         # T passes now: the −1 is paid once, at the first decision after it.
         over = state.airborne & ~self.overtime & (t_s - state.depart_s > self.max_time_s)
-        nearest = nearest_airborne_m(state, (packed, slot, valid))
-        outcome = self._outcome(state, nearest, over, passed)
+        outcome = self._outcome(state, inputs.nearest_m, over, passed)
         self.overtime |= over
-        return Decision(obs, slot, features, self.agents(state), outcome)
+        return Decision(inputs, self.agents(state), outcome)
 
     def act(self, actions: np.ndarray, due: np.ndarray, state: TrafficState) -> Action:
         """Commanded speeds of ``actions`` {0: −Δv, 1: hold, 2: +Δv}, (batch, n_max) [int], for

@@ -13,23 +13,36 @@ import dataclasses
 import io
 import pickle
 import re
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
+from deconflict.airspace.network import AircraftPerformance
 from deconflict.errors import InputError
 from deconflict.folders import atomic_write_bytes
+from deconflict.rl.inputs import InputBuilder
 from deconflict.rl.network import AttentionActorCritic, NetworkConfig
 from deconflict.rl.observations import (
     FEATURE_SET,
     INTRUDER_FEATURES,
     OWN_FEATURES,
+    Features,
     Scales,
     build_features,
 )
-from deconflict.tactical.policy import Advisory, Observation
+from deconflict.sim import Episode
+from deconflict.sim.state import Controls, DecisionHook, TrafficState
+from deconflict.tactical.detection import IntruderDetector
+from deconflict.tactical.policy import (
+    Advisory,
+    Observation,
+    PolicyHook,
+    PolicyHookFactory,
+    advisory_targets,
+)
 
 MODEL_FORMAT = "deconflict-marl-model-v1"
 """Format tag of model files."""
@@ -216,11 +229,16 @@ class MarlPolicy:
             return out
         feats = build_features(observation, self.spec.scales)
         due = observation.due
+        out[due] = self.act_inputs(Features(feats.own[due], feats.intruders[due], feats.mask[due]))
+        return out
+
+    def act_inputs(self, features: Features) -> np.ndarray:
+        """Advisories of the aircraft whose inputs are ``features`` (one row each), (m,) [int8]."""
         with torch.no_grad():
             logits = self.net.logits(
-                torch.from_numpy(feats.own[due]),
-                torch.from_numpy(feats.intruders[due]),
-                torch.from_numpy(feats.mask[due]),
+                torch.from_numpy(features.own),
+                torch.from_numpy(features.intruders),
+                torch.from_numpy(features.mask),
             )
             if self.sample:
                 action = torch.multinomial(torch.softmax(logits, -1), 1, generator=self.generator)
@@ -228,5 +246,50 @@ class MarlPolicy:
             else:
                 action = logits.argmax(-1)
         # Actions 0, 1, 2 are exactly Advisory.SLOW_DOWN, HOLD, SPEED_UP.
-        out[due] = action.numpy().astype(np.int8)
-        return out
+        return action.numpy().astype(np.int8)
+
+
+class MarlHook:
+    """The learned policy as a decision hook: the advisories of :class:`PolicyHook` driving a
+    :class:`MarlPolicy` (the same numbers), with the inputs of every airborne aircraft from one
+    compiled pass (:class:`~deconflict.rl.inputs.InputBuilder`) instead of the tactical
+    observation and :func:`~deconflict.rl.observations.build_features`."""
+
+    def __init__(
+        self,
+        policy: MarlPolicy,
+        detector: IntruderDetector,
+        aircraft: AircraftPerformance,
+        ceiling: str = "max",
+    ) -> None:
+        """Args as :class:`PolicyHook`'s; ``detector`` is built with the policy's detection."""
+        PolicyHook(policy, detector, aircraft, ceiling)  # the same checks of the arguments
+        self.policy, self.detector = policy, detector
+        self.aircraft, self.ceiling = aircraft, ceiling
+        self.inputs = InputBuilder(detector, policy.spec.scales)
+
+    def __call__(self, t_s: float, state: TrafficState) -> Controls | None:
+        """Commanded speeds of every airborne aircraft (NaN = keep)."""
+        air = state.airborne
+        if not air.any():
+            return None
+        advisories = np.full(state.shape, Advisory.HOLD, dtype=np.int8)
+        advisories[air] = self.policy.act_inputs(self.inputs(state).features)
+        targets = advisory_targets(
+            advisories, air, state.target_mps, state.cruise_mps, self.aircraft, self.ceiling
+        )
+        return Controls(target_speed_mps=targets)
+
+
+@dataclasses.dataclass(frozen=True)
+class MarlHookFactory(PolicyHookFactory):
+    """A :class:`~deconflict.tactical.policy.PolicyHookFactory` of a :class:`MarlPolicy` that
+    gives each batch one :class:`MarlHook` (the same advisories, from the compiled inputs)."""
+
+    def __call__(
+        self, episodes: Sequence[Episode], seeds: Sequence[np.random.SeedSequence]
+    ) -> list[DecisionHook]:
+        """One hook for the batch."""
+        if not isinstance(self.policy, MarlPolicy):
+            raise TypeError(f"MarlHookFactory needs a MarlPolicy, got {type(self.policy).__name__}")
+        return [MarlHook(self.policy, self.detector, self.aircraft, self.ceiling)]

@@ -80,10 +80,8 @@ class TrainingHook:
         values = np.zeros(valid.size)
         actions_full = np.full(valid.size, 1, dtype=np.int64)
         if valid.any():
-            feats = decision.features
-            own = feats.own.reshape(-1, feats.own.shape[-1])[valid]
-            intr = feats.intruders.reshape(-1, *feats.intruders.shape[-2:])[valid]
-            mask = feats.mask.reshape(-1, feats.mask.shape[-1])[valid]
+            feats = decision.due_features()
+            own, intr, mask = feats.own, feats.intruders, feats.mask
             with torch.no_grad():
                 logits, value = self.net(
                     torch.from_numpy(own), torch.from_numpy(intr), torch.from_numpy(mask)

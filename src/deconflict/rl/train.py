@@ -34,6 +34,7 @@ from deconflict.errors import InputError
 from deconflict.rl.heldout import write_heldout
 from deconflict.rl.mixture import condition_eval_rows, draw_picks, episode_rows
 from deconflict.rl.model import (
+    MarlHook,
     MarlPolicy,
     atomic_torch_save,
     check_finite,
@@ -66,7 +67,6 @@ from deconflict.rl.train_config import CAP_OFFSET, EVAL_COLUMNS, LOWC_WEIGHT, Tr
 from deconflict.rl.train_folder import TIMING_COLUMNS, CsvLog
 from deconflict.rl.warm_start import score_start
 from deconflict.sim import Episode
-from deconflict.tactical.policy import PolicyHook
 
 log = logging.getLogger(__name__)
 
@@ -384,7 +384,7 @@ class Trainer:
         """Greedy policy on the fixed evaluation set: NMAC and LoWC per flight hour, delay
         (a mixture's per-condition rows go to ``eval.csv`` unless ``log`` is False)."""
         net = self.selected
-        hook = PolicyHook(
+        hook = MarlHook(
             MarlPolicy(net, self.spec), self.detector, self.network.aircraft, ceiling="max"
         )
         net.eval()

@@ -163,6 +163,27 @@ class Intruders:
         return self.mask.sum(axis=-1)
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _shared_point(
+    own_pts: np.ndarray, other_pts: np.ndarray, ri: int, rj: int, si: float, sj: float
+) -> tuple[float, float]:
+    """Remaining distances of aircraft i (route ``ri``, at ``si``) and j to their first shared
+    conflict point (the smallest sum of the two), NaN, NaN if they share none."""
+    best, own_d, other_d = np.inf, np.nan, np.nan
+    for p in range(own_pts.shape[2]):  # NaN pads compare False
+        a = own_pts[ri, rj, p] - si
+        c = other_pts[ri, rj, p] - sj
+        if a >= 0.0 and c >= 0.0 and a + c < best:
+            best, own_d, other_d = a + c, a, c
+    return own_d, other_d
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _is_ahead(own_d: float, other_d: float, j: int, i: int) -> bool:
+    """Slot j is ahead of slot i, given :func:`_shared_point`'s distances (False for NaN)."""
+    return own_d - other_d > _TIE_M or (abs(own_d - other_d) <= _TIE_M and j < i)
+
+
 @numba.njit(cache=True, nogil=True)
 def _detect_kernel(
     active: np.ndarray,
@@ -185,7 +206,7 @@ def _detect_kernel(
     (batch, n, n) temporaries: the decision hook runs this for every batch every 5 s.
     """
     batch, n = active.shape
-    k_max, p_max = out_index.shape[2], own_pts.shape[2]
+    k_max = out_index.shape[2]
     for b in range(batch):
         for i in range(n):
             if not active[b, i]:
@@ -197,15 +218,10 @@ def _detect_kernel(
                 d = np.hypot(xy[b, j, 0] - xy[b, i, 0], xy[b, j, 1] - xy[b, i, 1])
                 if d > range_m or (count == k_max and d >= out_dist[b, i, k_max - 1]):
                     continue
-                best, own_d, other_d = np.inf, np.nan, np.nan
-                for p in range(p_max):  # first shared conflict point (NaN pads compare False)
-                    a = own_pts[route[b, i], route[b, j], p] - s[b, i]
-                    c = other_pts[route[b, i], route[b, j], p] - s[b, j]
-                    if a >= 0.0 and c >= 0.0 and a + c < best:
-                        best, own_d, other_d = a + c, a, c
-                if forward and not (
-                    own_d - other_d > _TIE_M or (abs(own_d - other_d) <= _TIE_M and j < i)
-                ):
+                own_d, other_d = _shared_point(
+                    own_pts, other_pts, route[b, i], route[b, j], s[b, i], s[b, j]
+                )
+                if forward and not _is_ahead(own_d, other_d, j, i):
                     continue  # not ahead (NaN: no shared point)
                 pos = min(count, k_max - 1)  # insert into the sorted list, dropping the farthest
                 while pos > 0 and out_dist[b, i, pos - 1] > d:
