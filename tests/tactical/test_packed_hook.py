@@ -39,7 +39,7 @@ def test_pack_airborne_keeps_slot_order_and_pads_with_grounded_slots(paper_net: 
 class Checked:
     """Runs a policy hook and checks its controls against the same policy on every slot."""
 
-    def __init__(self, hook: PolicyHook | MarlHook) -> None:
+    def __init__(self, hook: PolicyHook) -> None:
         self.hook, self.decisions, self.packed = hook, 0, 0
 
     def __call__(self, t_s: float, state: TrafficState) -> Controls | None:
@@ -76,7 +76,8 @@ def test_packed_hook_gives_the_controls_of_every_slot(paper_net: Network, method
     episodes = [build_episode(spec, s) for s in seeds]
     factory = make_hook_factory(method, TacticalOptions(), paper_net, spec.sim)
     assert factory is not None
-    hooks = [Checked(h) for h in factory(episodes, seeds) if isinstance(h, (PolicyHook, MarlHook))]
+    assert method == "rule" or all(isinstance(h, MarlHook) for h in factory(episodes, seeds))
+    hooks = [Checked(h) for h in factory(episodes, seeds) if isinstance(h, PolicyHook)]
     assert len(hooks) == 1
     Simulator(paper_net, spec.sim).run(episodes, hooks)
     assert hooks[0].decisions > 50

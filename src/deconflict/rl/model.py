@@ -249,11 +249,13 @@ class MarlPolicy:
         return action.numpy().astype(np.int8)
 
 
-class MarlHook:
+class MarlHook(PolicyHook):
     """The learned policy as a decision hook: the advisories of :class:`PolicyHook` driving a
     :class:`MarlPolicy` (the same numbers), with the inputs of every airborne aircraft from one
     compiled pass (:class:`~deconflict.rl.inputs.InputBuilder`) instead of the tactical
     observation and :func:`~deconflict.rl.observations.build_features`."""
+
+    policy: MarlPolicy
 
     def __init__(
         self,
@@ -263,9 +265,7 @@ class MarlHook:
         ceiling: str = "max",
     ) -> None:
         """Args as :class:`PolicyHook`'s; ``detector`` is built with the policy's detection."""
-        PolicyHook(policy, detector, aircraft, ceiling)  # the same checks of the arguments
-        self.policy, self.detector = policy, detector
-        self.aircraft, self.ceiling = aircraft, ceiling
+        super().__init__(policy, detector, aircraft, ceiling)
         self.inputs = InputBuilder(detector, policy.spec.scales)
 
     def __call__(self, t_s: float, state: TrafficState) -> Controls | None:
