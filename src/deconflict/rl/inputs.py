@@ -182,7 +182,7 @@ def _leg(cumulative: np.ndarray, n_legs: np.ndarray, r: int, s: float) -> int:
 
 
 @numba.njit(cache=True, nogil=True)
-def _inputs_kernel(  # noqa: PLR0913, PLR0912, PLR0915 - one pass over every array of a decision
+def _inputs_kernel(
     airborne: np.ndarray,
     route: np.ndarray,
     s: np.ndarray,
