@@ -6,6 +6,12 @@ breach, however small, so the summary also gives the largest later value itself 
 resolution of one evaluation: the NMAC/fh that a single NMAC pair-step on the selection
 tables stands for (which the log gives as the smallest non-zero value seen, if any).
 
+The rule reads noisy numbers. On the 54 selection tables of the mixture runs, one fixed
+policy's NMAC/fh moves by a factor of 1.9-9.7 between fresh table sets
+(``docs/data/recorded/wide-mixture/PREREGISTERED-noise.md``), so a break on one run's selection
+tables is not by itself a change of the policy; flying the kept updates
+(``--keep-evaluated``) on more tables tells the two apart.
+
 The collapse these runs show is the *queue episode*: over a few updates most sampled actions
 become slow-downs, aircraft queue at 10 kt and the training NMACs multiply. :func:`queue_episode`
 reads it off the training rows (``action_slow``, ``nmac_per_episode``). Over ten seeds of the

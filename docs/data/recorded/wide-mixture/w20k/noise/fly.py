@@ -4,7 +4,8 @@
 
 CONFIG.json is a run's ``config.json``. Each ROOT draws one table set as the run draws its
 selection set (``mixture_tables``: PER tables of every condition of the run's mixture, MILP DCB
-as the run plans it); ROOT ``selection`` is the run's own selection set. Every MODEL flies every
+as the run plans it); ROOT ``selection`` is the run's own selection set, and ``A+B+...`` the sets
+of roots A, B, ... flown as one (their numbers pooled over all the tables). Every MODEL flies every
 set greedily, as the trainer's selection evaluation flies it (``Trainer.evaluate``). One row per
 (model, set): the pooled NMAC and LoWC pair-steps, flight hours, NMAC/fh and the selection score.
 Rows are appended to OUT.csv as they come, so an interrupted run keeps what it flew.
@@ -42,15 +43,19 @@ def main() -> None:
         for root in roots.split(","):
             t0 = time.perf_counter()
             if root == "selection":
-                seed, size = cfg.selection_seed, cfg.selection_per_condition
+                seeds, size = [cfg.selection_seed], cfg.selection_per_condition
             else:
-                seed, size = int(root), per
+                seeds, size = [int(r) for r in root.split("+")], per
             mix = cfg.mixture or ()
             with_dcb = sum(c.capacity is not None for c in mix)
-            trainer.eval_set = mixture_tables(
-                trainer.runner.union, mix, cfg.dcb_method, seed, size,
-                table_workers(with_dcb * size),
-            )
+            trainer.eval_set = [
+                episode
+                for seed in seeds
+                for episode in mixture_tables(
+                    trainer.runner.union, mix, cfg.dcb_method, seed, size,
+                    table_workers(with_dcb * size),
+                )
+            ]
             plan_s = time.perf_counter() - t0
             for path in models:
                 net, _, extra = load_model(path)
