@@ -7,8 +7,10 @@ selection set (``mixture_tables``: PER tables of every condition of the run's mi
 as the run plans it); ROOT ``selection`` is the run's own selection set, and ``A+B+...`` the sets
 of roots A, B, ... flown as one (their numbers pooled over all the tables). Every MODEL flies every
 set greedily, as the trainer's selection evaluation flies it (``Trainer.evaluate``). One row per
-(model, set): the pooled NMAC and LoWC pair-steps, flight hours, NMAC/fh and the selection score.
-Rows are appended to OUT.csv as they come, so an interrupted run keeps what it flew.
+(model, set): the model's update, the set's tables, what ``Trainer.evaluate`` returns (NMAC/fh and
+LoWC/fh pooled over the set's flight hours, airborne delay, the selection score) and the seconds
+spent planning and flying. Rows are appended to OUT.csv as they come, so an interrupted run
+keeps what it flew.
 """
 
 from __future__ import annotations
@@ -38,6 +40,8 @@ def main() -> None:
     n = len(cfg.mixture or ())
     # a one-table pool: the pool is never flown here, only the trainer's evaluation is used
     small = dataclasses.replace(cfg, pool_size=n, eval_episodes=n * 2)
+    mix = cfg.mixture or ()
+    with_dcb = sum(c.capacity is not None for c in mix)
     with tempfile.TemporaryDirectory() as tmp:
         trainer = Trainer(small, Path(tmp))
         for root in roots.split(","):
@@ -46,8 +50,6 @@ def main() -> None:
                 seeds, size = [cfg.selection_seed], cfg.selection_per_condition
             else:
                 seeds, size = [int(r) for r in root.split("+")], per
-            mix = cfg.mixture or ()
-            with_dcb = sum(c.capacity is not None for c in mix)
             trainer.eval_set = [
                 episode
                 for seed in seeds
