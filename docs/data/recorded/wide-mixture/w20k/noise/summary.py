@@ -102,7 +102,6 @@ def curves(paths: list[Path]) -> pd.DataFrame:
                 **rule(both, "eval_nmac_per_fh", "sel54"),
                 **rule(both, "fresh", "fresh270"),
                 "correlation": both["eval_nmac_per_fh"].corr(both["fresh"]),
-                "fresh270_last20_mean": both["fresh"].iloc[-20:].mean(),
             }
         )
     return pd.DataFrame(rows)
@@ -111,8 +110,8 @@ def curves(paths: list[Path]) -> pd.DataFrame:
 def recheck(paths: list[Path]) -> pd.DataFrame:
     rows = []
     for path in paths:
-        flown = pd.read_csv(path)
-        best, later = (flown.iloc[i] for i in (0, 1))  # flown in that order
+        flown = pd.read_csv(path).sort_values("update")  # the best comes before the later one
+        best, later = flown.iloc[0], flown.iloc[1]
         ratio = later["eval_nmac_per_fh"] / best["eval_nmac_per_fh"]
         rows.append(
             {
@@ -135,16 +134,18 @@ def figure(out: Path, paths: list[Path]) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(len(paths), 1, figsize=(7, 2.2 * len(paths)), sharex=True)
-    for ax, path in zip(list(getattr(axes, "flat", [axes])), paths, strict=True):
+    fig, grid = plt.subplots(
+        len(paths), 1, figsize=(7, 2.2 * len(paths)), sharex=True, squeeze=False
+    )
+    axes = list(grid[:, 0])
+    for ax, path in zip(axes, paths, strict=True):
         seed, both = curve(path)
         ax.plot(both["update"], both["eval_nmac_per_fh"], label="54 selection tables (logged)")
         ax.plot(both["update"], both["fresh"], label="270 fresh tables")
         ax.set_yscale("log")
         ax.set_ylabel(f"seed {seed}\nNMAC/fh")
-    axes_list = list(getattr(axes, "flat", [axes]))
-    axes_list[0].legend(fontsize=8)
-    axes_list[-1].set_xlabel("update")
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("update")
     fig.tight_layout()
     fig.savefig(out, dpi=110)
 
