@@ -290,3 +290,29 @@ def test_tables_planned_in_two_processes_are_the_ones_planned_in_one():
             assert np.array_equal(getattr(a.schedule, field), getattr(b.schedule, field))
     assert table_workers(PARALLEL_TABLES - 1) == 1
     assert table_workers(PARALLEL_TABLES) == min(2, os.cpu_count() or 1)
+
+
+def test_a_dead_table_worker_is_an_error_not_a_wait():
+    """``multiprocessing.Pool.map`` waits for ever when a worker is killed; the table workers
+    raise instead, and their other jobs stop."""
+    from deconflict.rl.mixture import TableWorkerDied, in_table_workers
+
+    assert in_table_workers(abs, [-1, -2, 3], 2) == [1, 2, 3]
+    with pytest.raises(TableWorkerDied, match="worker process planning the mixture's tables"):
+        in_table_workers(os._exit, [3, 3], 2)  # as a kill would end it, with no answer
+
+
+def test_a_dead_table_worker_exits_1_with_one_paragraph(tmp_path, capsys, monkeypatch):
+    import deconflict.rl.mixture as mixture
+    import deconflict.rl.tables as tables
+
+    real = mixture.in_table_workers
+    monkeypatch.setattr(tables, "table_workers", lambda planned: 2)
+    monkeypatch.setattr(mixture, "in_table_workers", lambda fn, jobs, n: real(os._exit, [9], n))
+    path = write(tmp_path, '[[condition]]\nscenario = "merges-v1"\ncapacity = 7\n')
+    args = ["train", "--mixture", str(path), "--episodes", "2", "--episodes-per-update", "2"]
+    args += ["--pool-size", "1", "--eval-episodes", "1", "--no-pipeline"]
+    res = run_cli([*args, "--out", str(tmp_path / "run")], capsys)
+    assert res.code == 1
+    assert "worker process planning the mixture's tables died" in res.err
+    assert "internal error" not in res.err and "Traceback" not in res.err

@@ -19,7 +19,7 @@ from typing import Any
 import typer
 from typer.core import TyperCommand, TyperGroup
 
-from deconflict.errors import InputError
+from deconflict.errors import InputError, WorkerDied
 
 COMMANDS: dict[str, tuple[str, str]] = {
     "demand": (
@@ -157,6 +157,7 @@ def main(argv: Any = None) -> None:
 
     * :class:`InputError` (bad input): one paragraph on stderr, exit 2. Usage errors (unknown
       option, a value of the wrong type) are reported by typer itself, also with exit 2.
+    * :class:`WorkerDied` (a worker process was killed): one paragraph, exit 1.
     * Ctrl-C: one line saying the command was interrupted, exit 130.
     * Anything else (a bug): a short message naming the exception and the file its traceback
       was saved to (:func:`save_traceback`), exit 1.
@@ -166,6 +167,9 @@ def main(argv: Any = None) -> None:
     except InputError as exc:
         _error(escape_markup(str(exc)))
         sys.exit(2)
+    except WorkerDied as exc:  # not a bug: the message says what was lost and what to do
+        _error(escape_markup(str(exc)))
+        sys.exit(CRASH_CODE)
     except KeyboardInterrupt:
         _interrupted()
     except SystemExit as exc:

@@ -26,10 +26,13 @@ import itertools
 import math
 import signal
 import tomllib
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -38,7 +41,7 @@ from deconflict.demand import DEMAND_LEVELS_S, GENERATORS, generate_schedule
 from deconflict.demand.levels import GENERATOR_NAMES, OD_GENERATOR
 from deconflict.demand.od import generate_od_schedule, scenario_od_model, scenario_od_model_path
 from deconflict.demand.schedule import Schedule
-from deconflict.errors import InputError
+from deconflict.errors import InputError, WorkerDied
 from deconflict.sim import Episode
 from deconflict.strategic import StrategicOptions, make_planner
 from deconflict.threads import limit_threads
@@ -155,6 +158,44 @@ def _table_worker() -> None:
     limit_threads()
 
 
+_Job = TypeVar("_Job")
+_Out = TypeVar("_Out")
+
+
+class TableWorkerDied(WorkerDied):
+    """A process planning a mixture's tables ended before its condition was planned."""
+
+
+def in_table_workers(fn: Callable[[_Job], _Out], jobs: Sequence[_Job], workers: int) -> list[_Out]:
+    """``[fn(job) for job in jobs]``, computed in ``workers`` spawned processes, in order.
+
+    A worker that dies (killed, out of memory) raises :class:`TableWorkerDied` instead of
+    leaving the command waiting for an answer that never comes (what ``multiprocessing.Pool``
+    does). Leaving early (Ctrl-C, an error) terminates the workers at once."""
+    pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_table_worker)
+    try:
+        out = list(pool.map(fn, jobs))
+    except BaseException as exc:
+        _terminate(pool)
+        if isinstance(exc, BrokenProcessPool):
+            raise TableWorkerDied(
+                "a worker process planning the mixture's tables died (killed, or out of memory) "
+                "before the tables were ready, so the command stopped. Run it again (a `train` "
+                "run goes on from its folder); free memory first if the system killed it"
+            ) from exc
+        raise
+    pool.shutdown()
+    return out
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    """Stop ``pool``'s workers now: ``shutdown`` alone waits for the jobs they are running
+    (Python 3.14's ``terminate_workers`` does this; until then the executor's process table)."""
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        proc.terminate()
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
 def mixture_tables(
     union: NetworkUnion,
     conditions: tuple[Condition, ...],
@@ -174,9 +215,8 @@ def mixture_tables(
         (union.parts[parts.index(cond.scenario)], cond, dcb_method, seq, per)
         for cond, seq in zip(conditions, seqs, strict=True)
     ]
-    if workers > 1:  # leaving the block (Ctrl-C too) terminates the workers at once
-        with get_context("spawn").Pool(workers, initializer=_table_worker) as pool:
-            planned = pool.map(_condition_job, jobs, chunksize=1)
+    if workers > 1:
+        planned = in_table_workers(_condition_job, jobs, workers)
     else:
         planned = [_condition_job(job) for job in jobs]
     out: list[Episode] = []

@@ -14,6 +14,7 @@ import torch
 
 from deconflict.airspace import Network, load_scenario
 from deconflict.airspace.union import NetworkUnion, side_by_side
+from deconflict.errors import WorkerDied
 from deconflict.metrics import episode_table, event_table, flight_table
 from deconflict.rl.mdp import DecisionProcess, interval_passes, nominal_time_s
 from deconflict.rl.mixture import mixture_scenarios
@@ -88,7 +89,7 @@ class RolloutRunner:
         return roll, _separation_counts(batch.finish(), self.network, self.sim_config)
 
 
-class RolloutWorkerDied(RuntimeError):
+class RolloutWorkerDied(WorkerDied):
     """The second process of a pipelined run ended (killed, out of memory)."""
 
 
