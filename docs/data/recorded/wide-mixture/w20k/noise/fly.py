@@ -9,8 +9,9 @@ of roots A, B, ... flown as one (their numbers pooled over all the tables). Ever
 set greedily, as the trainer's selection evaluation flies it (``Trainer.evaluate``). One row per
 (model, set): the model's update, the set's tables, what ``Trainer.evaluate`` returns (NMAC/fh and
 LoWC/fh pooled over the set's flight hours, airborne delay, the selection score) and the seconds
-spent planning and flying. Rows are appended to OUT.csv as they come, so an interrupted run
-keeps what it flew.
+spent planning and flying. A run with ``--ppo ema_decay`` kept the moving average of its
+weights, and its models fly as its selection flew them (``Trainer.selected``). Rows are appended
+to OUT.csv as they come, so an interrupted run keeps what it flew.
 """
 
 from __future__ import annotations
@@ -61,7 +62,7 @@ def main() -> None:
             plan_s = time.perf_counter() - t0
             for path in models:
                 net, _, extra = load_model(path)
-                trainer.net.load_state_dict(net.state_dict())
+                trainer.selected.load_state_dict(net.state_dict())  # with ema_decay: the average
                 t1 = time.perf_counter()
                 res = trainer.evaluate(log=False)
                 row = {
