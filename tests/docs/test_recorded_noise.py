@@ -4,26 +4,21 @@ kept-update reruns are the recorded runs (their 54-table rule equals ``heldout.j
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
 from types import ModuleType
 
 import pandas as pd
 import pytest
 
+from tests.docs.scripts import load_script
+
 W20K = Path(__file__).resolve().parents[2] / "docs/data/recorded/wide-mixture/w20k"
 NOISE = W20K / "noise"
 
 
 def _summary() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("noise_summary", NOISE / "summary.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["noise_summary"] = module
-    spec.loader.exec_module(module)
-    return module
+    return load_script("noise_summary", NOISE / "summary.py")
 
 
 def _same(computed: pd.DataFrame, saved: Path) -> None:

@@ -25,6 +25,7 @@ from __future__ import annotations
 import re
 import sys
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
@@ -38,8 +39,8 @@ def seed_of(path: str) -> int:
     return int(re.findall(r"s(\d+)", path)[-1])
 
 
-def logged(seed: int) -> pd.DataFrame:
-    log = pd.read_csv(RUNS / f"seed-{seed}" / "log.csv")
+def logged(seed: int, runs: Path = RUNS) -> pd.DataFrame:
+    log = pd.read_csv(runs / f"seed-{seed}" / "log.csv")
     return log.loc[log["eval_nmac_per_fh"].notna(), ["update", "eval_nmac_per_fh"]]
 
 
@@ -69,13 +70,15 @@ def spread(path: Path) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def curve(path: Path) -> tuple[int, pd.DataFrame]:
+def curve(path: Path, runs: Path = RUNS) -> tuple[int, pd.DataFrame]:
+    """A seed's logged selection curve (``runs/seed-N/log.csv``) beside its flight on fresh
+    tables (``path``), update by update."""
     fresh = pd.read_csv(path)
     fresh = pd.DataFrame(
         {"update": fresh["update"].astype(int) - 1, "fresh": fresh["eval_nmac_per_fh"]}
     )
     seed = seed_of(path.name)
-    both = logged(seed).merge(fresh, on="update", how="inner").sort_values("update")
+    both = logged(seed, runs).merge(fresh, on="update", how="inner").sort_values("update")
     return seed, both
 
 
@@ -128,26 +131,34 @@ def recheck(paths: list[Path]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def figure(out: Path, paths: list[Path]) -> None:
+def panels(count: int) -> tuple[Any, list[Any]]:
+    """A figure of ``count`` panels, one above the other, sharing the update axis."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, grid = plt.subplots(
-        len(paths), 1, figsize=(7, 2.2 * len(paths)), sharex=True, squeeze=False
-    )
-    axes = list(grid[:, 0])
+    fig, grid = plt.subplots(count, 1, figsize=(7, 2.2 * count), sharex=True, squeeze=False)
+    return fig, list(grid[:, 0])
+
+
+def save(fig: Any, axes: list[Any], out: Path) -> None:
+    """Legend on the top panel, the update axis on the bottom one, ``out`` written."""
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("update")
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+
+
+def figure(out: Path, paths: list[Path]) -> None:
+    fig, axes = panels(len(paths))
     for ax, path in zip(axes, paths, strict=True):
         seed, both = curve(path)
         ax.plot(both["update"], both["eval_nmac_per_fh"], label="54 selection tables (logged)")
         ax.plot(both["update"], both["fresh"], label="270 fresh tables")
         ax.set_yscale("log")
         ax.set_ylabel(f"seed {seed}\nNMAC/fh")
-    axes[0].legend(fontsize=8)
-    axes[-1].set_xlabel("update")
-    fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    save(fig, axes, out)
 
 
 def main() -> None:
