@@ -1,20 +1,22 @@
-"""Summary of ``PREREGISTERED-entropy.md`` (run in this folder).
+"""A remedy's 20k runs beside the raw recipe's, seed by seed (run in this folder).
 
-    python summary.py table > summary.csv
-    python summary.py figure ../../../../learning-curves/w20k-entropy.png
+    python paired.py table ent > ent/summary.csv      # PREREGISTERED-entropy.md
+    python paired.py table ema > ema/summary.csv      # PREREGISTERED-ema20k.md
+    python paired.py figure ../../../../learning-curves/w20k-remedies.png ent ema
 
-Reads every ``seed-N/`` here (a run with the entropy schedule, without its models), its
-``curve-sN.csv`` (its kept updates flown on the 270 fresh tables of root seed 80000), ``chain.log``
-(the runner's log), and the raw recipe's runs of the same seeds (``../seed-N/`` and
-``../noise/curve-sN.csv``, flown on the same 270 tables).
+A STUDY folder holds every run as ``seed-N/`` (without its models), ``curve-sN.csv`` (its kept
+updates flown on the 270 fresh tables of root seed 80000) and ``chain.log`` (the runner's log).
+The raw recipe's runs of the same seeds are ``seed-N/`` here and ``noise/curve-sN.csv``, flown on
+the same 270 tables.
 
-``table``: one row per seed run, raw recipe beside schedule: the no-collapse rule
-(``rl.stability.stability``) on the run's own 54 selection tables and on the 270 fresh tables,
-the held-out numbers of ``heldout.json`` (10 tables per condition), the mean entropy and
-slow-down share of the last 125 updates, the wall time, and the three pre-registered tests
-(``own_rule``, ``fresh_rule``, ``guard``).
+``table``: one row per seed the study ran, raw (``raw_``) beside the remedy (``STUDY_``): the
+no-collapse rule (``rl.stability.stability``) on the run's own 54 selection tables and on the
+270 fresh tables, the held-out numbers of ``heldout.json`` (10 tables per condition), the mean
+entropy and slow-down share of the last 125 updates, the wall time; whether every training
+column of the remedy's ``log.csv`` equals the raw run's (``same_training``), and the held-out
+guard (no-DCB risk ratio on ``icm-paper-v1`` at high demand at most 0.2).
 
-``figure``: per seed, the raw and the scheduled run's 270-table curves, one panel each.
+``figure``: per seed, the raw and each study's 270-table curves, one panel each.
 """
 
 from __future__ import annotations
@@ -26,8 +28,9 @@ from types import ModuleType
 
 import pandas as pd
 
-HERE = Path(__file__).resolve().parent
-W20K = HERE.parent
+W20K = Path(__file__).resolve().parent
+LABELS = {"ent": "entropy weight 3e-3 falling to 3e-4", "ema": "moving average 0.98 (selection)"}
+"""Legend of each study's curve in the figure."""
 LATE = 125
 """The last updates whose entropy and slow-down share are averaged."""
 GUARD = 0.2
@@ -52,11 +55,20 @@ def late(folder: Path) -> dict[str, float]:
     return {"entropy": log["entropy"].mean(), "slow_share": log["action_slow"].mean()}
 
 
-def seed_row(seed: int, wall: dict[int, float], raw_wall: dict[int, float]) -> dict[str, object]:
+def same_training(folder: Path, seed: int) -> bool:
+    """Whether every training column of ``folder``'s run of ``seed`` is the raw run's."""
+    a = pd.read_csv(folder / f"seed-{seed}" / "log.csv")
+    b = pd.read_csv(W20K / f"seed-{seed}" / "log.csv")
+    cols = [c for c in b.columns if not c.startswith("eval_") and c != "best_score"]
+    return a.shape == b.shape and a[cols].equals(b[cols])
+
+
+def seed_row(study: str, seed: int) -> dict[str, object]:
     row: dict[str, object] = {"seed": seed}
+    here = W20K / study
     for name, folder, curves, walls in (
-        ("raw", W20K, W20K / "noise", raw_wall),
-        ("ent", HERE, HERE, wall),
+        ("raw", W20K, W20K / "noise", runs.walls(W20K / "runs.log")),
+        (study, here, here, runs.walls(here / "chain.log")),
     ):
         held = runs.seed_row(folder / f"seed-{seed}", walls)
         _, both = noise.curve(curves / f"curve-s{seed}.csv", folder)
@@ -79,25 +91,26 @@ def seed_row(seed: int, wall: dict[int, float], raw_wall: dict[int, float]) -> d
             "train_wall_s": held["train_wall_s"],
         }
         row.update({f"{name}_{k}": v for k, v in part.items()})
-    row["guard"] = bool(row["ent_heldout_no_dcb_risk_ratio"] <= GUARD)  # type: ignore[operator]
+    row["same_training"] = same_training(here, seed)
+    row["guard"] = bool(row[f"{study}_heldout_no_dcb_risk_ratio"] <= GUARD)  # type: ignore[operator]
     return row
 
 
-def table() -> pd.DataFrame:
-    wall = runs.walls(HERE / "chain.log")
-    raw_wall = runs.walls(W20K / "runs.log")
-    seeds = sorted(int(p.name.split("-")[1]) for p in HERE.glob("seed-[0-9]"))
-    return pd.DataFrame([seed_row(seed, wall, raw_wall) for seed in seeds])
+def seeds_of(study: str) -> list[int]:
+    return sorted(int(p.name.split("-")[1]) for p in (W20K / study).glob("seed-[0-9]"))
 
 
-def figure(out: Path) -> None:
-    seeds = sorted(int(p.name.split("-")[1]) for p in HERE.glob("seed-[0-9]"))
+def table(study: str) -> pd.DataFrame:
+    return pd.DataFrame([seed_row(study, seed) for seed in seeds_of(study)])
+
+
+def figure(out: Path, studies: list[str]) -> None:
+    seeds = sorted({seed for study in studies for seed in seeds_of(study)})
     fig, axes = noise.panels(len(seeds))
     for ax, seed in zip(axes, seeds, strict=True):
-        for label, folder, curves in (
-            ("constant entropy weight 3e-3", W20K, W20K / "noise"),
-            ("3e-3 falling to 3e-4", HERE, HERE),
-        ):
+        lines = [("raw recipe (constant entropy weight, no average)", W20K, W20K / "noise")]
+        lines += [(LABELS[s], W20K / s, W20K / s) for s in studies if seed in seeds_of(s)]
+        for label, folder, curves in lines:
             _, both = noise.curve(curves / f"curve-s{seed}.csv", folder)
             ax.plot(both["update"], both["fresh"], label=label)
         ax.set_yscale("log")
@@ -109,9 +122,9 @@ def figure(out: Path) -> None:
 def main() -> None:
     what = sys.argv[1]
     if what == "table":
-        table().to_csv(sys.stdout, index=False)
+        table(sys.argv[2]).to_csv(sys.stdout, index=False)
     elif what == "figure":
-        figure(Path(sys.argv[2]))
+        figure(Path(sys.argv[2]), sys.argv[3:])
     else:
         raise SystemExit(f"unknown summary '{what}': use table or figure")
 

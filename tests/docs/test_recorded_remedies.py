@@ -1,0 +1,65 @@
+"""The remedy tests of the 20,000-episode runs (``PREREGISTERED-entropy.md`` and
+``PREREGISTERED-ema20k.md`` in ``wide-mixture/``): each saved summary is what ``w20k/paired.py``
+computes from the saved runs and flights, each run is its pre-registered command, its own
+54-table rule is ``heldout.json``'s, and a moving average leaves training as it was."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from types import ModuleType
+
+import pandas as pd
+import pytest
+
+from tests.docs.scripts import load_script
+
+W20K = Path(__file__).resolve().parents[2] / "docs/data/recorded/wide-mixture/w20k"
+REMEDY = {"ent": ("ent_coef_final", 3e-4), "ema": ("ema_decay", 0.98)}
+"""Each study's one PPO option beyond the raw recipe, and its value."""
+RUNS = [(s, int(p.name.split("-")[1])) for s in REMEDY for p in (W20K / s).glob("seed-[0-9]")]
+
+
+def _paired() -> ModuleType:
+    return load_script("w20k_paired", W20K / "paired.py")
+
+
+@pytest.mark.parametrize("study", sorted({s for s, _ in RUNS}))
+def test_saved_summary_is_recomputed_from_the_saved_runs(study: str) -> None:
+    pd.testing.assert_frame_equal(
+        _paired().table(study).reset_index(drop=True),
+        pd.read_csv(W20K / study / "summary.csv"),
+        check_dtype=False,
+        rtol=1e-12,
+    )
+
+
+@pytest.mark.parametrize(("study", "seed"), sorted(RUNS))
+def test_each_run_is_the_registered_command_and_its_rule_is_heldouts(study: str, seed: int) -> None:
+    option, value = REMEDY[study]
+    train = json.loads((W20K / study / f"seed-{seed}" / "config.json").read_text())["train"]
+    raw = json.loads((W20K / f"seed-{seed}" / "config.json").read_text())["train"]
+    assert train["ppo"][option] == pytest.approx(value)
+    assert train["keep_evaluated"] is True
+    assert {k for k in train.keys() | raw.keys() if train.get(k) != raw.get(k)} == {
+        "ppo",
+        "keep_evaluated",
+    }
+    assert {k for k in train["ppo"] if train["ppo"][k] != raw["ppo"].get(k)} == {option}
+    row = pd.read_csv(W20K / study / "summary.csv").set_index("seed").loc[seed]
+    assert bool(row["same_training"]) is (study == "ema")  # an average changes only selection
+    s = json.loads((W20K / study / f"seed-{seed}" / "heldout.json").read_text())["stability"]
+    assert row[f"{study}_sel54_ratio"] == pytest.approx(s["ratio_after_best"], rel=1e-12)
+    assert bool(row[f"{study}_sel54_keeps_rule"]) is (not s["collapsed"])
+    fresh = pd.read_csv(W20K / study / f"curve-s{seed}.csv")
+    assert len(fresh) == s["evaluations"] and (fresh["tables"] == 270).all()
+    assert (fresh["root"].astype(str) == "80000").all()
+
+
+def test_the_entropy_weight_falls_to_a_tenth_over_the_run() -> None:
+    seeds = [seed for study, seed in RUNS if study == "ent"]
+    assert seeds, "no saved entropy-schedule runs"
+    for seed in seeds:
+        log = pd.read_csv(W20K / "ent" / f"seed-{seed}" / "log.csv")
+        assert log["ent_coef"].iloc[0] == pytest.approx(3e-3)
+        assert log["ent_coef"].iloc[-1] == pytest.approx(3e-4)
