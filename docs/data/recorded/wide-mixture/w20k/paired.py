@@ -11,10 +11,11 @@ the same 270 tables.
 
 ``table``: one row per seed the study ran, raw (``raw_``) beside the remedy (``STUDY_``): the
 no-collapse rule (``rl.stability.stability``) on the run's own 54 selection tables and on the
-270 fresh tables, the held-out numbers of ``heldout.json`` (10 tables per condition), the mean
-entropy and slow-down share of the last 125 updates, the wall time; whether every training
-column of the remedy's ``log.csv`` equals the raw run's (``same_training``), and the held-out
-guard (no-DCB risk ratio on ``icm-paper-v1`` at high demand at most 0.2).
+270 fresh tables, the fresh NMAC/fh of the update ``best.pt`` holds (``chosen_fresh270``), the
+held-out numbers of ``heldout.json`` (10 tables per condition), the mean entropy and slow-down
+share of the last 125 updates, the wall time; whether every training column of the remedy's
+``log.csv`` equals the raw run's (``same_training``), and the held-out guard (no-DCB risk ratio
+on ``icm-paper-v1`` at high demand at most 0.2).
 
 ``figure``: per seed, the raw and each study's 270-table curves, one panel each.
 """
@@ -78,6 +79,10 @@ def seed_row(study: str, seed: int) -> dict[str, object]:
             **{k: sel[f"sel54_{k}"] for k in ("best_nmac_per_fh", "best_at_update")},
             "sel54_ratio": sel["sel54_ratio_after_best"],
             "sel54_keeps_rule": sel["sel54_keeps_rule"],
+            # best.pt (chosen on the 54 tables) flown on the 270 fresh ones
+            "chosen_fresh270": float(
+                both.loc[both["update"] == sel["sel54_best_at_update"], "fresh"].iloc[0]
+            ),
             "fresh270_best": fresh["fresh270_best_nmac_per_fh"],
             "fresh270_best_at_update": fresh["fresh270_best_at_update"],
             "fresh270_max_after_at_update": fresh["fresh270_max_after_at_update"],
