@@ -83,7 +83,9 @@ class PPOConfig:
     (gym's ``NormalizeReward``), so the value targets keep one scale as the policy changes."""
     ent_coef_final: float | None = None
     """Entropy weight of the last update: the weight falls linearly from ``ent_coef`` at
-    update 0 (None = constant ``ent_coef``)."""
+    update 0 (None = constant ``ent_coef``). On the 20,000-episode mixture recipe, falling to
+    3e-4 hardly sharpened the late policy (0.45 nats against 0.51) and did not stop its late
+    changes (``PREREGISTERED-entropy.md``; ``docs/commands/train.md``)."""
     value_warmup: int = 0
     """Updates at the start of a run that fit only the value head (and the value's encoder
     with ``separate_critic``), leaving the policy and the layers it shares with the value as
@@ -101,8 +103,10 @@ class PPOConfig:
     ``best.pt`` and ``--keep-evaluated`` keep the average; rollouts, ``last.pt`` and the
     checkpoint's network are the trained weights. Tested on 5 seeds of the capped command
     against the swings of the selection evaluations: 0.9 (about 10 updates) leaves them as they
-    were, and 0.98 (about 50) steadies them but picks policies less safe held out
-    (``docs/commands/train.md``)."""
+    were, and 0.98 (about 50) steadies them but picks policies less safe held out. On the
+    20,000-episode mixture recipe 0.98 removes the late rises on fresh tables, but the average
+    lags the trained weights and the policies it picks are less safe (``PREREGISTERED-ema20k.md``;
+    ``docs/commands/train.md``)."""
 
     def __post_init__(self) -> None:
         for name, allowed in PPO_RANGES.items():

@@ -113,11 +113,15 @@ def figure(out: Path, studies: list[str]) -> None:
     seeds = sorted({seed for study in studies for seed in seeds_of(study)})
     fig, axes = noise.panels(len(seeds))
     for ax, seed in zip(axes, seeds, strict=True):
-        lines = [("raw recipe (constant entropy weight, no average)", W20K, W20K / "noise")]
-        lines += [(LABELS[s], W20K / s, W20K / s) for s in studies if seed in seeds_of(s)]
-        for label, folder, curves in lines:
+        lines = [("raw recipe (constant entropy weight, no average)", W20K, W20K / "noise", 0)]
+        lines += [
+            (LABELS[s], W20K / s, W20K / s, k + 1)
+            for k, s in enumerate(studies)
+            if seed in seeds_of(s)
+        ]
+        for label, folder, curves, colour in lines:  # one colour per study in every panel
             _, both = noise.curve(curves / f"curve-s{seed}.csv", folder)
-            ax.plot(both["update"], both["fresh"], label=label)
+            ax.plot(both["update"], both["fresh"], label=label, color=f"C{colour}")
         ax.set_yscale("log")
         ax.set_ylabel(f"seed {seed}\nNMAC/fh")
     axes[0].set_title("Greedy NMAC/fh on the same 270 fresh tables (root seed 80000)", fontsize=9)
