@@ -5,20 +5,20 @@ kept-update reruns are the recorded runs (their 54-table rule equals ``heldout.j
 from __future__ import annotations
 
 import json
+import runpy
 from pathlib import Path
-from types import ModuleType
+from types import SimpleNamespace
 
 import pandas as pd
 import pytest
-
-from tests.docs.scripts import load_script
 
 W20K = Path(__file__).resolve().parents[2] / "docs/data/recorded/wide-mixture/w20k"
 NOISE = W20K / "noise"
 
 
-def _summary() -> ModuleType:
-    return load_script("noise_summary", NOISE / "summary.py")
+def _summary() -> SimpleNamespace:
+    """The study's script as a namespace (it is not a package; ``main`` does not run)."""
+    return SimpleNamespace(**runpy.run_path(str(NOISE / "summary.py")))
 
 
 def _same(computed: pd.DataFrame, saved: Path) -> None:

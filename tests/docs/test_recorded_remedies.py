@@ -6,13 +6,12 @@ computes from the saved runs and flights, each run is its pre-registered command
 from __future__ import annotations
 
 import json
+import runpy
 from pathlib import Path
-from types import ModuleType
+from types import SimpleNamespace
 
 import pandas as pd
 import pytest
-
-from tests.docs.scripts import load_script
 
 W20K = Path(__file__).resolve().parents[2] / "docs/data/recorded/wide-mixture/w20k"
 REMEDY = {"ent": ("ent_coef_final", 3e-4), "ema": ("ema_decay", 0.98)}
@@ -20,8 +19,9 @@ REMEDY = {"ent": ("ent_coef_final", 3e-4), "ema": ("ema_decay", 0.98)}
 RUNS = [(s, int(p.name.split("-")[1])) for s in REMEDY for p in (W20K / s).glob("seed-[0-9]")]
 
 
-def _paired() -> ModuleType:
-    return load_script("w20k_paired", W20K / "paired.py")
+def _paired() -> SimpleNamespace:
+    """The study's script as a namespace (it is not a package; ``main`` does not run)."""
+    return SimpleNamespace(**runpy.run_path(str(W20K / "paired.py")))
 
 
 @pytest.mark.parametrize("study", sorted({s for s, _ in RUNS}))
