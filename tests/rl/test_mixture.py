@@ -316,3 +316,7 @@ def test_a_dead_table_worker_exits_1_with_one_paragraph(tmp_path, capsys, monkey
     assert res.code == 1
     assert "worker process planning the mixture's tables died" in res.err
     assert "internal error" not in res.err and "Traceback" not in res.err
+    monkeypatch.setattr(mixture, "in_table_workers", real)  # as the message says: run it again
+    again = run_cli([*args, "--out", str(tmp_path / "run")], capsys)
+    assert again.code == 0, again.err
+    assert (tmp_path / "run" / "best.pt").exists()

@@ -22,10 +22,10 @@ on ``icm-paper-v1`` at high demand at most 0.2).
 
 from __future__ import annotations
 
-import importlib.util
+import runpy
 import sys
 from pathlib import Path
-from types import ModuleType
+from types import SimpleNamespace
 
 import pandas as pd
 
@@ -38,17 +38,9 @@ GUARD = 0.2
 """Largest held-out no-DCB risk ratio on ``icm-paper-v1`` at high demand the guard allows."""
 
 
-def _load(name: str, path: Path) -> ModuleType:
-    spec = importlib.util.spec_from_file_location(name, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-runs = _load("w20k_summary", W20K / "summary.py")
-noise = _load("noise_summary", W20K / "noise" / "summary.py")
+# the two summaries this one builds on (scripts, not a package; their ``main`` does not run)
+runs = SimpleNamespace(**runpy.run_path(str(W20K / "summary.py")))
+noise = SimpleNamespace(**runpy.run_path(str(W20K / "noise" / "summary.py")))
 
 
 def late(folder: Path) -> dict[str, float]:
