@@ -19,6 +19,12 @@ REMEDY = {"ent": ("ent_coef_final", 3e-4), "ema": ("ema_decay", 0.98)}
 RUNS = [(s, int(p.name.split("-")[1])) for s in REMEDY for p in (W20K / s).glob("seed-[0-9]")]
 
 
+def test_every_study_has_its_saved_runs() -> None:
+    """So that the parametrized tests below never pass by having nothing to check."""
+    assert {s for s, _ in RUNS} == set(REMEDY)
+    assert sorted(seed for s, seed in RUNS if s == "ema") == [0, 1, 2, 3]  # seed 4 was not run
+
+
 def _paired() -> SimpleNamespace:
     """The study's script as a namespace (it is not a package; ``main`` does not run)."""
     return SimpleNamespace(**runpy.run_path(str(W20K / "paired.py")))
