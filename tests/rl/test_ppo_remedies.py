@@ -1,5 +1,5 @@
 """The PPO diagnostics on a hand-built batch, and each remedy's code path: KL early stop,
-advantage and reward normalisation, value-loss clipping, the entropy schedule."""
+advantage and reward normalisation, value-loss clipping, the entropy schedule, the adaptive step size."""
 
 from __future__ import annotations
 
@@ -18,7 +18,9 @@ from deconflict.rl.ppo import (
     RunningMeanStd,
     batch_diagnostics,
     discounted_returns,
+    adapt_lr_scale,
     entropy_coef,
+    kl_target,
     normalize_advantages,
     ppo_update,
     scale_rewards,
@@ -295,4 +297,67 @@ def test_with_ema_selection_flies_and_best_pt_keeps_the_average_and_a_resume_res
     rest.train()
     assert rest.ema is not None
     assert all(torch.equal(rest.ema.state_dict()[k], v) for k, v in average.items())
+    assert (tmp_path / "a" / "log.csv").read_bytes() == (tmp_path / "b" / "log.csv").read_bytes()
+
+
+def test_the_kl_target_falls_log_linearly_and_the_step_factor_follows_the_measured_kl():
+    assert kl_target(PPOConfig(), 5, 10) is None  # off by default
+    assert kl_target(PPOConfig(kl_adapt=1e-3), 7, 10) == 1e-3
+    cfg = PPOConfig(kl_adapt=1e-3, kl_adapt_final=1e-5)
+    assert kl_target(cfg, 0, 11) == pytest.approx(1e-3)
+    assert kl_target(cfg, 5, 11) == pytest.approx(1e-4)  # half-way in log
+    assert kl_target(cfg, 10, 11) == pytest.approx(1e-5)
+    assert adapt_lr_scale(0.5, 2.1e-3, 1e-3) == pytest.approx(0.5 / 1.5)
+    assert adapt_lr_scale(0.5, 2.0e-3, 1e-3) == 0.5  # within [target / 2, 2 target]: kept
+    assert adapt_lr_scale(0.5, 0.5e-3, 1e-3) == 0.5
+    assert adapt_lr_scale(0.5, 0.4e-3, 1e-3) == pytest.approx(0.75)
+    assert adapt_lr_scale(0.9, 0.0, 1e-3) == 1.0  # never above the base step size
+
+
+def test_kl_adapt_is_range_checked_needs_its_start_and_old_configs_do_not_show_it():
+    from deconflict.cli.train_parse import parse_overrides
+    from deconflict.rl.train_config import TrainConfig
+
+    for bad in (0.0, -1e-3, 11.0):
+        with pytest.raises(InputError, match="kl_adapt"):
+            PPOConfig(kl_adapt=bad)
+    with pytest.raises(InputError, match="set kl_adapt too"):
+        PPOConfig(kl_adapt_final=1e-5)
+    assert parse_overrides(PPOConfig, ["kl_adapt=1e-3"], "--ppo") == {"kl_adapt": 1e-3}
+    assert not {"kl_adapt", "kl_adapt_final"} & TrainConfig().to_json()["ppo"].keys()
+    cfg = TrainConfig(ppo=PPOConfig(kl_adapt=1e-3, kl_adapt_final=1e-5))
+    assert cfg.to_json()["ppo"]["kl_adapt_final"] == 1e-5
+    assert TrainConfig.from_json(cfg.to_json()) == cfg
+
+
+def test_with_kl_adapt_each_update_steps_at_its_logged_rate_and_a_resume_is_exact(tmp_path):
+    from deconflict.rl.train import TrainConfig, Trainer
+
+    # a target far under what a step of 1e-2 gives: the factor must fall every update
+    cfg = TrainConfig(
+        capacity=None,
+        episodes=8,
+        episodes_per_update=2,
+        pool_size=2,
+        eval_every=1,
+        eval_episodes=1,
+        heldout_episodes=0,
+        pipeline=False,
+        ppo=PPOConfig(learning_rate=1e-2, anneal_lr=True, kl_adapt=1e-9, kl_adapt_final=1e-10),
+    )
+    (tmp_path / "a").mkdir()
+    straight = Trainer(cfg, tmp_path / "a")
+    rows: list[dict[str, Any]] = []
+    straight.train(rows.append)
+    scale = 1.0
+    for row in rows:
+        u = row["update"]
+        assert row["kl_target"] == pytest.approx(kl_target(cfg.ppo, u, cfg.updates))
+        assert row["lr_scale"] == pytest.approx(scale)
+        assert row["learning_rate"] == pytest.approx(1e-2 * scale * (1 - u / cfg.updates))
+        scale = adapt_lr_scale(scale, row["approx_kl"], row["kl_target"])
+    assert rows[-1]["lr_scale"] < 1.0 and straight.lr_scale == pytest.approx(scale)
+    _, rest = resumed_after_first_update(cfg, tmp_path / "b")
+    rest.train()
+    assert rest.lr_scale == straight.lr_scale
     assert (tmp_path / "a" / "log.csv").read_bytes() == (tmp_path / "b" / "log.csv").read_bytes()

@@ -171,7 +171,9 @@ def train(
             "clip_coef in (0, 10], ent_coef in [0, 10], vf_coef in [0, 100], update_epochs in "
             "[1, 1000], minibatch_size >= 1, max_grad_norm > 0, target_kl in (0, 10] or none, "
             "ent_coef_final in [0, 10] or none, value_warmup (updates) >= 0, ema_decay in "
-            "[0, 1) (selection flies a moving average of the weights); norm_adv, "
+            "[0, 1) (selection flies a moving average of the weights), kl_adapt and kl_adapt_final "
+            "in (0, 10] or none (an adaptive step size aiming at that approximate KL per "
+            "update, falling log-linearly to kl_adapt_final); norm_adv, "
             "norm_reward, clip_vloss, separate_critic and anneal_lr are true or false."
         ),
     ] = None,

@@ -5,7 +5,8 @@ Phases, as in CleanRL's ``ppo.py``: *rollout* (in :mod:`deconflict.rl.train`), *
 :func:`batch_diagnostics`: what a collapse looks like). Every agent-decision is one sample;
 agents of all episodes share the network. The standard remedies are options of
 :class:`PPOConfig`: a KL target, advantage normalisation, value-loss clipping, reward
-scaling (:func:`scale_rewards`) and an entropy schedule (:func:`entropy_coef`).
+scaling (:func:`scale_rewards`), an entropy schedule (:func:`entropy_coef`) and an
+adaptive step size (:func:`kl_target`, :func:`adapt_lr_scale`).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import torch
 from torch import nn
 
 from deconflict.checks import Range
+from deconflict.errors import InputError
 from deconflict.rl.network import AttentionActorCritic
 
 PPO_RANGES: dict[str, Range] = {
@@ -33,9 +35,15 @@ PPO_RANGES: dict[str, Range] = {
     "ent_coef_final": Range(0, 10),
     "value_warmup": Range(0, 1_000_000),
     "ema_decay": Range(0, 1, hi_open=True),
+    "kl_adapt": Range(0, 10, lo_open=True),
+    "kl_adapt_final": Range(0, 10, lo_open=True),
 }
-"""Allowed value of each numeric :class:`PPOConfig` field (``target_kl`` and
-``ent_coef_final`` may also be None)."""
+"""Allowed value of each numeric :class:`PPOConfig` field (``target_kl``,
+``ent_coef_final``, ``kl_adapt`` and ``kl_adapt_final`` may also be None)."""
+
+KL_ADAPT_FACTOR = 1.5
+"""Step of the adaptive step size: divided by this after an update whose approximate KL passed
+twice its target, multiplied by it (up to 1) after one that stayed under half of it."""
 
 ACTION_NAMES = ("slow", "hold", "fast")
 """Log names of the actions {−Δv, hold, +Δv}, in action-index order."""
@@ -108,9 +116,23 @@ class PPOConfig:
     lags the trained weights and the policies it picks are less safe (``PREREGISTERED-ema20k.md``;
     ``docs/commands/train.md``)."""
 
+    kl_adapt: float | None = None
+    """Adaptive step size: the approximate KL that an update should reach at update 0. After
+    each update the step size's factor (at most 1, so the step is never above
+    ``learning_rate``, annealed with ``anneal_lr``) is divided by :data:`KL_ADAPT_FACTOR` when
+    the update's approximate KL passed twice the target, and multiplied by it when the KL stayed
+    under half of it (None = off)."""
+    kl_adapt_final: float | None = None
+    """The ``kl_adapt`` target of the last update: the target falls log-linearly from
+    ``kl_adapt`` at update 0 (None = constant ``kl_adapt``)."""
+
     def __post_init__(self) -> None:
         for name, allowed in PPO_RANGES.items():
             allowed.check(f"--ppo {name}", getattr(self, name))
+        if self.kl_adapt_final is not None and self.kl_adapt is None:
+            raise InputError(
+                "--ppo kl_adapt_final is the end of the kl_adapt schedule: set kl_adapt too"
+            )
 
 
 def entropy_coef(cfg: PPOConfig, update: int, updates: int) -> float:
@@ -119,6 +141,28 @@ def entropy_coef(cfg: PPOConfig, update: int, updates: int) -> float:
     if cfg.ent_coef_final is None:
         return cfg.ent_coef
     return cfg.ent_coef + (cfg.ent_coef_final - cfg.ent_coef) * update / max(updates - 1, 1)
+
+
+def kl_target(cfg: PPOConfig, update: int, updates: int) -> float | None:
+    """Approximate-KL target of update ``update`` of ``updates`` with ``kl_adapt`` (None when
+    off): ``kl_adapt``, or its log-linear schedule to ``kl_adapt_final``."""
+    if cfg.kl_adapt is None:
+        return None
+    if cfg.kl_adapt_final is None:
+        return cfg.kl_adapt
+    frac = update / max(updates - 1, 1)
+    return float(cfg.kl_adapt * (cfg.kl_adapt_final / cfg.kl_adapt) ** frac)
+
+
+def adapt_lr_scale(scale: float, approx_kl: float, target: float) -> float:
+    """The step-size factor after an update whose approximate KL was ``approx_kl`` against
+    ``target``: smaller by :data:`KL_ADAPT_FACTOR` above twice the target, larger by it (at most
+    1) under half of it, else unchanged."""
+    if approx_kl > 2.0 * target:
+        return scale / KL_ADAPT_FACTOR
+    if approx_kl < 0.5 * target:
+        return min(1.0, scale * KL_ADAPT_FACTOR)
+    return scale
 
 
 @dataclass

@@ -45,9 +45,11 @@ from deconflict.rl.network import AttentionActorCritic
 from deconflict.rl.ppo import (
     Batch,
     RunningMeanStd,
+    adapt_lr_scale,
     batch_diagnostics,
     compute_gae,
     entropy_coef,
+    kl_target,
     ppo_update,
     scale_rewards,
     update_ema,
@@ -120,6 +122,8 @@ class Trainer:
         )
         self.rng = np.random.default_rng(np.random.SeedSequence(cfg.seed).spawn(3)[0])
         self.torch_gen = torch.Generator().manual_seed(cfg.seed + 1)
+        self.lr_scale = 1.0
+        """``--ppo kl_adapt``: the factor of the next update's step size."""
         self.pool, self.eval_set = run_tables(cfg, self.runner.union)
         self.weights = np.array([c.weight for c in cfg.mixture or ()])
         """Mixture runs: the weight of each condition."""
@@ -159,6 +163,7 @@ class Trainer:
             "optimizer": self.optimizer.state_dict(),
             "rng": json.dumps(self.rng.bit_generator.state),
             "torch_gen": self.torch_gen.get_state(),
+            "lr_scale": self.lr_scale,
             "reward_rms": torch.tensor(
                 [self.reward_rms.count, self.reward_rms.mean, self.reward_rms.var],
                 dtype=torch.float64,
@@ -200,6 +205,7 @@ class Trainer:
             self.optimizer.load_state_dict(data["optimizer"])
             self.rng.bit_generator.state = json.loads(data["rng"])
             self.torch_gen.set_state(data["torch_gen"])
+            self.lr_scale = float(data.get("lr_scale", 1.0))  # checkpoints before kl_adapt: 1
             if "reward_rms" in data:  # checkpoints before the option: never used
                 count, mean, var = (float(x) for x in data["reward_rms"])
                 self.reward_rms = RunningMeanStd(count, mean, var)
@@ -346,8 +352,12 @@ class Trainer:
             returns=torch.from_numpy(ret[v]).float(),
             values=torch.from_numpy(roll.values[v]).float(),
         )
-        if ppo.anneal_lr:  # a function of the update number only, so resume stays exact
-            lr = ppo.learning_rate * (1.0 - self.update / self.cfg.updates)
+        if ppo.anneal_lr or ppo.kl_adapt is not None:
+            # the annealed step: a function of the update number only, so resume stays exact;
+            # with kl_adapt times its factor, which the checkpoint keeps
+            lr = ppo.learning_rate * self.lr_scale
+            if ppo.anneal_lr:
+                lr *= 1.0 - self.update / self.cfg.updates
             for group in self.optimizer.param_groups:
                 group["lr"] = lr
         ent_coef = entropy_coef(ppo, self.update, self.cfg.updates)
@@ -356,6 +366,11 @@ class Trainer:
         stats = ppo_update(self.net, self.optimizer, batch, ppo, self.torch_gen, ent_coef, warm)
         if self.ema is not None:
             update_ema(self.ema, self.net, ppo.ema_decay)
+        target = kl_target(ppo, self.update, self.cfg.updates)
+        adapt = {}
+        if target is not None:  # the step size of the next update
+            adapt = {"kl_target": target, "learning_rate": lr, "lr_scale": self.lr_scale}
+            self.lr_scale = adapt_lr_scale(self.lr_scale, stats["approx_kl"], target)
         wall = time.perf_counter() - t0
         row = {
             "update": self.update,
@@ -372,6 +387,7 @@ class Trainer:
             **diagnostics,
             "ent_coef": ent_coef,
             "reward_scale": reward_scale,
+            **adapt,
             "rollout_s": t_roll,
             "wall_s": wall,
             "episodes_per_s": n_ep / wall,
