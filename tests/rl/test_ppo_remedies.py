@@ -1,5 +1,6 @@
 """The PPO diagnostics on a hand-built batch, and each remedy's code path: KL early stop,
-advantage and reward normalisation, value-loss clipping, the entropy schedule, the adaptive step size."""
+advantage and reward normalisation, value-loss clipping, the entropy schedule, the moving
+average, the adaptive step size."""
 
 from __future__ import annotations
 
@@ -16,9 +17,9 @@ from deconflict.rl.ppo import (
     Batch,
     PPOConfig,
     RunningMeanStd,
+    adapt_lr_scale,
     batch_diagnostics,
     discounted_returns,
-    adapt_lr_scale,
     entropy_coef,
     kl_target,
     normalize_advantages,
@@ -28,6 +29,23 @@ from deconflict.rl.ppo import (
 from tests.factories import resumed_after_first_update
 
 torch.set_num_threads(1)
+
+
+def tiny_run(ppo: PPOConfig, episodes: int) -> Any:
+    """A run of two-episode updates on a pool of two tables, evaluated after every update."""
+    from deconflict.rl.train import TrainConfig
+
+    return TrainConfig(
+        capacity=None,
+        episodes=episodes,
+        episodes_per_update=2,
+        pool_size=2,
+        eval_every=1,
+        eval_episodes=1,
+        heldout_episodes=0,
+        pipeline=False,
+        ppo=ppo,
+    )
 
 
 def hand_batch(**fields: torch.Tensor) -> Batch:
@@ -260,19 +278,9 @@ def test_with_ema_selection_flies_and_best_pt_keeps_the_average_and_a_resume_res
     tmp_path,
 ):
     from deconflict.rl.model import load_model
-    from deconflict.rl.train import TrainConfig, Trainer
+    from deconflict.rl.train import Trainer
 
-    cfg = TrainConfig(
-        capacity=None,
-        episodes=6,
-        episodes_per_update=2,
-        pool_size=2,
-        eval_every=1,
-        eval_episodes=1,
-        heldout_episodes=0,
-        pipeline=False,
-        ppo=PPOConfig(ema_decay=0.5, learning_rate=1e-2),
-    )
+    cfg = tiny_run(PPOConfig(ema_decay=0.5, learning_rate=1e-2), episodes=6)
     (tmp_path / "a").mkdir()
     straight = Trainer(cfg, tmp_path / "a")
     seen: list[tuple[float, dict[str, torch.Tensor]]] = []
@@ -331,20 +339,11 @@ def test_kl_adapt_is_range_checked_needs_its_start_and_old_configs_do_not_show_i
 
 
 def test_with_kl_adapt_each_update_steps_at_its_logged_rate_and_a_resume_is_exact(tmp_path):
-    from deconflict.rl.train import TrainConfig, Trainer
+    from deconflict.rl.train import Trainer
 
     # a target far under what a step of 1e-2 gives: the factor must fall every update
-    cfg = TrainConfig(
-        capacity=None,
-        episodes=8,
-        episodes_per_update=2,
-        pool_size=2,
-        eval_every=1,
-        eval_episodes=1,
-        heldout_episodes=0,
-        pipeline=False,
-        ppo=PPOConfig(learning_rate=1e-2, anneal_lr=True, kl_adapt=1e-9, kl_adapt_final=1e-10),
-    )
+    ppo = PPOConfig(learning_rate=1e-2, anneal_lr=True, kl_adapt=1e-9, kl_adapt_final=1e-10)
+    cfg = tiny_run(ppo, episodes=8)
     (tmp_path / "a").mkdir()
     straight = Trainer(cfg, tmp_path / "a")
     rows: list[dict[str, Any]] = []
