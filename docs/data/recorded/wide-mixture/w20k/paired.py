@@ -3,6 +3,7 @@
     python paired.py table ent > ent/summary.csv      # PREREGISTERED-entropy.md
     python paired.py table ema > ema/summary.csv      # PREREGISTERED-ema20k.md
     python paired.py figure ../../../../learning-curves/w20k-remedies.png ent ema
+    python paired.py table kl > kl/summary.csv        # PREREGISTERED-kl.md
 
 A STUDY folder holds every run as ``seed-N/`` (without its models), ``curve-sN.csv`` (its kept
 updates flown on the 270 fresh tables of root seed 80000) and ``chain.log`` (the runner's log).
@@ -30,7 +31,11 @@ from types import SimpleNamespace
 import pandas as pd
 
 W20K = Path(__file__).resolve().parent
-LABELS = {"ent": "entropy weight 3e-3 falling to 3e-4", "ema": "moving average 0.98 (selection)"}
+LABELS = {
+    "ent": "entropy weight 3e-3 falling to 3e-4",
+    "ema": "moving average 0.98 (selection)",
+    "kl": "adaptive step size, KL target 1.5e-3 falling to 1.5e-5",
+}
 """Legend of each study's curve in the figure."""
 LATE = 125
 """The last updates whose entropy and slow-down share are averaged."""
