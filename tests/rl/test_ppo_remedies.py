@@ -1,6 +1,6 @@
 """The PPO diagnostics on a hand-built batch, and each remedy's code path: KL early stop,
 advantage and reward normalisation, value-loss clipping, the entropy schedule, the moving
-average, the adaptive step size."""
+average, the adaptive step size, the annealed clip range."""
 
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ from deconflict.rl.ppo import (
     RunningMeanStd,
     adapt_lr_scale,
     batch_diagnostics,
+    clip_range,
     discounted_returns,
     entropy_coef,
     kl_target,
@@ -360,3 +361,30 @@ def test_with_kl_adapt_each_update_steps_at_its_logged_rate_and_a_resume_is_exac
     rest.train()
     assert rest.lr_scale == straight.lr_scale
     assert (tmp_path / "a" / "log.csv").read_bytes() == (tmp_path / "b" / "log.csv").read_bytes()
+
+
+def test_the_annealed_clip_range_falls_linearly_and_each_update_uses_it(tmp_path, monkeypatch):
+    import deconflict.rl.train as train_module
+    from deconflict.rl.train import Trainer
+    from deconflict.rl.train_config import TrainConfig
+
+    assert clip_range(PPOConfig(), 3, 4) == 0.2
+    cfg = PPOConfig(anneal_clip=True, clip_coef=0.2)
+    assert [clip_range(cfg, u, 4) for u in range(4)] == pytest.approx([0.2, 0.15, 0.1, 0.05])
+    assert "anneal_clip" not in TrainConfig().to_json()["ppo"]
+    run = tiny_run(PPOConfig(anneal_clip=True, learning_rate=1e-2), episodes=8)
+    assert TrainConfig.from_json(run.to_json()) == run
+    seen: list[float] = []
+    real = train_module.ppo_update
+
+    def spy(net, optimizer, batch, step_cfg, *rest):  # type: ignore[no-untyped-def]
+        seen.append(step_cfg.clip_coef)
+        return real(net, optimizer, batch, step_cfg, *rest)
+
+    (tmp_path / "a").mkdir()
+    trainer = Trainer(run, tmp_path / "a")
+    rows: list[dict[str, Any]] = []
+    monkeypatch.setattr(train_module, "ppo_update", spy)
+    trainer.train(rows.append)
+    assert seen == pytest.approx([0.2, 0.15, 0.1, 0.05])
+    assert [r["clip_coef"] for r in rows] == pytest.approx(seen)

@@ -174,7 +174,8 @@ def train(
             "[0, 1) (selection flies a moving average of the weights), kl_adapt and kl_adapt_final "
             "in (0, 10] or none (an adaptive step size aiming at that approximate KL per "
             "update, falling log-linearly to kl_adapt_final); norm_adv, "
-            "norm_reward, clip_vloss, separate_critic and anneal_lr are true or false."
+            "norm_reward, clip_vloss, separate_critic, anneal_lr and anneal_clip (the clip range "
+            "falls linearly to 0 over the run) are true or false."
         ),
     ] = None,
     pipeline: Annotated[

@@ -116,6 +116,11 @@ class PPOConfig:
     lags the trained weights and the policies it picks are less safe (``PREREGISTERED-ema20k.md``;
     ``docs/commands/train.md``)."""
 
+    anneal_clip: bool = False
+    """Decay the clip range linearly to 0 over the run, as ``anneal_lr`` decays the step size
+    (the PPO paper's Atari recipe, ε = 0.1 × α): above a few per cent of the starting step size
+    an update's KL is set by the clip range, not by the step size, so annealing the step size
+    alone leaves the updates as large until the last twentieth of a run."""
     kl_adapt: float | None = None
     """Adaptive step size: the approximate KL that an update should reach at update 0. After
     each update the step size's factor (at most 1, so the step is never above
@@ -141,6 +146,14 @@ def entropy_coef(cfg: PPOConfig, update: int, updates: int) -> float:
     if cfg.ent_coef_final is None:
         return cfg.ent_coef
     return cfg.ent_coef + (cfg.ent_coef_final - cfg.ent_coef) * update / max(updates - 1, 1)
+
+
+def clip_range(cfg: PPOConfig, update: int, updates: int) -> float:
+    """Clip range of update ``update`` of ``updates``: ``clip_coef``, or with ``anneal_clip``
+    ``clip_coef · (1 − update / updates)`` (a function of the update number only)."""
+    if not cfg.anneal_clip:
+        return cfg.clip_coef
+    return cfg.clip_coef * (1.0 - update / updates)
 
 
 def kl_target(cfg: PPOConfig, update: int, updates: int) -> float | None:

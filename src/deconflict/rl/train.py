@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import dataclasses
 import json
 import logging
 import multiprocessing as mp
@@ -47,6 +48,7 @@ from deconflict.rl.ppo import (
     RunningMeanStd,
     adapt_lr_scale,
     batch_diagnostics,
+    clip_range,
     compute_gae,
     entropy_coef,
     kl_target,
@@ -363,13 +365,17 @@ class Trainer:
         ent_coef = entropy_coef(ppo, self.update, self.cfg.updates)
         diagnostics = batch_diagnostics(batch)
         warm = self.update < ppo.value_warmup
-        stats = ppo_update(self.net, self.optimizer, batch, ppo, self.torch_gen, ent_coef, warm)
+        clip = clip_range(ppo, self.update, self.cfg.updates)
+        step_cfg = dataclasses.replace(ppo, clip_coef=clip) if ppo.anneal_clip else ppo
+        stats = ppo_update(
+            self.net, self.optimizer, batch, step_cfg, self.torch_gen, ent_coef, warm
+        )
         if self.ema is not None:
             update_ema(self.ema, self.net, ppo.ema_decay)
         target = kl_target(ppo, self.update, self.cfg.updates)
-        adapt = {}
+        adapt: dict[str, float] = {"clip_coef": clip} if ppo.anneal_clip else {}
         if target is not None:  # the step size of the next update
-            adapt = {"kl_target": target, "learning_rate": lr, "lr_scale": self.lr_scale}
+            adapt.update(kl_target=target, learning_rate=lr, lr_scale=self.lr_scale)
             self.lr_scale = adapt_lr_scale(self.lr_scale, stats["approx_kl"], target)
         wall = time.perf_counter() - t0
         row = {

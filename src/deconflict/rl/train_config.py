@@ -60,8 +60,9 @@ OPTIONAL_SELECTION = ("selection_capacity", "selection_count", "selection_cap", 
 MIXTURE_REPLACES = ("scenario", "capacity", "level", "heldout_capacity")
 """Fields a mixture's conditions replace (left at their defaults, and out of its config)."""
 
-KL_ADAPT = ("kl_adapt", "kl_adapt_final")
-"""PPO options a run without them leaves out of its ``config.json`` (read as before them)."""
+STEP_OPTIONS = ("anneal_clip", "kl_adapt", "kl_adapt_final")
+"""Step-size PPO options a run without them leaves out of its ``config.json`` (read as before
+them)."""
 
 
 @dataclass(frozen=True)
@@ -237,7 +238,7 @@ class TrainConfig:
         for name in OPTIONAL_SELECTION:
             if data[name] == _OPTIONAL[name]:  # runs without them read as before the options
                 del data[name]
-        for name in ("value_warmup", "separate_critic", "ema_decay", *KL_ADAPT):
+        for name in ("value_warmup", "separate_critic", "ema_decay", *STEP_OPTIONS):
             if not getattr(self.ppo, name):  # runs without them read as before them
                 del data["ppo"][name]
         if not self.reward.nmac_interval:  # runs without it read as before the option
