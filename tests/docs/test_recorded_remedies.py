@@ -1,7 +1,8 @@
-"""The remedy tests of the 20,000-episode runs (``PREREGISTERED-entropy.md`` and
-``PREREGISTERED-ema20k.md`` in ``wide-mixture/``): each saved summary is what ``w20k/paired.py``
-computes from the saved runs and flights, each run is its pre-registered command, its own
-54-table rule is ``heldout.json``'s, and a moving average leaves training as it was."""
+"""The remedy tests of the 20,000-episode runs (``PREREGISTERED-entropy.md``,
+``PREREGISTERED-ema20k.md`` and ``PREREGISTERED-kl.md`` in ``wide-mixture/``): each saved summary is
+what ``w20k/paired.py`` computes from the saved runs and flights, each run is its pre-registered
+command, its own 54-table rule is ``heldout.json``'s, a moving average leaves training as it was,
+and the adaptive step size followed its documented rule."""
 
 from __future__ import annotations
 
@@ -14,8 +15,12 @@ import pandas as pd
 import pytest
 
 W20K = Path(__file__).resolve().parents[2] / "docs/data/recorded/wide-mixture/w20k"
-REMEDY = {"ent": ("ent_coef_final", 3e-4), "ema": ("ema_decay", 0.98)}
-"""Each study's one PPO option beyond the raw recipe, and its value."""
+REMEDY = {
+    "ent": {"ent_coef_final": 3e-4},
+    "ema": {"ema_decay": 0.98},
+    "kl": {"kl_adapt": 1.5e-3, "kl_adapt_final": 1.5e-5},
+}
+"""Each study's PPO options beyond the raw recipe, and their values."""
 RUNS = [(s, int(p.name.split("-")[1])) for s in REMEDY for p in (W20K / s).glob("seed-[0-9]")]
 
 
@@ -23,6 +28,7 @@ def test_every_study_has_its_saved_runs() -> None:
     """So that the parametrized tests below never pass by having nothing to check."""
     assert {s for s, _ in RUNS} == set(REMEDY)
     assert sorted(seed for s, seed in RUNS if s == "ema") == [0, 1, 2, 3]  # seed 4 was not run
+    assert sorted(seed for s, seed in RUNS if s == "kl") == [0]  # seed 0 decided
 
 
 def _paired() -> SimpleNamespace:
@@ -42,16 +48,17 @@ def test_saved_summary_is_recomputed_from_the_saved_runs(study: str) -> None:
 
 @pytest.mark.parametrize(("study", "seed"), sorted(RUNS))
 def test_each_run_is_the_registered_command_and_its_rule_is_heldouts(study: str, seed: int) -> None:
-    option, value = REMEDY[study]
+    options = REMEDY[study]
     train = json.loads((W20K / study / f"seed-{seed}" / "config.json").read_text())["train"]
     raw = json.loads((W20K / f"seed-{seed}" / "config.json").read_text())["train"]
-    assert train["ppo"][option] == pytest.approx(value)
+    for option, value in options.items():
+        assert train["ppo"][option] == pytest.approx(value)
     assert train["keep_evaluated"] is True
     assert {k for k in train.keys() | raw.keys() if train.get(k) != raw.get(k)} == {
         "ppo",
         "keep_evaluated",
     }
-    assert {k for k in train["ppo"] if train["ppo"][k] != raw["ppo"].get(k)} == {option}
+    assert {k for k in train["ppo"] if train["ppo"][k] != raw["ppo"].get(k)} == set(options)
     row = pd.read_csv(W20K / study / "summary.csv").set_index("seed").loc[seed]
     assert bool(row["same_training"]) is (study == "ema")  # an average changes only selection
     s = json.loads((W20K / study / f"seed-{seed}" / "heldout.json").read_text())["stability"]
@@ -69,3 +76,22 @@ def test_the_entropy_weight_falls_to_a_tenth_over_the_run() -> None:
         log = pd.read_csv(W20K / "ent" / f"seed-{seed}" / "log.csv")
         assert log["ent_coef"].iloc[0] == pytest.approx(3e-3)
         assert log["ent_coef"].iloc[-1] == pytest.approx(3e-4)
+
+
+def test_the_adaptive_step_size_followed_its_rule_in_every_update() -> None:
+    from deconflict.rl.ppo import PPOConfig, adapt_lr_scale, kl_target
+
+    seeds = [seed for study, seed in RUNS if study == "kl"]
+    for seed in seeds:
+        log = pd.read_csv(W20K / "kl" / f"seed-{seed}" / "log.csv")
+        cfg = PPOConfig(**REMEDY["kl"])
+        updates = len(log)
+        scale = 1.0
+        for row in log.itertuples():
+            assert row.kl_target == pytest.approx(kl_target(cfg, row.update, updates), rel=1e-12)
+            assert row.lr_scale == pytest.approx(scale, rel=1e-12)
+            assert row.learning_rate == pytest.approx(
+                1e-4 * scale * (1 - row.update / updates), rel=1e-12
+            )
+            scale = adapt_lr_scale(scale, row.approx_kl, row.kl_target)
+        assert log["lr_scale"].min() < 0.05  # it did cut the step size (to 0.04)
