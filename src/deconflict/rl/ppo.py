@@ -126,7 +126,10 @@ class PPOConfig:
     each update the step size's factor (at most 1, so the step is never above
     ``learning_rate``, annealed with ``anneal_lr``) is divided by :data:`KL_ADAPT_FACTOR` when
     the update's approximate KL passed twice the target, and multiplied by it when the KL stayed
-    under half of it (None = off)."""
+    under half of it (None = off). On the 20,000-episode mixture recipe, a target falling from
+    1.5e-3 to 1.5e-5 cut the factor to 0.04 by a quarter of the run and the policy stopped
+    learning at 30–58 NMAC/fh: above a few per cent of the step size the clip range, not the step
+    size, sets an update's KL (``PREREGISTERED-kl.md``; ``docs/commands/train.md``)."""
     kl_adapt_final: float | None = None
     """The ``kl_adapt`` target of the last update: the target falls log-linearly from
     ``kl_adapt`` at update 0 (None = constant ``kl_adapt``)."""
