@@ -118,9 +118,9 @@ class PPOConfig:
 
     anneal_clip: bool = False
     """Decay the clip range linearly to 0 over the run, as ``anneal_lr`` decays the step size
-    (the PPO paper's Atari recipe, ε = 0.1 × α): above a few per cent of the starting step size
-    an update's KL is set by the clip range, not by the step size, so annealing the step size
-    alone leaves the updates as large until the last twentieth of a run."""
+    (the PPO paper's Atari recipe, ε = 0.1 × α). Above a few per cent of its starting value an
+    update's KL hardly depends on the step size, so annealing the step size alone leaves the
+    updates as large until the last twentieth of a run."""
     kl_adapt: float | None = None
     """Adaptive step size: the approximate KL that an update should reach at update 0. After
     each update the step size's factor (at most 1, so the step is never above
@@ -128,8 +128,8 @@ class PPOConfig:
     the update's approximate KL passed twice the target, and multiplied by it when the KL stayed
     under half of it (None = off). On the 20,000-episode mixture recipe, a target falling from
     1.5e-3 to 1.5e-5 cut the factor to 0.04 by a quarter of the run and the policy stopped
-    learning at 30–58 NMAC/fh: above a few per cent of the step size the clip range, not the step
-    size, sets an update's KL (``PREREGISTERED-kl.md``; ``docs/commands/train.md``)."""
+    learning at 30–58 NMAC/fh: above a few per cent of its starting value, an update's KL hardly
+    depends on the step size (``PREREGISTERED-kl.md``; ``docs/commands/train.md``)."""
     kl_adapt_final: float | None = None
     """The ``kl_adapt`` target of the last update: the target falls log-linearly from
     ``kl_adapt`` at update 0 (None = constant ``kl_adapt``)."""
