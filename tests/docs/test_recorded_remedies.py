@@ -1,8 +1,10 @@
 """The remedy tests of the 20,000-episode runs (``PREREGISTERED-entropy.md``,
-``PREREGISTERED-ema20k.md`` and ``PREREGISTERED-kl.md`` in ``wide-mixture/``): each saved summary is
+``PREREGISTERED-ema20k.md``, ``PREREGISTERED-kl.md`` and ``PREREGISTERED-clip.md`` in
+``wide-mixture/``): each saved summary is
 what ``w20k/paired.py`` computes from the saved runs and flights, each run is its pre-registered
 command, its own 54-table rule is ``heldout.json``'s, a moving average leaves training as it was,
-and the adaptive step size followed its documented rule."""
+the adaptive step size and the clip range followed their documented rules, and the clip runs'
+recorded outcome is their summary's."""
 
 from __future__ import annotations
 
@@ -19,6 +21,7 @@ REMEDY = {
     "ent": {"ent_coef_final": 3e-4},
     "ema": {"ema_decay": 0.98},
     "kl": {"kl_adapt": 1.5e-3, "kl_adapt_final": 1.5e-5},
+    "clip": {"anneal_clip": True},
 }
 """Each study's PPO options beyond the raw recipe, and their values."""
 RUNS = [(s, int(p.name.split("-")[1])) for s in REMEDY for p in (W20K / s).glob("seed-[0-9]")]
@@ -29,6 +32,7 @@ def test_every_study_has_its_saved_runs() -> None:
     assert {s for s, _ in RUNS} == set(REMEDY)
     assert sorted(seed for s, seed in RUNS if s == "ema") == [0, 1, 2, 3]  # seed 4 was not run
     assert sorted(seed for s, seed in RUNS if s == "kl") == [0]  # seed 0 decided
+    assert sorted(seed for s, seed in RUNS if s == "clip") == [0, 2]  # the others not run
 
 
 def _paired() -> SimpleNamespace:
@@ -95,3 +99,17 @@ def test_the_adaptive_step_size_followed_its_rule_in_every_update() -> None:
             )
             scale = adapt_lr_scale(scale, row.approx_kl, row.kl_target)
         assert log["lr_scale"].min() < 0.05  # it did cut the step size (to 0.04)
+
+
+def test_the_clip_runs_annealed_the_clip_range_and_their_outcome_is_the_summarys() -> None:
+    from deconflict.rl.ppo import PPOConfig, clip_range
+
+    summary = pd.read_csv(W20K / "clip" / "summary.csv").set_index("seed")
+    for seed in summary.index:
+        log = pd.read_csv(W20K / "clip" / f"seed-{seed}" / "log.csv")
+        expected = [clip_range(PPOConfig(anneal_clip=True), u, len(log)) for u in log["update"]]
+        assert log["clip_coef"].tolist() == pytest.approx(expected, rel=1e-12)
+    # PREREGISTERED-clip.md: tests 1 and 2 hold, the guard's best.pt clause (1.5x raw) fails
+    assert summary["clip_sel54_keeps_rule"].all() and summary["clip_fresh270_keeps_rule"].all()
+    assert (summary["clip_heldout_no_dcb_risk_ratio"] <= 0.2).all()
+    assert (summary["clip_chosen_fresh270"] > 1.5 * summary["raw_chosen_fresh270"]).all()

@@ -120,7 +120,10 @@ class PPOConfig:
     """Decay the clip range linearly to 0 over the run, as ``anneal_lr`` decays the step size
     (the PPO paper's Atari recipe, ε = 0.1 × α). Above a few per cent of its starting value an
     update's KL hardly depends on the step size, so annealing the step size alone leaves the
-    updates as large until the last twentieth of a run."""
+    updates as large until the last twentieth of a run. On the 20,000-episode mixture recipe
+    (seeds 0 and 2) it keeps the no-collapse rule on the own and on fresh tables, but the policy
+    stops improving at 3–4× the raw runs' NMAC/fh (``PREREGISTERED-clip.md``;
+    ``docs/commands/train.md``)."""
     kl_adapt: float | None = None
     """Adaptive step size: the approximate KL that an update should reach at update 0. After
     each update the step size's factor (at most 1, so the step is never above

@@ -4,6 +4,8 @@
     python paired.py table ema > ema/summary.csv      # PREREGISTERED-ema20k.md
     python paired.py figure ../../../../learning-curves/w20k-remedies.png ent ema
     python paired.py table kl > kl/summary.csv        # PREREGISTERED-kl.md
+    python paired.py table clip > clip/summary.csv    # PREREGISTERED-clip.md
+    python paired.py figure ../../../../learning-curves/w20k-step.png kl clip
 
 A STUDY folder holds every run as ``seed-N/`` (without its models), ``curve-sN.csv`` (its kept
 updates flown on the 270 fresh tables of root seed 80000) and ``chain.log`` (the runner's log).
@@ -35,6 +37,7 @@ LABELS = {
     "ent": "entropy weight 3e-3 falling to 3e-4",
     "ema": "moving average 0.98 (selection)",
     "kl": "adaptive step size, KL target 1.5e-3 falling to 1.5e-5",
+    "clip": "clip range 0.2 annealed to 0 with the step size",
 }
 """Legend of each study's curve in the figure."""
 LATE = 125
