@@ -5,8 +5,9 @@ Phases, as in CleanRL's ``ppo.py``: *rollout* (in :mod:`deconflict.rl.train`), *
 :func:`batch_diagnostics`: what a collapse looks like). Every agent-decision is one sample;
 agents of all episodes share the network. The standard remedies are options of
 :class:`PPOConfig`: a KL target, advantage normalisation, value-loss clipping, reward
-scaling (:func:`scale_rewards`), an entropy schedule (:func:`entropy_coef`) and an
-adaptive step size (:func:`kl_target`, :func:`adapt_lr_scale`).
+scaling (:func:`scale_rewards`), an entropy schedule (:func:`entropy_coef`), an annealed
+clip range (:func:`clip_range`) and an adaptive step size (:func:`kl_target`,
+:func:`adapt_lr_scale`).
 """
 
 from __future__ import annotations
