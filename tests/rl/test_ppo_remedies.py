@@ -26,6 +26,7 @@ from deconflict.rl.ppo import (
     normalize_advantages,
     ppo_update,
     scale_rewards,
+    step_size,
 )
 from tests.factories import resumed_after_first_update
 
@@ -321,6 +322,9 @@ def test_the_kl_target_falls_log_linearly_and_the_step_factor_follows_the_measur
     assert adapt_lr_scale(0.5, 0.5e-3, 1e-3) == 0.5
     assert adapt_lr_scale(0.5, 0.4e-3, 1e-3) == pytest.approx(0.75)
     assert adapt_lr_scale(0.9, 0.0, 1e-3) == 1.0  # never above the base step size
+    assert step_size(PPOConfig(learning_rate=1e-4), 5, 10, 0.5) == pytest.approx(5e-5)
+    annealed = PPOConfig(learning_rate=1e-4, anneal_lr=True)
+    assert step_size(annealed, 5, 10, 0.5) == pytest.approx(2.5e-5)
 
 
 def test_kl_adapt_is_range_checked_needs_its_start_and_old_configs_do_not_show_it():

@@ -155,6 +155,15 @@ def entropy_coef(cfg: PPOConfig, update: int, updates: int) -> float:
     return cfg.ent_coef + (cfg.ent_coef_final - cfg.ent_coef) * update / max(updates - 1, 1)
 
 
+def step_size(cfg: PPOConfig, update: int, updates: int, scale: float = 1.0) -> float:
+    """Adam step size of update ``update`` of ``updates``: ``learning_rate`` times ``scale``
+    (``kl_adapt``'s factor), times ``1 − update / updates`` with ``anneal_lr``."""
+    lr = cfg.learning_rate * scale
+    if cfg.anneal_lr:
+        lr *= 1.0 - update / updates
+    return lr
+
+
 def clip_range(cfg: PPOConfig, update: int, updates: int) -> float:
     """Clip range of update ``update`` of ``updates``: ``clip_coef``, or with ``anneal_clip``
     ``clip_coef · (1 − update / updates)`` (a function of the update number only)."""

@@ -54,6 +54,7 @@ from deconflict.rl.ppo import (
     kl_target,
     ppo_update,
     scale_rewards,
+    step_size,
     update_ema,
 )
 from deconflict.rl.rewards import REWARD_TERMS
@@ -354,12 +355,10 @@ class Trainer:
             returns=torch.from_numpy(ret[v]).float(),
             values=torch.from_numpy(roll.values[v]).float(),
         )
+        # a function of the update number and kl_adapt's factor (which the checkpoint keeps),
+        # so a resume stays exact
+        lr = step_size(ppo, self.update, self.cfg.updates, self.lr_scale)
         if ppo.anneal_lr or ppo.kl_adapt is not None:
-            # the annealed step: a function of the update number only, so resume stays exact;
-            # with kl_adapt times its factor, which the checkpoint keeps
-            lr = ppo.learning_rate * self.lr_scale
-            if ppo.anneal_lr:
-                lr *= 1.0 - self.update / self.cfg.updates
             for group in self.optimizer.param_groups:
                 group["lr"] = lr
         ent_coef = entropy_coef(ppo, self.update, self.cfg.updates)
