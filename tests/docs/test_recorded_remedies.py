@@ -113,3 +113,5 @@ def test_the_clip_runs_annealed_the_clip_range_and_their_outcome_is_the_summarys
     assert summary["clip_sel54_keeps_rule"].all() and summary["clip_fresh270_keeps_rule"].all()
     assert (summary["clip_heldout_no_dcb_risk_ratio"] <= 0.2).all()
     assert (summary["clip_chosen_fresh270"] > 1.5 * summary["raw_chosen_fresh270"]).all()
+    assert summary["guard_no_dcb"].all() and not summary["guard_best_pt"].any()
+    assert not summary["guard"].any()  # the column says what the note says: the guard fails

@@ -17,8 +17,10 @@ no-collapse rule (``rl.stability.stability``) on the run's own 54 selection tabl
 270 fresh tables, the fresh NMAC/fh of the update ``best.pt`` holds (``chosen_fresh270``), the
 held-out numbers of ``heldout.json`` (10 tables per condition), the mean entropy and slow-down
 share of the last 125 updates, the wall time; whether every training column of the remedy's
-``log.csv`` equals the raw run's (``same_training``), and the held-out guard (no-DCB risk ratio
-on ``icm-paper-v1`` at high demand at most 0.2).
+``log.csv`` equals the raw run's (``same_training``), and the registered guard (``guard``): the
+held-out no-DCB risk ratio on ``icm-paper-v1`` at high demand at most 0.2 (``guard_no_dcb``),
+and for the studies of :data:`BEST_PT_GUARD` also ``best.pt`` on the fresh tables within its
+bound of the raw one's (``guard_best_pt``).
 
 ``figure``: per seed, the raw and each study's 270-table curves, one panel each.
 """
@@ -44,6 +46,9 @@ LATE = 125
 """The last updates whose entropy and slow-down share are averaged."""
 GUARD = 0.2
 """Largest held-out no-DCB risk ratio on ``icm-paper-v1`` at high demand the guard allows."""
+BEST_PT_GUARD = {"kl": 1.5, "clip": 1.5}
+"""Studies whose registered guard also bounds ``best.pt``'s NMAC/fh on the 270 fresh tables:
+at most this many times the raw run's ``best.pt`` (``PREREGISTERED-kl.md``, ``-clip.md``)."""
 
 
 # the two summaries this one builds on (scripts, not a package; their ``main`` does not run)
@@ -97,7 +102,14 @@ def seed_row(study: str, seed: int) -> dict[str, object]:
         }
         row.update({f"{name}_{k}": v for k, v in part.items()})
     row["same_training"] = same_training(here, seed)
-    row["guard"] = bool(row[f"{study}_heldout_no_dcb_risk_ratio"] <= GUARD)  # type: ignore[operator]
+    no_dcb = bool(row[f"{study}_heldout_no_dcb_risk_ratio"] <= GUARD)  # type: ignore[operator]
+    row["guard_no_dcb"] = no_dcb
+    if study in BEST_PT_GUARD:
+        limit = BEST_PT_GUARD[study] * row["raw_chosen_fresh270"]  # type: ignore[operator]
+        row["guard_best_pt"] = bool(row[f"{study}_chosen_fresh270"] <= limit)  # type: ignore[operator]
+        row["guard"] = no_dcb and row["guard_best_pt"]
+    else:
+        row["guard"] = no_dcb
     return row
 
 
