@@ -1,0 +1,166 @@
+"""The moving average with a 270-table selection set (``../../PREREGISTERED-ema270.md``; run
+from the repository root, as ``chain.sh`` does, or with this folder's path).
+
+    python study.py rebuild N OUT     # seeds 0-3: the run folder the command would have written
+    python study.py table > summary.csv
+
+``rebuild``: the recorded average run of seed N (``/tmp/runs/ema-sN``, ``--ppo ema_decay=0.98``
+and 54 selection tables) becomes the run ``--eval-episodes 270`` makes, which trains the same
+(neither option changes training): its ``config.json`` with 270 selection tables, its
+``log.csv`` with the ``eval_*`` columns that its kept models flew on that selection set
+(``sel-sN.csv``) and ``best_score`` as the trainer keeps it, its ``timing.csv``, the kept
+model of the first strictly lowest score as ``best.pt``, and ``heldout.json`` from the
+trainer's own ``write_heldout``. ``seed-N/`` here keeps those files but the models.
+
+``table``: one row per seed: the rule on its own 270 selection tables (``heldout.json`` →
+``stability``) and on the 270 fresh tables of root 80000, the stricter running reading, the
+held-out numbers of ``best.pt``, its NMAC/fh on root 80000, and the guard of the
+pre-registration, with the raw run's numbers beside.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import runpy
+import shutil
+import sys
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+HERE = Path(__file__).resolve().parent
+W20K = HERE.parent
+SELECTION_TABLES = 270
+"""``--eval-episodes`` of the study (10 tables of each of the 27 conditions)."""
+RAW_BEST_FRESH = {0: 0.211, 1: 0.394, 2: 0.225, 3: 0.218, 4: 0.185}
+"""The raw runs' ``best.pt`` on root 80000, as the pre-registration states the guard."""
+GUARD_RATIO, GUARD_NO_DCB = 1.5, 0.2
+"""The guard: ``best.pt`` on root 80000 at most this many times the raw one's, and the
+held-out no-DCB risk ratio at high demand on ``icm-paper-v1`` at most this."""
+LATE_FROM = 312
+"""First update of the stricter reading (the run's second half)."""
+EVAL = ["eval_nmac_per_fh", "eval_lowc_per_fh", "eval_airborne_delay_s", "eval_score"]
+
+runs = SimpleNamespace(**runpy.run_path(str(W20K / "summary.py")))
+noise = SimpleNamespace(**runpy.run_path(str(W20K / "noise" / "summary.py")))
+
+
+def rebuilt_log(log: pd.DataFrame, flown: pd.DataFrame) -> pd.DataFrame:
+    """``log`` with the ``eval_*`` columns of ``flown`` (one row per evaluated update) and
+    ``best_score`` as ``Trainer`` keeps it (the lowest score so far, first strictly lower)."""
+    flown = flown.assign(update=flown["update"] - 1).set_index("update")  # the log's numbering
+    evaluated = log["eval_score"].notna()
+    if sorted(log.loc[evaluated, "update"]) != sorted(flown.index):
+        raise SystemExit("the flown updates are not the log's evaluated updates")
+    out = log.copy()
+    for column in EVAL:
+        out.loc[evaluated, column] = flown.loc[out.loc[evaluated, "update"], column].to_numpy()
+    best, kept = float("inf"), []
+    for score in out["eval_score"]:
+        if not np.isnan(score) and score < best:
+            best = float(score)
+        kept.append(best)
+    out["best_score"] = kept
+    return out
+
+
+def rebuild(seed: int, out: Path) -> None:
+    from deconflict.airspace import load_scenario
+    from deconflict.rl.heldout import write_heldout
+    from deconflict.rl.train_config import TrainConfig
+    from deconflict.rl.train_folder import config_text
+
+    source = Path(f"/tmp/runs/ema-s{seed}")
+    train = json.loads((source / "config.json").read_text(encoding="utf-8"))["train"]
+    train["eval_episodes"] = SELECTION_TABLES
+    cfg = TrainConfig.from_json(train)
+    out.mkdir(parents=True, exist_ok=False)
+    (out / "config.json").write_text(config_text(cfg.to_json(), cfg.table_sets()))
+    log = rebuilt_log(pd.read_csv(source / "log.csv"), pd.read_csv(HERE / f"sel-s{seed}.csv"))
+    log.to_csv(out / "log.csv", index=False)
+    shutil.copyfile(source / "timing.csv", out / "timing.csv")  # the same training's timing
+    evals = log[log["eval_score"].notna()]
+    chosen = int(evals.loc[evals["eval_score"].idxmin(), "update"])  # idxmin: the first lowest
+    shutil.copyfile(source / "evaluated" / f"update-{chosen:05d}.pt", out / "best.pt")
+    scenario = cfg.mixture[0].scenario if cfg.mixture else cfg.scenario
+    write_heldout(out, cfg, load_scenario(scenario), float(log["best_score"].iloc[-1]))
+
+
+def running_ratio(both: pd.DataFrame, column: str) -> float:
+    """Largest value over the best before it, over updates from :data:`LATE_FROM` on."""
+    values = both[column].to_numpy(dtype=float)
+    before = np.minimum.accumulate(values)[:-1]
+    ratio = values[1:] / before
+    return float(ratio[both["update"].to_numpy()[1:] >= LATE_FROM].max())
+
+
+def train_wall() -> float:
+    """Wall time of seed 4's ``train`` command in ``chain.log`` [s]."""
+    found = re.findall(r"seed 4 train rc 0 wall (\d+)", (HERE / "chain.log").read_text())
+    return float(found[-1])
+
+
+def seed_folder(seed: int) -> Path:
+    return HERE / f"seed-{seed}"
+
+
+def seed_row(seed: int) -> dict[str, Any]:
+    folder = seed_folder(seed)
+    held = json.loads((folder / "heldout.json").read_text(encoding="utf-8"))
+    rule = held["stability"]
+    log = pd.read_csv(folder / "log.csv")
+    # root 80000: seeds 0-3 are the average runs' flights (the same models), seed 4 its own
+    fresh_path = HERE / "curve-s4.csv" if seed == 4 else W20K / "ema" / f"curve-s{seed}.csv"
+    _, both = noise.curve(fresh_path, HERE)
+    fresh = noise.rule(both, "fresh", "fresh270")
+    chosen = int(held["chosen_after_updates"])
+    chosen_fresh = float(both.loc[both["update"] == chosen, "fresh"].iloc[0])
+    row = runs.seed_row(folder, {4: train_wall()} if seed == 4 else {})
+    evals = log[log["eval_nmac_per_fh"].notna()]
+    out: dict[str, Any] = {
+        "seed": seed,
+        "made_by": "command" if seed == 4 else "rebuilt",
+        "sel270_best_nmac_per_fh": rule["best_nmac_per_fh"],
+        "sel270_best_at_update": rule["best_at_update"],
+        "sel270_best_is_last": bool(rule["best_at_update"] == int(evals["update"].iloc[-1])),
+        "sel270_ratio": rule["ratio_after_best"],
+        "sel270_keeps_rule": not rule["collapsed"],
+        "sel270_running_ratio_late": running_ratio(evals, "eval_nmac_per_fh"),
+        "fresh270_ratio": fresh["fresh270_ratio_after_best"],
+        "fresh270_keeps_rule": fresh["fresh270_keeps_rule"],
+        "chosen_update": chosen,
+        "chosen_fresh270": chosen_fresh,
+        "raw_chosen_fresh270": RAW_BEST_FRESH[seed],
+        "heldout_c7_high_mac_est": row["heldout_c7_high_mac_est"],
+        "heldout_c7_high_verdict": row["heldout_c7_high_verdict"],
+        "heldout_no_dcb_risk_ratio": row["heldout_icm_high_no_dcb_risk_ratio"],
+        "heldout_conditions_failing": row["heldout_conditions_failing"],
+        "train_wall_s": row["train_wall_s"],
+    }
+    out["guard_best_pt"] = bool(chosen_fresh <= GUARD_RATIO * RAW_BEST_FRESH[seed])
+    out["guard_no_dcb"] = bool(out["heldout_no_dcb_risk_ratio"] <= GUARD_NO_DCB)
+    out["guard"] = out["guard_best_pt"] and out["guard_no_dcb"]
+    return out
+
+
+def table() -> pd.DataFrame:
+    seeds = sorted(int(p.name.split("-")[1]) for p in HERE.glob("seed-[0-9]"))
+    return pd.DataFrame([seed_row(seed) for seed in seeds])
+
+
+def main() -> None:
+    what = sys.argv[1]
+    if what == "rebuild":
+        rebuild(int(sys.argv[2]), Path(sys.argv[3]))
+    elif what == "table":
+        table().to_csv(sys.stdout, index=False)
+    else:
+        raise SystemExit(f"unknown step '{what}': use rebuild or table")
+
+
+if __name__ == "__main__":
+    main()
