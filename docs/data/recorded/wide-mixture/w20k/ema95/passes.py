@@ -22,8 +22,8 @@ def passes(seed: int, runs: Path = Path("/tmp/runs")) -> dict[str, object]:
     cond = {c["name"]: c for c in held["conditions"]}
     no_dcb = cond["icm-paper-v1 no-DCB high beta"]["risk_ratio"]
     fresh = pd.read_csv(HERE / f"curve-s{seed}.csv")
-    chosen = held["chosen_after_updates"]
-    best_pt = float(fresh.loc[fresh["update"] - 1 == chosen, "eval_nmac_per_fh"].iloc[0])
+    chosen = held["chosen_after_updates"]  # a model's update count, as fly.py's rows give it
+    best_pt = float(fresh.loc[fresh["update"] == chosen, "eval_nmac_per_fh"].iloc[0])
     out = {
         "seed": seed,
         "keeps_rule": not held["stability"]["collapsed"],
