@@ -3,6 +3,7 @@ from the repository root, as ``chain.sh`` does, or with this folder's path).
 
     python study.py rebuild N OUT     # seeds 0-3: the run folder the command would have written
     python study.py table > summary.csv
+    python study.py figure ../../../../../learning-curves/w20k-ema270.png
 
 ``rebuild``: the recorded average run of seed N (``/tmp/runs/ema-sN``, ``--ppo ema_decay=0.98``
 and 54 selection tables) becomes the run ``--eval-episodes 270`` makes, which trains the same
@@ -15,7 +16,12 @@ trainer's own ``write_heldout``. ``seed-N/`` here keeps those files but the mode
 ``table``: one row per seed: the rule on its own 270 selection tables (``heldout.json`` →
 ``stability``) and on the 270 fresh tables of root 80000, the stricter running reading, the
 held-out numbers of ``best.pt``, its NMAC/fh on root 80000, and the guard of the
-pre-registration, with the raw run's numbers beside.
+pre-registration, with the raw run's numbers beside; and (not in the pre-registration, deciding
+nothing) the median ratio of the average's root-80000 NMAC/fh to the raw weights' at the same
+update over updates 450-590.
+
+``figure``: per seed, the average's curve on its own 270 selection tables beside the average's
+and the raw run's curves on the 270 fresh tables of root 80000.
 """
 
 from __future__ import annotations
@@ -41,6 +47,10 @@ RAW_BEST_FRESH = {0: 0.211, 1: 0.394, 2: 0.225, 3: 0.218, 4: 0.185}
 GUARD_RATIO, GUARD_NO_DCB = 1.5, 0.2
 """The guard: ``best.pt`` on root 80000 at most this many times the raw one's, and the
 held-out no-DCB risk ratio at high demand on ``icm-paper-v1`` at most this."""
+SEEDS = sorted(int(p.name.split("-")[1]) for p in HERE.glob("seed-[0-9]"))
+"""The seeds whose run folders are here."""
+GAP = (450, 590)
+"""Updates over which the average's root-80000 curve is compared with the raw run's."""
 LATE_FROM = 312
 """First update of the stricter reading (the run's second half)."""
 EVAL = ["eval_nmac_per_fh", "eval_lowc_per_fh", "eval_airborne_delay_s", "eval_score"]
@@ -104,12 +114,8 @@ def train_wall() -> float:
     return float(found[-1])
 
 
-def seed_folder(seed: int) -> Path:
-    return HERE / f"seed-{seed}"
-
-
 def seed_row(seed: int) -> dict[str, Any]:
-    folder = seed_folder(seed)
+    folder = HERE / f"seed-{seed}"
     held = json.loads((folder / "heldout.json").read_text(encoding="utf-8"))
     rule = held["stability"]
     log = pd.read_csv(folder / "log.csv")
@@ -117,7 +123,7 @@ def seed_row(seed: int) -> dict[str, Any]:
     fresh_path = HERE / "curve-s4.csv" if seed == 4 else W20K / "ema" / f"curve-s{seed}.csv"
     _, both = noise.curve(fresh_path, HERE)
     fresh = noise.rule(both, "fresh", "fresh270")
-    chosen = int(held["chosen_after_updates"])
+    chosen = int(held["chosen_after_updates"]) - 1  # log.csv's numbering (its row's update)
     chosen_fresh = float(both.loc[both["update"] == chosen, "fresh"].iloc[0])
     row = runs.seed_row(folder, {4: train_wall()} if seed == 4 else {})
     evals = log[log["eval_nmac_per_fh"].notna()]
@@ -141,6 +147,10 @@ def seed_row(seed: int) -> dict[str, Any]:
         "heldout_conditions_failing": row["heldout_conditions_failing"],
         "train_wall_s": row["train_wall_s"],
     }
+    _, raw = noise.curve(W20K / "noise" / f"curve-s{seed}.csv", W20K)
+    pair = both.merge(raw[["update", "fresh"]], on="update", suffixes=("", "_raw"))
+    pair = pair[pair["update"].between(*GAP)]
+    out["fresh270_average_over_raw_median"] = float((pair["fresh"] / pair["fresh_raw"]).median())
     out["guard_best_pt"] = bool(chosen_fresh <= GUARD_RATIO * RAW_BEST_FRESH[seed])
     out["guard_no_dcb"] = bool(out["heldout_no_dcb_risk_ratio"] <= GUARD_NO_DCB)
     out["guard"] = out["guard_best_pt"] and out["guard_no_dcb"]
@@ -148,8 +158,23 @@ def seed_row(seed: int) -> dict[str, Any]:
 
 
 def table() -> pd.DataFrame:
-    seeds = sorted(int(p.name.split("-")[1]) for p in HERE.glob("seed-[0-9]"))
-    return pd.DataFrame([seed_row(seed) for seed in seeds])
+    return pd.DataFrame([seed_row(seed) for seed in SEEDS])
+
+
+def figure(out: Path) -> None:
+    fig, axes = noise.panels(len(SEEDS))
+    for ax, seed in zip(axes, SEEDS, strict=True):
+        _, raw = noise.curve(W20K / "noise" / f"curve-s{seed}.csv", W20K)
+        fresh = HERE / "curve-s4.csv" if seed == 4 else W20K / "ema" / f"curve-s{seed}.csv"
+        _, both = noise.curve(fresh, HERE)
+        ax.plot(raw["update"], raw["fresh"], color="C0", label="raw recipe, 270 fresh tables")
+        ax.plot(both["update"], both["fresh"], color="C2", label="average 0.98, 270 fresh tables")
+        own = "average 0.98, its own 270 selection tables"
+        ax.plot(both["update"], both["eval_nmac_per_fh"], color="C3", ls="--", label=own)
+        ax.set_yscale("log")
+        ax.set_ylabel(f"seed {seed}\nNMAC/fh")
+    axes[0].set_title("Greedy NMAC/fh of the kept updates (270 tables each)", fontsize=9)
+    noise.save(fig, axes, out)
 
 
 def main() -> None:
@@ -158,8 +183,10 @@ def main() -> None:
         rebuild(int(sys.argv[2]), Path(sys.argv[3]))
     elif what == "table":
         table().to_csv(sys.stdout, index=False)
+    elif what == "figure":
+        figure(Path(sys.argv[2]))
     else:
-        raise SystemExit(f"unknown step '{what}': use rebuild or table")
+        raise SystemExit(f"unknown step '{what}': use rebuild, table or figure")
 
 
 if __name__ == "__main__":

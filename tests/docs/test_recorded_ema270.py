@@ -1,0 +1,125 @@
+"""The moving average with a 270-table selection set (``PREREGISTERED-ema270.md`` in
+``docs/data/recorded/wide-mixture/``): seed 4 is the command itself, and flying its kept
+models offline gives exactly what it logged, so the folders rebuilt for seeds 0-3 from the
+average runs are what the command would have written; the saved summary is what
+``w20k/ema270/study.py`` computes, and the recorded outcome is the summary's."""
+
+from __future__ import annotations
+
+import json
+import runpy
+from pathlib import Path
+from types import SimpleNamespace
+
+import pandas as pd
+import pytest
+
+W20K = Path(__file__).resolve().parents[2] / "docs/data/recorded/wide-mixture/w20k"
+HERE = W20K / "ema270"
+EVAL = ["eval_nmac_per_fh", "eval_lowc_per_fh", "eval_airborne_delay_s", "eval_score"]
+SEEDS = sorted(int(p.name.split("-")[1]) for p in HERE.glob("seed-[0-9]"))
+
+
+def _study() -> SimpleNamespace:
+    """The study's script as a namespace (it is not a package; ``main`` does not run)."""
+    return SimpleNamespace(**runpy.run_path(str(HERE / "study.py")))
+
+
+def _training(log: pd.DataFrame) -> pd.DataFrame:
+    return log[[c for c in log.columns if not c.startswith("eval_") and c != "best_score"]]
+
+
+def _flown(path: Path) -> pd.DataFrame:
+    """A flight's rows in the log's numbering (a model's update is its log row + 1)."""
+    flown = pd.read_csv(path)
+    return flown.assign(update=flown["update"] - 1).set_index("update").sort_index()
+
+
+def test_every_seed_is_there() -> None:
+    """So that the tests below never pass by having nothing to check."""
+    assert SEEDS == [0, 1, 2, 3, 4]
+
+
+def test_seed_4_is_the_command_and_its_offline_flight_is_its_log() -> None:
+    folder = HERE / "seed-4"
+    train = json.loads((folder / "config.json").read_text())["train"]
+    assert train["eval_episodes"] == 270 and train["ppo"]["ema_decay"] == pytest.approx(0.98)
+    assert train["keep_evaluated"] is True and train["seed"] == 4
+    log = pd.read_csv(folder / "log.csv")
+    raw = pd.read_csv(W20K / "seed-4" / "log.csv")
+    pd.testing.assert_frame_equal(_training(log), _training(raw))  # neither option trains
+    evals = log[log["eval_score"].notna()].set_index("update")[EVAL]
+    flown = _flown(HERE / "sel-s4.csv")
+    assert (flown["tables"] == 270).all() and (flown["root"].astype(str) == "selection").all()
+    pd.testing.assert_frame_equal(flown[EVAL], evals, check_exact=True)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_rebuilt_folder_is_the_average_run_with_its_270_table_flight(seed: int) -> None:
+    folder = HERE / f"seed-{seed}"
+    train = json.loads((folder / "config.json").read_text())["train"]
+    source = json.loads((W20K / "ema" / f"seed-{seed}" / "config.json").read_text())["train"]
+    assert {k for k in train.keys() | source.keys() if train.get(k) != source.get(k)} == {
+        "eval_episodes"
+    }
+    assert train["eval_episodes"] == 270
+    tables = json.loads((folder / "config.json").read_text())["tables"]["selection"]
+    assert tables == {**tables, "root_seed": 10000 + seed, "tables_per_condition": 10}
+    log = pd.read_csv(folder / "log.csv")
+    average = pd.read_csv(W20K / "ema" / f"seed-{seed}" / "log.csv")
+    pd.testing.assert_frame_equal(_training(log), _training(average))
+    flown = _flown(HERE / f"sel-s{seed}.csv")
+    assert (flown["tables"] == 270).all() and (flown["root"] == 10000 + seed).all()
+    evals = log[log["eval_score"].notna()].set_index("update")
+    pd.testing.assert_frame_equal(flown[EVAL], evals[EVAL], check_exact=True)
+    # best_score as the trainer keeps it: the lowest score so far, and best.pt its first update
+    assert log["best_score"].tolist() == pytest.approx(
+        log["eval_score"].fillna(float("inf")).cummin().tolist()
+    )
+    held = json.loads((folder / "heldout.json").read_text())
+    assert held["chosen_after_updates"] - 1 == evals["eval_score"].idxmin()  # log numbering
+    assert held["selection_score"] == pytest.approx(evals["eval_score"].min(), rel=1e-15)
+
+
+def test_rebuilt_best_score_follows_the_trainers_rule_on_a_hand_built_log() -> None:
+    log = pd.DataFrame(
+        {"update": [0, 1, 2, 3, 4], "eval_score": [float("nan"), 3.0, float("nan"), 3.0, 2.0]}
+    )
+    for column in EVAL[:-1]:
+        log[column] = log["eval_score"]
+    flown = pd.DataFrame({"update": [2, 4, 5], **{c: [5.0, 1.0, 0.5] for c in EVAL}})
+    out = _study().rebuilt_log(log, flown)
+    assert out["eval_score"].tolist()[1::2] == [5.0, 1.0]
+    assert out["best_score"].tolist() == [float("inf"), 5.0, 5.0, 1.0, 0.5]
+    with pytest.raises(SystemExit, match="not the log's evaluated updates"):
+        _study().rebuilt_log(log, flown.iloc[:2])
+
+
+def test_saved_summary_is_recomputed_from_the_saved_runs() -> None:
+    pd.testing.assert_frame_equal(
+        _study().table().reset_index(drop=True),
+        pd.read_csv(HERE / "summary.csv"),
+        check_dtype=False,
+        rtol=1e-12,
+    )
+
+
+def test_each_seeds_rule_is_its_heldout_stability() -> None:
+    from deconflict.rl.stability import stability
+
+    summary = pd.read_csv(HERE / "summary.csv").set_index("seed")
+    for seed in SEEDS:
+        s = stability(pd.read_csv(HERE / f"seed-{seed}" / "log.csv"))
+        held = json.loads((HERE / f"seed-{seed}" / "heldout.json").read_text())["stability"]
+        assert held["ratio_after_best"] == pytest.approx(s["ratio_after_best"], rel=1e-12)
+        assert bool(summary.loc[seed, "sel270_keeps_rule"]) is (not s["collapsed"])
+
+
+def test_the_recorded_outcome_is_the_summarys() -> None:
+    """PREREGISTERED-ema270.md's outcome: test 1 holds on all 5 seeds, the guard's best.pt
+    clause fails on seeds 2 and 4, so it keeps the rule at the cost of safety."""
+    summary = pd.read_csv(HERE / "summary.csv").set_index("seed")
+    assert summary["sel270_keeps_rule"].all() and summary["guard_no_dcb"].all()
+    assert summary.index[~summary["guard"]].tolist() == [2, 4]
+    failing = summary.loc[[2, 4]]
+    assert (failing["chosen_fresh270"] > 1.5 * failing["raw_chosen_fresh270"]).all()
