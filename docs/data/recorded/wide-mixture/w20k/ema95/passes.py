@@ -1,7 +1,8 @@
-"""Whether a seed of ``../../PREREGISTERED-ema95.md`` passes test 1 and the guard (exit 0) or
-not (exit 1), read from its run folder in ``/tmp/runs`` and its flight on root 80000.
+"""Whether a seed of ``../../PREREGISTERED-ema95.md`` (or of a study folder of the same layout,
+``../ema30k``) passes test 1 and the guard (exit 0) or not (exit 1), read from its run folder
+``/tmp/runs/<study>-sN`` and its flight on root 80000 (``<study>/curve-sN.csv``).
 
-    python passes.py N
+    python passes.py N [STUDY]
 """
 
 from __future__ import annotations
@@ -17,11 +18,12 @@ RAW_BEST_FRESH = {0: 0.211, 1: 0.394, 2: 0.225, 3: 0.218, 4: 0.185}
 """The raw runs' ``best.pt`` on root 80000, as the pre-registration states the guard."""
 
 
-def passes(seed: int, runs: Path = Path("/tmp/runs")) -> dict[str, object]:
-    held = json.loads((runs / f"ema95-s{seed}" / "heldout.json").read_text(encoding="utf-8"))
+def passes(seed: int, study: Path = HERE, runs: Path = Path("/tmp/runs")) -> dict[str, object]:
+    run = runs / f"{study.name}-s{seed}"
+    held = json.loads((run / "heldout.json").read_text(encoding="utf-8"))
     cond = {c["name"]: c for c in held["conditions"]}
     no_dcb = cond["icm-paper-v1 no-DCB high beta"]["risk_ratio"]
-    fresh = pd.read_csv(HERE / f"curve-s{seed}.csv")
+    fresh = pd.read_csv(study / f"curve-s{seed}.csv")
     chosen = held["chosen_after_updates"]  # a model's update count, as fly.py's rows give it
     best_pt = float(fresh.loc[fresh["update"] == chosen, "eval_nmac_per_fh"].iloc[0])
     out = {
@@ -37,6 +39,6 @@ def passes(seed: int, runs: Path = Path("/tmp/runs")) -> dict[str, object]:
 
 
 if __name__ == "__main__":
-    result = passes(int(sys.argv[1]))
+    result = passes(int(sys.argv[1]), Path(sys.argv[2]) if len(sys.argv) > 2 else HERE)
     print(f"passes.py {result}")
     sys.exit(0 if result["passes"] else 1)
