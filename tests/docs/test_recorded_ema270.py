@@ -123,3 +123,26 @@ def test_the_recorded_outcome_is_the_summarys() -> None:
     assert summary.index[~summary["guard"]].tolist() == [2, 4]
     failing = summary.loc[[2, 4]]
     assert (failing["chosen_fresh270"] > 1.5 * failing["raw_chosen_fresh270"]).all()
+
+
+def test_the_shorter_average_is_its_command_and_its_outcome_the_summarys() -> None:
+    """PREREGISTERED-ema95.md: seed 2 with decay 0.95 trains as the raw run, keeps the rule,
+    fails the guard's best.pt clause (as ``passes.py`` decided in the chain), so no other seed
+    ran."""
+    study = W20K / "ema95"
+    assert sorted(p.name for p in study.glob("seed-[0-9]")) == ["seed-2"]
+    train = json.loads((study / "seed-2" / "config.json").read_text())["train"]
+    assert train["eval_episodes"] == 270 and train["ppo"]["ema_decay"] == pytest.approx(0.95)
+    log = pd.read_csv(study / "seed-2" / "log.csv")
+    pd.testing.assert_frame_equal(_training(log), _training(pd.read_csv(W20K / "seed-2/log.csv")))
+    pd.testing.assert_frame_equal(
+        _study().table(study).reset_index(drop=True),
+        pd.read_csv(study / "summary.csv"),
+        check_dtype=False,
+        rtol=1e-12,
+    )
+    row = pd.read_csv(study / "summary.csv").set_index("seed").loc[2]
+    assert bool(row["sel270_keeps_rule"]) and bool(row["guard_no_dcb"])
+    assert not bool(row["guard_best_pt"]) and not bool(row["guard"])
+    chain = (study / "chain.log").read_text()
+    assert "'passes': False" in chain and "seed 4 not run (seed 2 did not pass)" in chain

@@ -3,6 +3,7 @@ from the repository root, as ``chain.sh`` does, or with this folder's path).
 
     python study.py rebuild N OUT     # seeds 0-3: the run folder the command would have written
     python study.py table > summary.csv
+    python study.py table ../ema95 > ../ema95/summary.csv   # PREREGISTERED-ema95.md
     python study.py figure ../../../../../learning-curves/w20k-ema270.png
 
 ``rebuild``: the recorded average run of seed N (``/tmp/runs/ema-sN``, ``--ppo ema_decay=0.98``
@@ -47,8 +48,6 @@ RAW_BEST_FRESH = {0: 0.211, 1: 0.394, 2: 0.225, 3: 0.218, 4: 0.185}
 GUARD_RATIO, GUARD_NO_DCB = 1.5, 0.2
 """The guard: ``best.pt`` on root 80000 at most this many times the raw one's, and the
 held-out no-DCB risk ratio at high demand on ``icm-paper-v1`` at most this."""
-SEEDS = sorted(int(p.name.split("-")[1]) for p in HERE.glob("seed-[0-9]"))
-"""The seeds whose run folders are here."""
 GAP = (450, 590)
 """Updates over which the average's root-80000 curve is compared with the raw run's."""
 LATE_FROM = 312
@@ -108,28 +107,35 @@ def running_ratio(both: pd.DataFrame, column: str) -> float:
     return float(ratio[both["update"].to_numpy()[1:] >= LATE_FROM].max())
 
 
-def train_wall() -> float:
-    """Wall time of seed 4's ``train`` command in ``chain.log`` [s]."""
-    found = re.findall(r"seed 4 train rc 0 wall (\d+)", (HERE / "chain.log").read_text())
-    return float(found[-1])
+def train_walls(study: Path) -> dict[int, float]:
+    """Wall time of each ``train`` command in ``study``'s ``chain.log`` [s] (this study's
+    lines read ``seed N train rc 0 wall S``, ``../ema95``'s ``seed N rc 0 wall S``)."""
+    text = (study / "chain.log").read_text(encoding="utf-8")
+    return {int(n): float(w) for n, w in re.findall(r"seed (\d+) (?:train )?rc 0 wall (\d+)", text)}
 
 
-def seed_row(seed: int) -> dict[str, Any]:
-    folder = HERE / f"seed-{seed}"
+def fresh_curve(study: Path, seed: int) -> Path:
+    """A seed's kept models flown on root 80000: the study's own flight, or (this study's
+    rebuilt seeds 0-3) the average runs' flight of the same models."""
+    own = study / f"curve-s{seed}.csv"
+    return own if own.is_file() else W20K / "ema" / f"curve-s{seed}.csv"
+
+
+def seed_row(seed: int, study: Path = HERE) -> dict[str, Any]:
+    folder = study / f"seed-{seed}"
     held = json.loads((folder / "heldout.json").read_text(encoding="utf-8"))
     rule = held["stability"]
     log = pd.read_csv(folder / "log.csv")
-    # root 80000: seeds 0-3 are the average runs' flights (the same models), seed 4 its own
-    fresh_path = HERE / "curve-s4.csv" if seed == 4 else W20K / "ema" / f"curve-s{seed}.csv"
-    _, both = noise.curve(fresh_path, HERE)
+    _, both = noise.curve(fresh_curve(study, seed), study)
     fresh = noise.rule(both, "fresh", "fresh270")
     chosen = int(held["chosen_after_updates"]) - 1  # log.csv's numbering (its row's update)
     chosen_fresh = float(both.loc[both["update"] == chosen, "fresh"].iloc[0])
-    row = runs.seed_row(folder, {4: train_wall()} if seed == 4 else {})
+    row = runs.seed_row(folder, train_walls(study))
+    made_by = "command" if (folder / "manifest.json").is_file() else "rebuilt"
     evals = log[log["eval_nmac_per_fh"].notna()]
     out: dict[str, Any] = {
         "seed": seed,
-        "made_by": "command" if seed == 4 else "rebuilt",
+        "made_by": made_by,
         "sel270_best_nmac_per_fh": rule["best_nmac_per_fh"],
         "sel270_best_at_update": rule["best_at_update"],
         "sel270_best_is_last": bool(rule["best_at_update"] == int(evals["update"].iloc[-1])),
@@ -157,16 +163,20 @@ def seed_row(seed: int) -> dict[str, Any]:
     return out
 
 
-def table() -> pd.DataFrame:
-    return pd.DataFrame([seed_row(seed) for seed in SEEDS])
+def seeds_of(study: Path) -> list[int]:
+    return sorted(int(p.name.split("-")[1]) for p in study.glob("seed-[0-9]"))
+
+
+def table(study: Path = HERE) -> pd.DataFrame:
+    return pd.DataFrame([seed_row(seed, study) for seed in seeds_of(study)])
 
 
 def figure(out: Path) -> None:
-    fig, axes = noise.panels(len(SEEDS))
-    for ax, seed in zip(axes, SEEDS, strict=True):
+    seeds = seeds_of(HERE)
+    fig, axes = noise.panels(len(seeds))
+    for ax, seed in zip(axes, seeds, strict=True):
         _, raw = noise.curve(W20K / "noise" / f"curve-s{seed}.csv", W20K)
-        fresh = HERE / "curve-s4.csv" if seed == 4 else W20K / "ema" / f"curve-s{seed}.csv"
-        _, both = noise.curve(fresh, HERE)
+        _, both = noise.curve(fresh_curve(HERE, seed), HERE)
         ax.plot(raw["update"], raw["fresh"], color="C0", label="raw recipe, 270 fresh tables")
         ax.plot(both["update"], both["fresh"], color="C2", label="average 0.98, 270 fresh tables")
         own = "average 0.98, its own 270 selection tables"
@@ -181,8 +191,8 @@ def main() -> None:
     what = sys.argv[1]
     if what == "rebuild":
         rebuild(int(sys.argv[2]), Path(sys.argv[3]))
-    elif what == "table":
-        table().to_csv(sys.stdout, index=False)
+    elif what == "table":  # this study, or another folder of the same layout (../ema95)
+        table(Path(sys.argv[2]) if len(sys.argv) > 2 else HERE).to_csv(sys.stdout, index=False)
     elif what == "figure":
         figure(Path(sys.argv[2]))
     else:
