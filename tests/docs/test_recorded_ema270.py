@@ -116,13 +116,31 @@ def test_each_seeds_rule_is_its_heldout_stability() -> None:
 
 
 def test_the_recorded_outcome_is_the_summarys() -> None:
-    """PREREGISTERED-ema270.md's outcome: test 1 holds on all 5 seeds, the guard's best.pt
-    clause fails on seeds 2 and 4, so it keeps the rule at the cost of safety."""
+    """PREREGISTERED-ema270.md's outcome: test 1 holds on all 5 seeds and the guard's best.pt
+    clause fails on seed 2 (by its words; by its numbers on seeds 2 and 4: its correction), so
+    it keeps the rule at the cost of safety."""
     summary = pd.read_csv(HERE / "summary.csv").set_index("seed")
     assert summary["sel270_keeps_rule"].all() and summary["guard_no_dcb"].all()
-    assert summary.index[~summary["guard"]].tolist() == [2, 4]
-    failing = summary.loc[[2, 4]]
-    assert (failing["chosen_fresh270"] > 1.5 * failing["raw_chosen_fresh270"]).all()
+    assert summary.index[~summary["guard"]].tolist() == [2]
+    assert summary.index[~summary["guard_as_written"]].tolist() == [2, 4]
+    assert summary.loc[2, "chosen_fresh270"] > 1.5 * summary.loc[2, "raw_chosen_fresh270"]
+
+
+def test_raw_best_pt_is_the_update_of_the_lowest_score_not_of_the_lowest_nmac() -> None:
+    """The correction of PREREGISTERED-ema270.md: best.pt is the first update of the lowest
+    selection score, which for raw seeds 1 and 4 is not that of the lowest NMAC/fh."""
+    study = _study()
+    for seed in range(5):
+        log = pd.read_csv(W20K / f"seed-{seed}" / "log.csv")
+        evals = log[log["eval_score"].notna()].set_index("update")
+        held = json.loads((W20K / f"seed-{seed}" / "heldout.json").read_text())
+        assert held["chosen_after_updates"] - 1 == evals["eval_score"].idxmin()
+        lowest_nmac = evals["eval_nmac_per_fh"].idxmin()
+        assert bool(lowest_nmac != evals["eval_score"].idxmin()) is (seed in (1, 4))
+        flown = _flown(W20K / "noise" / f"curve-s{seed}.csv")
+        chosen = flown.loc[evals["eval_score"].idxmin(), "eval_nmac_per_fh"]
+        assert study.raw_best_fresh(seed) == chosen
+    assert round(study.raw_best_fresh(1), 3) == 0.401 and round(study.raw_best_fresh(4), 3) == 0.276
 
 
 def test_the_shorter_average_is_its_command_and_its_outcome_the_summarys() -> None:
@@ -146,3 +164,14 @@ def test_the_shorter_average_is_its_command_and_its_outcome_the_summarys() -> No
     assert not bool(row["guard_best_pt"]) and not bool(row["guard"])
     chain = (study / "chain.log").read_text()
     assert "'passes': False" in chain and "seed 4 not run (seed 2 did not pass)" in chain
+
+
+def test_the_remedies_table_is_recomputed_from_the_saved_summaries() -> None:
+    table = SimpleNamespace(**runpy.run_path(str(W20K / "remedies.py"))).table()
+    pd.testing.assert_frame_equal(
+        table.reset_index(drop=True).astype(str),
+        pd.read_csv(W20K / "remedies.csv", dtype=str, keep_default_na=False),
+    )
+    rows = table.set_index("study")
+    assert rows.loc["ema270", "own-table rule"] == "5 of 5"
+    assert rows.loc["raw recipe", "own-table rule"] == "1 of 5"

@@ -27,6 +27,7 @@ bound of the raw one's (``guard_best_pt``).
 
 from __future__ import annotations
 
+import json
 import runpy
 import sys
 from pathlib import Path
@@ -69,6 +70,13 @@ def same_training(folder: Path, seed: int) -> bool:
     return a.shape == b.shape and a[cols].equals(b[cols])
 
 
+def chosen_fresh(run: Path, both: pd.DataFrame) -> float:
+    """The fresh-table NMAC/fh of the update ``run`` kept as ``best.pt`` (``heldout.json``
+    counts the updates done, ``both`` numbers them as ``log.csv`` does)."""
+    held = json.loads((run / "heldout.json").read_text(encoding="utf-8"))
+    return float(both.loc[both["update"] == held["chosen_after_updates"] - 1, "fresh"].iloc[0])
+
+
 def seed_row(study: str, seed: int) -> dict[str, object]:
     row: dict[str, object] = {"seed": seed}
     here = W20K / study
@@ -84,10 +92,9 @@ def seed_row(study: str, seed: int) -> dict[str, object]:
             **{k: sel[f"sel54_{k}"] for k in ("best_nmac_per_fh", "best_at_update")},
             "sel54_ratio": sel["sel54_ratio_after_best"],
             "sel54_keeps_rule": sel["sel54_keeps_rule"],
-            # best.pt (chosen on the 54 tables) flown on the 270 fresh ones
-            "chosen_fresh270": float(
-                both.loc[both["update"] == sel["sel54_best_at_update"], "fresh"].iloc[0]
-            ),
+            # best.pt flown on the 270 fresh ones: the update of the lowest selection *score*
+            # (NMAC/fh + 1e-3 LoWC/fh), which need not be that of the lowest NMAC/fh
+            "chosen_fresh270": chosen_fresh(folder / f"seed-{seed}", both),
             "fresh270_best": fresh["fresh270_best_nmac_per_fh"],
             "fresh270_best_at_update": fresh["fresh270_best_at_update"],
             "fresh270_max_after_at_update": fresh["fresh270_max_after_at_update"],

@@ -16,10 +16,11 @@ trainer's own ``write_heldout``. ``seed-N/`` here keeps those files but the mode
 
 ``table``: one row per seed: the rule on its own 270 selection tables (``heldout.json`` →
 ``stability``) and on the 270 fresh tables of root 80000, the stricter running reading, the
-held-out numbers of ``best.pt``, its NMAC/fh on root 80000, and the guard of the
-pre-registration, with the raw run's numbers beside; and (not in the pre-registration, deciding
-nothing) the median ratio of the average's root-80000 NMAC/fh to the raw weights' at the same
-update over updates 450-590.
+held-out numbers of ``best.pt``, its NMAC/fh on root 80000 beside the raw run's ``best.pt``'s,
+and the guard of the pre-registration, by its words (``guard``) and by its numbers
+(``guard_as_written``; they differ for seeds 1 and 4, see its correction); and (not in the
+pre-registration, deciding nothing) the median ratio of the average's root-80000 NMAC/fh to the
+raw weights' at the same update over updates 450-590.
 
 ``figure``: per seed, the average's curve on its own 270 selection tables beside the average's
 and the raw run's curves on the 270 fresh tables of root 80000.
@@ -43,8 +44,9 @@ HERE = Path(__file__).resolve().parent
 W20K = HERE.parent
 SELECTION_TABLES = 270
 """``--eval-episodes`` of the study (10 tables of each of the 27 conditions)."""
-RAW_BEST_FRESH = {0: 0.211, 1: 0.394, 2: 0.225, 3: 0.218, 4: 0.185}
-"""The raw runs' ``best.pt`` on root 80000, as the pre-registration states the guard."""
+RAW_BEST_FRESH_AS_WRITTEN = {0: 0.211, 1: 0.394, 2: 0.225, 3: 0.218, 4: 0.185}
+"""The raw runs' ``best.pt`` on root 80000 as the pre-registration's numbers state it; those of
+seeds 1 and 4 are another update's (its correction): :func:`raw_best_fresh` is ``best.pt``'s."""
 GUARD_RATIO, GUARD_NO_DCB = 1.5, 0.2
 """The guard: ``best.pt`` on root 80000 at most this many times the raw one's, and the
 held-out no-DCB risk ratio at high demand on ``icm-paper-v1`` at most this."""
@@ -56,6 +58,14 @@ EVAL = ["eval_nmac_per_fh", "eval_lowc_per_fh", "eval_airborne_delay_s", "eval_s
 
 runs = SimpleNamespace(**runpy.run_path(str(W20K / "summary.py")))
 noise = SimpleNamespace(**runpy.run_path(str(W20K / "noise" / "summary.py")))
+
+
+def raw_best_fresh(seed: int) -> float:
+    """The root-80000 NMAC/fh of the update the raw run of ``seed`` kept as ``best.pt``."""
+    held = json.loads((W20K / f"seed-{seed}" / "heldout.json").read_text(encoding="utf-8"))
+    fresh = pd.read_csv(W20K / "noise" / f"curve-s{seed}.csv")  # a model's update count
+    row = fresh["update"] == held["chosen_after_updates"]
+    return float(fresh.loc[row, "eval_nmac_per_fh"].iloc[0])
 
 
 def rebuilt_log(log: pd.DataFrame, flown: pd.DataFrame) -> pd.DataFrame:
@@ -146,7 +156,7 @@ def seed_row(seed: int, study: Path = HERE) -> dict[str, Any]:
         "fresh270_keeps_rule": fresh["fresh270_keeps_rule"],
         "chosen_update": chosen,
         "chosen_fresh270": chosen_fresh,
-        "raw_chosen_fresh270": RAW_BEST_FRESH[seed],
+        "raw_chosen_fresh270": raw_best_fresh(seed),
         "heldout_c7_high_mac_est": row["heldout_c7_high_mac_est"],
         "heldout_c7_high_verdict": row["heldout_c7_high_verdict"],
         "heldout_no_dcb_risk_ratio": row["heldout_icm_high_no_dcb_risk_ratio"],
@@ -157,9 +167,12 @@ def seed_row(seed: int, study: Path = HERE) -> dict[str, Any]:
     pair = both.merge(raw[["update", "fresh"]], on="update", suffixes=("", "_raw"))
     pair = pair[pair["update"].between(*GAP)]
     out["fresh270_average_over_raw_median"] = float((pair["fresh"] / pair["fresh_raw"]).median())
-    out["guard_best_pt"] = bool(chosen_fresh <= GUARD_RATIO * RAW_BEST_FRESH[seed])
+    out["guard_best_pt"] = bool(chosen_fresh <= GUARD_RATIO * out["raw_chosen_fresh270"])
+    written = GUARD_RATIO * RAW_BEST_FRESH_AS_WRITTEN[seed]
+    out["guard_best_pt_as_written"] = bool(chosen_fresh <= written)
     out["guard_no_dcb"] = bool(out["heldout_no_dcb_risk_ratio"] <= GUARD_NO_DCB)
     out["guard"] = out["guard_best_pt"] and out["guard_no_dcb"]
+    out["guard_as_written"] = out["guard_best_pt_as_written"] and out["guard_no_dcb"]
     return out
 
 
