@@ -175,3 +175,26 @@ def test_the_remedies_table_is_recomputed_from_the_saved_summaries() -> None:
     rows = table.set_index("study")
     assert rows.loc["ema270", "own-table rule"] == "5 of 5"
     assert rows.loc["raw recipe", "own-table rule"] == "1 of 5"
+
+
+def test_the_30k_runs_are_their_command_and_their_summary_is_recomputed() -> None:
+    """PREREGISTERED-ema30k.md: seeds 2 then 4 of the 30,000-episode command."""
+    study = W20K / "ema30k"
+    seeds = sorted(int(p.name.split("-")[1]) for p in study.glob("seed-[0-9]"))
+    assert seeds == [2, 4]
+    for seed in seeds:
+        train = json.loads((study / f"seed-{seed}" / "config.json").read_text())["train"]
+        assert train["episodes"] == 30000 and train["eval_episodes"] == 270
+        assert train["ppo"]["ema_decay"] == pytest.approx(0.98) and train["seed"] == seed
+        log = pd.read_csv(study / f"seed-{seed}" / "log.csv")
+        assert len(log) == 938 and log["eval_nmac_per_fh"].notna().sum() == 94
+    pd.testing.assert_frame_equal(
+        _study().table(study).reset_index(drop=True),
+        pd.read_csv(study / "summary.csv"),
+        check_dtype=False,
+        rtol=1e-12,
+    )
+    # the outcome: both keep the rule and the guard by its words; seed 4 not by the first number
+    summary = pd.read_csv(study / "summary.csv").set_index("seed")
+    assert summary["sel270_keeps_rule"].all() and summary["guard"].all()
+    assert summary["guard_as_written"].tolist() == [True, False]

@@ -15,12 +15,13 @@ model of the first strictly lowest score as ``best.pt``, and ``heldout.json`` fr
 trainer's own ``write_heldout``. ``seed-N/`` here keeps those files but the models.
 
 ``table``: one row per seed: the rule on its own 270 selection tables (``heldout.json`` →
-``stability``) and on the 270 fresh tables of root 80000, the stricter running reading, the
-held-out numbers of ``best.pt``, its NMAC/fh on root 80000 beside the raw run's ``best.pt``'s,
-and the guard of the pre-registration, by its words (``guard``) and by its numbers
-(``guard_as_written``; they differ for seeds 1 and 4, see its correction); and (not in the
-pre-registration, deciding nothing) the median ratio of the average's root-80000 NMAC/fh to the
-raw weights' at the same update over updates 450-590.
+``stability``) and on the 270 fresh tables of root 80000, the stricter running reading (over
+the run's second half), the held-out numbers of ``best.pt``, its NMAC/fh on root 80000 beside
+the raw run's ``best.pt``'s, and the pre-registration's guard by its words (``guard``) and by
+its numbers (``guard_as_written``; they differ for seeds 1 and 4, see its correction); and
+(not in the pre-registration, deciding nothing; NaN for a run of another length) the median
+ratio of the average's root-80000 NMAC/fh to the raw weights' at the same update over updates
+450-590.
 
 ``figure``: per seed, the average's curve on its own 270 selection tables beside the average's
 and the raw run's curves on the 270 fresh tables of root 80000.
@@ -52,8 +53,6 @@ GUARD_RATIO, GUARD_NO_DCB = 1.5, 0.2
 held-out no-DCB risk ratio at high demand on ``icm-paper-v1`` at most this."""
 GAP = (450, 590)
 """Updates over which the average's root-80000 curve is compared with the raw run's."""
-LATE_FROM = 312
-"""First update of the stricter reading (the run's second half)."""
 EVAL = ["eval_nmac_per_fh", "eval_lowc_per_fh", "eval_airborne_delay_s", "eval_score"]
 
 runs = SimpleNamespace(**runpy.run_path(str(W20K / "summary.py")))
@@ -109,12 +108,13 @@ def rebuild(seed: int, out: Path) -> None:
     write_heldout(out, cfg, load_scenario(scenario), float(log["best_score"].iloc[-1]))
 
 
-def running_ratio(both: pd.DataFrame, column: str) -> float:
-    """Largest value over the best before it, over updates from :data:`LATE_FROM` on."""
+def running_ratio(both: pd.DataFrame, column: str, late_from: int) -> float:
+    """Largest value over the best before it, over updates from ``late_from`` on (the run's
+    second half: update 312 of a 20k run)."""
     values = both[column].to_numpy(dtype=float)
     before = np.minimum.accumulate(values)[:-1]
     ratio = values[1:] / before
-    return float(ratio[both["update"].to_numpy()[1:] >= LATE_FROM].max())
+    return float(ratio[both["update"].to_numpy()[1:] >= late_from].max())
 
 
 def train_walls(study: Path) -> dict[int, float]:
@@ -151,7 +151,7 @@ def seed_row(seed: int, study: Path = HERE) -> dict[str, Any]:
         "sel270_best_is_last": bool(rule["best_at_update"] == int(evals["update"].iloc[-1])),
         "sel270_ratio": rule["ratio_after_best"],
         "sel270_keeps_rule": not rule["collapsed"],
-        "sel270_running_ratio_late": running_ratio(evals, "eval_nmac_per_fh"),
+        "sel270_running_ratio_late": running_ratio(evals, "eval_nmac_per_fh", len(log) // 2),
         "fresh270_ratio": fresh["fresh270_ratio_after_best"],
         "fresh270_keeps_rule": fresh["fresh270_keeps_rule"],
         "chosen_update": chosen,
@@ -166,7 +166,9 @@ def seed_row(seed: int, study: Path = HERE) -> dict[str, Any]:
     _, raw = noise.curve(W20K / "noise" / f"curve-s{seed}.csv", W20K)
     pair = both.merge(raw[["update", "fresh"]], on="update", suffixes=("", "_raw"))
     pair = pair[pair["update"].between(*GAP)]
-    out["fresh270_average_over_raw_median"] = float((pair["fresh"] / pair["fresh_raw"]).median())
+    same_length = len(log) == len(pd.read_csv(W20K / f"seed-{seed}" / "log.csv"))
+    ratio = float((pair["fresh"] / pair["fresh_raw"]).median()) if same_length else float("nan")
+    out["fresh270_average_over_raw_median"] = ratio  # NaN: a run of another length (ema30k)
     out["guard_best_pt"] = bool(chosen_fresh <= GUARD_RATIO * out["raw_chosen_fresh270"])
     written = GUARD_RATIO * RAW_BEST_FRESH_AS_WRITTEN[seed]
     out["guard_best_pt_as_written"] = bool(chosen_fresh <= written)
