@@ -19,7 +19,6 @@ every cell traces to a saved table:
 
 from __future__ import annotations
 
-import json
 import runpy
 import sys
 from pathlib import Path
@@ -29,6 +28,7 @@ import pandas as pd
 
 W20K = Path(__file__).resolve().parent
 noise = SimpleNamespace(**runpy.run_path(str(W20K / "noise" / "summary.py")))
+ema270 = SimpleNamespace(**runpy.run_path(str(W20K / "ema270" / "study.py")))  # raw_best_fresh
 
 STUDIES = {
     # study: (pre-registration, options beyond the raw recipe, own selection tables)
@@ -45,15 +45,6 @@ STUDIES = {
     ),
 }
 """The remedy studies, in the order they were run."""
-
-
-def raw_best_fresh(seed: int) -> float:
-    """The fresh-table NMAC/fh of the update the raw run of ``seed`` kept as ``best.pt``."""
-    held = json.loads((W20K / f"seed-{seed}" / "heldout.json").read_text(encoding="utf-8"))
-    fresh = pd.read_csv(W20K / "noise" / f"curve-s{seed}.csv")
-    return float(
-        fresh.loc[fresh["update"] == held["chosen_after_updates"], "eval_nmac_per_fh"].iloc[0]
-    )
 
 
 def _count(flags: pd.Series) -> str:
@@ -116,7 +107,7 @@ def study_row(study: str) -> dict[str, object] | None:
     fresh = s[f"{study}_fresh270_keeps_rule"] if paired else s["fresh270_keeps_rule"]
     chosen = s[f"{study}_chosen_fresh270"] if paired else s["chosen_fresh270"]
     no_dcb = s[f"{study}_heldout_no_dcb_risk_ratio"] if paired else s["heldout_no_dcb_risk_ratio"]
-    ratio = chosen / s["seed"].map(raw_best_fresh)
+    ratio = chosen / s["seed"].map(ema270.raw_best_fresh)
     return {
         "study": study,
         "pre-registration": prereg,
