@@ -77,12 +77,7 @@ def rebuilt_log(log: pd.DataFrame, flown: pd.DataFrame) -> pd.DataFrame:
     out = log.copy()
     for column in EVAL:
         out.loc[evaluated, column] = flown.loc[out.loc[evaluated, "update"], column].to_numpy()
-    best, kept = float("inf"), []
-    for score in out["eval_score"]:
-        if not np.isnan(score) and score < best:
-            best = float(score)
-        kept.append(best)
-    out["best_score"] = kept
+    out["best_score"] = out["eval_score"].fillna(float("inf")).cummin()
     return out
 
 
