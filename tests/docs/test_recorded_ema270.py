@@ -178,10 +178,11 @@ def test_the_remedies_table_is_recomputed_from_the_saved_summaries() -> None:
 
 
 def test_the_30k_runs_are_their_command_and_their_summary_is_recomputed() -> None:
-    """PREREGISTERED-ema30k.md: seeds 2 then 4 of the 30,000-episode command."""
+    """PREREGISTERED-ema30k.md: seeds 2 then 4 of the 30,000-episode command, then (its
+    addendum) seeds 0, 1 and 3."""
     study = W20K / "ema30k"
     seeds = sorted(int(p.name.split("-")[1]) for p in study.glob("seed-[0-9]"))
-    assert seeds == [2, 4]
+    assert seeds == [0, 1, 2, 3, 4]
     for seed in seeds:
         train = json.loads((study / f"seed-{seed}" / "config.json").read_text())["train"]
         assert train["episodes"] == 30000 and train["eval_episodes"] == 270
@@ -194,7 +195,10 @@ def test_the_30k_runs_are_their_command_and_their_summary_is_recomputed() -> Non
         check_dtype=False,
         rtol=1e-12,
     )
-    # the outcome: both keep the rule and the guard by its words; seed 4 not by the first number
+    # the outcome: seed 1 breaks the rule, so the recipe does not meet the goal; every seed
+    # keeps the guard by its words, seed 4 not by the first number
     summary = pd.read_csv(study / "summary.csv").set_index("seed")
-    assert summary["sel270_keeps_rule"].all() and summary["guard"].all()
-    assert summary["guard_as_written"].tolist() == [True, False]
+    assert summary["sel270_keeps_rule"].tolist() == [True, False, True, True, True]
+    assert summary.loc[1, "sel270_ratio"] > 2 and summary["guard"].all()
+    assert summary["guard_as_written"].tolist() == [True, True, True, True, False]
+    assert summary["train_wall_s"].notna().all()

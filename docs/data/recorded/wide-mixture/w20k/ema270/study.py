@@ -113,9 +113,10 @@ def running_ratio(both: pd.DataFrame, column: str, late_from: int) -> float:
 
 
 def train_walls(study: Path) -> dict[int, float]:
-    """Wall time of each ``train`` command in ``study``'s ``chain.log`` [s] (this study's
-    lines read ``seed N train rc 0 wall S``, ``../ema95``'s ``seed N rc 0 wall S``)."""
-    text = (study / "chain.log").read_text(encoding="utf-8")
+    """Wall time of each ``train`` command in ``study``'s ``chain*.log`` [s] (this study's
+    lines read ``seed N train rc 0 wall S``, ``../ema95``'s ``seed N rc 0 wall S``;
+    ``../ema30k`` has a second log, ``chain-rest.log``, for the seeds of its addendum)."""
+    text = "".join(p.read_text(encoding="utf-8") for p in sorted(study.glob("chain*.log")))
     return {int(n): float(w) for n, w in re.findall(r"seed (\d+) (?:train )?rc 0 wall (\d+)", text)}
 
 
