@@ -181,7 +181,7 @@ def test_the_30k_runs_are_their_command_and_their_summary_is_recomputed() -> Non
     """PREREGISTERED-ema30k.md: seeds 2 then 4 of the 30,000-episode command, then (its
     addendum) seeds 0, 1 and 3."""
     study = W20K / "ema30k"
-    seeds = sorted(int(p.name.split("-")[1]) for p in study.glob("seed-[0-9]"))
+    seeds = _study().seeds_of(study)
     assert seeds == [0, 1, 2, 3, 4]
     for seed in seeds:
         train = json.loads((study / f"seed-{seed}" / "config.json").read_text())["train"]
@@ -202,3 +202,23 @@ def test_the_30k_runs_are_their_command_and_their_summary_is_recomputed() -> Non
     assert summary.loc[1, "sel270_ratio"] > 2 and summary["guard"].all()
     assert summary["guard_as_written"].tolist() == [True, True, True, True, False]
     assert summary["train_wall_s"].notna().all()
+
+
+def test_seed_1s_late_step_of_the_30k_runs_is_where_the_outcome_says() -> None:
+    """PREREGISTERED-ema30k.md, outcome of the addendum: seed 1's step between updates 849 and
+    859, per condition (mean of the five evaluations from 859 on minus the five up to 849)."""
+    log = pd.read_csv(W20K / "ema30k" / "seed-1" / "log.csv").set_index("update")
+    assert round(log.loc[849, "eval_nmac_per_fh"], 3) == 0.214
+    assert round(log.loc[859, "eval_nmac_per_fh"], 3) == 0.311
+    assert log.loc[859:, "eval_nmac_per_fh"].dropna().between(0.305, 0.34).all()
+    rows = pd.read_csv(W20K / "ema30k" / "seed-1" / "eval.csv")
+    table = rows.pivot(index="name", columns="update", values="nmac_per_fh")
+    step = table[[859, 869, 879, 889, 899]].mean(axis=1) - table[[809, 819, 829, 839, 849]].mean(
+        axis=1
+    )
+    network = step.index.str.split(" ").str[0]
+    dcb = step[(network == "icm-paper-v1") & step.index.str.contains(r"C=[3579] ")]
+    assert len(dcb) == 12 and int((dcb > 0).sum()) == 11
+    assert round(dcb[dcb > 0].min(), 2) == 0.09 and round(dcb.max(), 2) == 0.67
+    assert round(step[network == "merges-v1"].mean(), 2) == -0.24
+    assert round(step[network == "crossings-v1"].mean(), 2) == 0.06
