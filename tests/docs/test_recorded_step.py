@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import ast
 import runpy
+import sys
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -153,3 +154,28 @@ def test_the_mechanism_is_as_documented(tables: dict[str, pd.DataFrame]) -> None
     assert fact("that geometry: U departs after D") == 5.27
     assert fact("tables with such an encounter") == 42
     assert fact("largest gap between the two nominal N_2") < 0.001
+
+
+def test_the_passage_counts_are_their_scripts_and_the_docs_quote_them(tmp_path: Path) -> None:
+    saved = pd.read_csv(HERE / "passages.csv")
+    assert list(saved["method"]) == ["none"] + ["milp"] * 6 + ["heuristic"] * 6
+    assert (saved["tables"] == 30).all() and (saved["flights"] == 900).all()
+    milp = saved[saved["method"] == "milp"].set_index("capacity")["pairs_within_1s_per_table"]
+    assert [round(milp[c], 1) for c in ("3", "5", "7", "11")] == [25.7, 15.6, 12.1, 7.5]
+    assert milp["1"] == 0 and round(saved["pairs_within_1s_per_table"].iloc[0], 1) == 2.2
+    share = saved.set_index(["method", "capacity"])["window_start_share"]
+    assert round(share["milp", "3"] * 100) == 49 and share["none", "none"] == 0
+    # the script, on 2 tables: the same columns, and a one-flight window has no close pair
+    passages = _script("passages.py")
+    out = tmp_path / "p.csv"
+    argv = sys.argv
+    sys.argv = ["passages.py", str(out), "2"]
+    try:
+        passages.main()
+    finally:
+        sys.argv = argv
+    mine = pd.read_csv(out)
+    assert list(mine.columns) == list(saved.columns) and len(mine) == len(saved)
+    assert (
+        mine.set_index(["method", "capacity"]).loc[("milp", "1"), "pairs_within_1s_per_table"] == 0
+    )
