@@ -61,7 +61,9 @@ def test_the_probe_flew_the_selection_set_as_the_run_did() -> None:
         assert got[row] == pytest.approx(log[row], rel=1e-6)
 
 
-@pytest.mark.parametrize("name", ["curve.csv", "groups.csv", "readings.csv", "mechanism.csv"])
+@pytest.mark.parametrize(
+    "name", ["curve.csv", "groups.csv", "readings.csv", "mechanism.csv", "intervention.csv"]
+)
 def test_saved_table_is_recomputed_from_the_saved_flights(
     tables: dict[str, pd.DataFrame], name: str
 ) -> None:
@@ -179,3 +181,15 @@ def test_the_passage_counts_are_their_scripts_and_the_docs_quote_them(tmp_path: 
     assert (
         mine.set_index(["method", "capacity"]).loc[("milp", "1"), "pairs_within_1s_per_table"] == 0
     )
+
+
+def test_the_intervention_is_read_as_registered(tables: dict[str, pd.DataFrame]) -> None:
+    t = tables["intervention.csv"].set_index(["update", "forced"])
+    assert set(t["verdict"]) == {"not the step"}
+    assert t["as_probe"][t["control"]].all() and len(t[t["control"]]) == 2
+    up = t.loc[("859", 2)]
+    assert round(up["nmac_per_fh"], 3) == 0.189 and round(up["moved_share"], 2) == 0.88
+    assert up["in_other_interval"] and up["changed_decisions"] == up["forced_decisions"] == 1826
+    hold = t.loc[("849", 1)]
+    assert round(hold["nmac_per_fh"], 3) == 0.171 and not hold["in_other_interval"]
+    assert abs(hold["moved_share"]) < 0.01

@@ -177,6 +177,7 @@ def compute() -> dict[str, pd.DataFrame]:
         "groups.csv": pd.DataFrame(group_rows),
         "readings.csv": pd.DataFrame(readings, columns=["reading", "value", "lo", "hi", "verdict"]),
         "mechanism.csv": mechanism(),
+        "intervention.csv": intervention(probe, curve),
     }
 
 
@@ -243,6 +244,47 @@ def mechanism() -> pd.DataFrame:
         *passages(after),
     ]
     return pd.DataFrame(facts, columns=["fact", "value"])
+
+
+def intervention(probe: pd.DataFrame, curve: pd.DataFrame) -> pd.DataFrame:
+    """The addendum's intervention (``force.csv``): each forced flight's NMAC/fh on set L, how
+    far it moved toward the other row, whether the controls are the probe's flights, and the
+    registered verdict (the same on every row)."""
+    force = pd.read_csv(HERE / "force.csv", dtype={"update": str})
+    own = probe.groupby(["update", "root"])[["nmac_pair_steps", "flight_hours"]].sum()
+    ci = curve.set_index("update")
+    rows = []
+    for (u, adv), g in force.groupby(["update", "forced"], sort=False):
+        rate = g["nmac_pair_steps"].sum() / g["flight_hours"].sum()
+        other = "849" if u == "859" else "859"
+        mine, theirs = ci.loc[u, "nmac_per_fh"], ci.loc[other, "nmac_per_fh"]
+        control = bool(g["changed_decisions"].sum() == 0)
+        same = all(
+            own.loc[(u, r), "nmac_pair_steps"] == n
+            and abs(own.loc[(u, r), "flight_hours"] / h - 1) < 1e-4
+            for r, n, h in zip(g["root"], g["nmac_pair_steps"], g["flight_hours"], strict=True)
+        )
+        rows.append({
+            "update": u, "forced": int(adv), "control": control, "as_probe": same,
+            "forced_decisions": int(g["forced_decisions"].sum()),
+            "changed_decisions": int(g["changed_decisions"].sum()),
+            "nmac_per_fh": rate, "own_nmac_per_fh": mine, "other_nmac_per_fh": theirs,
+            "moved_share": (rate - mine) / (theirs - mine),
+            "in_other_interval": bool(
+                ci.loc[other, "nmac_per_fh_lo"] <= rate <= ci.loc[other, "nmac_per_fh_hi"]
+            ),
+        })
+    table = pd.DataFrame(rows)
+    cases = table[~table["control"]]
+    if not table[table["control"]]["as_probe"].all():
+        verdict = "not read (controls differ from the probe)"
+    elif cases["in_other_interval"].all():
+        verdict = "the one decision is the step"
+    elif (cases["moved_share"] >= 0.5).all():
+        verdict = "part of it"
+    else:
+        verdict = "not the step"
+    return table.assign(verdict=verdict)
 
 
 def passages(encounters: pd.DataFrame) -> list[tuple[str, float]]:
