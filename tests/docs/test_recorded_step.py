@@ -193,3 +193,14 @@ def test_the_intervention_is_read_as_registered(tables: dict[str, pd.DataFrame])
     hold = t.loc[("849", 1)]
     assert round(hold["nmac_per_fh"], 3) == 0.171 and not hold["in_other_interval"]
     assert abs(hold["moved_share"]) < 0.01
+
+
+def test_the_first_five_advisories_are_as_the_docs_say() -> None:
+    seq = pd.read_csv(HERE / "sequence.csv", dtype={"sequence": str})
+    got = {(c, s): n for c, s, n in seq.itertuples(index=False)}
+    assert got == {
+        ("859", "11111"): 402,
+        ("849, hold forced", "12111"): 359,
+        ("849, hold forced", "21111"): 43,
+        ("849", "21111"): 402,
+    }
