@@ -19,7 +19,7 @@ from deconflict.rl.model import MarlHook, MarlPolicy, load_model
 from deconflict.rl.observations import build_features
 from deconflict.rl.train import RolloutRunner, TrainConfig, build_pool
 from deconflict.tactical.detection import IntruderDetector
-from deconflict.tactical.policy import PolicyHook, observe
+from deconflict.tactical.policy import Advisory, PolicyHook, observe
 
 
 def _runner(scenario: str, detection: str) -> RolloutRunner:
@@ -127,3 +127,28 @@ def test_marl_hook_flies_what_the_policy_hook_flew(sample):
     unadvised = flight_table(runner.simulator.run(pool, []), runner.network)
     assert not tables[0].equals(unadvised)  # the advisories did something
     assert tables[0].equals(tables[1])
+
+
+def test_marl_hook_decide_is_what_the_hook_flies():
+    """``MarlHook.decide`` is the one place the advisories come from: a subclass that holds
+    every aircraft flies the unadvised days, one that overrides nothing flies MarlHook's, and
+    decide gets one advisory per airborne aircraft."""
+    runner = _runner("icm-paper-v1", "forward")
+    net, spec, _ = load_model(shipped_model_path())
+    pool = build_pool(runner.network, runner.cfg, seed=5, size=2)
+    sizes = []
+
+    class Holding(MarlHook):
+        def decide(self, state):
+            greedy = super().decide(state)
+            sizes.append((greedy.shape, int(state.airborne.sum())))
+            return np.full(greedy.shape, Advisory.HOLD, dtype=np.int8)
+
+    def fly(hook_type):
+        hook = hook_type(MarlPolicy(net, spec), runner.detector, runner.network.aircraft, "max")
+        return flight_table(runner.simulator.run(pool, [hook]), runner.network)
+
+    unadvised = flight_table(runner.simulator.run(pool, []), runner.network)
+    assert fly(Holding).equals(unadvised)
+    assert sizes and all(shape == (n,) for shape, n in sizes)
+    assert not fly(MarlHook).equals(unadvised)

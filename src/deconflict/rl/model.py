@@ -268,13 +268,20 @@ class MarlHook(PolicyHook):
         super().__init__(policy, detector, aircraft, ceiling)
         self.inputs = InputBuilder(detector, policy.spec.scales)
 
+    def decide(self, state: TrafficState) -> np.ndarray:
+        """The advisory of every airborne aircraft, in ``state.airborne``'s order, shape
+        (airborne,) [:class:`~deconflict.tactical.policy.Advisory`]: the policy's greedy
+        choice on the compiled inputs. A study that counts, compares or forces decisions
+        overrides this and keeps the rest (advisories to commanded speeds) as it is."""
+        return self.policy.act_inputs(self.inputs(state).features)
+
     def __call__(self, t_s: float, state: TrafficState) -> Controls | None:
         """Commanded speeds of every airborne aircraft (NaN = keep)."""
         air = state.airborne
         if not air.any():
             return None
         advisories = np.full(state.shape, Advisory.HOLD, dtype=np.int8)
-        advisories[air] = self.policy.act_inputs(self.inputs(state).features)
+        advisories[air] = self.decide(state)
         targets = advisory_targets(
             advisories, air, state.target_mps, state.cruise_mps, self.aircraft, self.ceiling
         )
