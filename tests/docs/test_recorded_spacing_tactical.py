@@ -17,16 +17,16 @@ HERE = ROOT / "docs/data/recorded/spacing-tactical"
 def test_the_table_is_collected_from_the_saved_summaries(tmp_path: Path) -> None:
     collect = runpy.run_path(str(HERE / "collect.py"))
     out = tmp_path / "t.csv"
-    collect["main"].__globals__["sys"].argv = ["collect.py", str(HERE / "runs"), str(out)]
+    collect["main"].__globals__["sys"].argv = ["collect.py", str(HERE / "flown"), str(out)]
     collect["main"]()
     pd.testing.assert_frame_equal(pd.read_csv(out), pd.read_csv(HERE / "spacing_tactical.csv"))
 
 
 def test_each_run_is_what_its_name_says() -> None:
-    names = [line.split(": ")[0] for line in (HERE / "runs/commands.txt").read_text().splitlines()]
+    names = [line.split(": ")[0] for line in (HERE / "flown/commands.txt").read_text().splitlines()]
     assert len(names) == 14
     for name in names:
-        config = tomllib.loads((HERE / "runs" / name / "experiment.toml").read_text())
+        config = tomllib.loads((HERE / "flown" / name / "experiment.toml").read_text())
         strategic, tactical = config["strategic"], config["tactical"]
         assert config["demand"]["level"] == "high" and config["seed"] == 0, name
         assert strategic["method"] == "heuristic" and strategic["min_spacing_s"] == 11.0, name

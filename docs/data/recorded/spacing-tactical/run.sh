@@ -2,7 +2,7 @@
 # Spaced plans with and without tactical advisories, high demand on icm-paper-v1, seed 0, the
 # default basis (docs/concepts.md, spacing section). Run from the repository root: the run
 # folders go to /tmp/spacing-tactical; each one's summary.json and experiment.toml (replay it
-# with `deconflict run`) are kept under runs/ here, and collect.py makes spacing_tactical.csv.
+# with `deconflict run`) are kept under flown/ here, and collect.py makes spacing_tactical.csv.
 set -eu
 HERE=docs/data/recorded/spacing-tactical
 OUT=/tmp/spacing-tactical
@@ -22,6 +22,6 @@ for t in none rule marl; do
 done
 run "s11-marlc7" --strategic heuristic --min-spacing 11 --tactical marl --model marl-c7 --runs auto --max-runs 600
 run "s11-unc-marlc7" --strategic heuristic --min-spacing 11 $UNC --tactical marl --model marl-c7 --runs 30
-for d in $OUT/*/; do n=$(basename "$d"); mkdir -p $HERE/runs/"$n"; cp "$d"/summary.json "$d"/experiment.toml $HERE/runs/"$n"/; done
-cp $OUT/commands.txt $HERE/runs/commands.txt
-.venv/bin/python $HERE/collect.py $HERE/runs $HERE/spacing_tactical.csv
+for d in $OUT/*/; do n=$(basename "$d"); mkdir -p $HERE/flown/"$n"; cp "$d"/summary.json "$d"/experiment.toml $HERE/flown/"$n"/; done
+cp $OUT/commands.txt $HERE/flown/commands.txt
+.venv/bin/python $HERE/collect.py $HERE/flown $HERE/spacing_tactical.csv
