@@ -270,9 +270,10 @@ class MarlHook(PolicyHook):
 
     def decide(self, state: TrafficState) -> np.ndarray:
         """The advisory of every airborne aircraft, in ``state.airborne``'s order, shape
-        (airborne,) [:class:`~deconflict.tactical.policy.Advisory`]: the policy's greedy
-        choice on the compiled inputs. A study that counts, compares or forces decisions
-        overrides this and keeps the rest (advisories to commanded speeds) as it is."""
+        (airborne,) [:class:`~deconflict.tactical.policy.Advisory`]: the policy's choice on
+        the compiled inputs (greedy, or sampled by a sampling policy). A study that counts,
+        compares or forces decisions overrides this and keeps the rest (advisories to
+        commanded speeds) as it is."""
         return self.policy.act_inputs(self.inputs(state).features)
 
     def __call__(self, t_s: float, state: TrafficState) -> Controls | None:
